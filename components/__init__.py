@@ -1,0 +1,13 @@
+"""Components of the co-simulation: the contract, the models and the FMU adapter.
+
+``REGISTRY`` maps each FMU model name to its component class.
+"""
+
+from components.cabin_robot import CabinRobot
+from components.disturbance import Disturbance
+from components.path import Path
+from components.znn_controller import ZnnController
+
+REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, Path, Disturbance)}
+
+__all__ = ["REGISTRY", "CabinRobot", "ZnnController", "Path", "Disturbance"]

@@ -1,0 +1,3 @@
+from .component import CabinRobot
+
+__all__ = ["CabinRobot"]

@@ -1,0 +1,117 @@
+"""CabinRobot: floating base + 2-section pneumatic continuum arm, ideal bellow rate control.
+
+State: bellow lengths ``q`` (m), the previous ``Pa_dot`` and step ``h_prev`` (s) for the
+backward-difference ``Pa_ddot`` (0 at the first point, which has no history), and the
+saturation flag of the last step. ``q`` integrates the commanded rate
+exactly over a step (the rate is held constant) and is clipped to ``[q_min, q_max]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from components.contract import Component, State, check_range, inp, out, param
+
+from .kinematics import ArmGeometry, Kinematics, backbone, forward, section_configuration
+
+PA_UNITS = ("m", "m", "m", "rad", "rad")
+PA_DOT_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s")
+PA_DDOT_UNITS = ("m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2")
+Q0_PAPER = (0.200, 0.210, 0.190, 0.200, 0.210, 0.190)
+BACKBONE_POINTS = 11  # per section, both ends included
+_XYZ = ("m", "m", "m")
+
+
+class CabinRobot(Component):
+    fmu_name = "CabinRobot"
+    fmu_description = ("Space in-cabin robot: floating base (CM conserved) with a 2-section, "
+                       "6-bellow constant-curvature pneumatic arm (Wang et al. 2023, Eqs. 1-16)")
+    ports = (
+        inp("qdot", "m/s", 0.0, "Commanded bellow length rates q11..q23", size=6),
+        inp("attitude", "rad", 0.0, "Base attitude (alpha, beta, theta), Eq. 6", size=3),
+        out("Pa", PA_UNITS, "End-effector pose [x, y, z, alpha1, alpha2], Eqs. 1, 14-15",
+            size=5, depends_on=("attitude",)),
+        out("Pa_dot", PA_DOT_UNITS, "Pose rate J(q) qdot, Eq. 17", size=5,
+            depends_on=("qdot", "attitude")),
+        out("Pa_ddot", PA_DDOT_UNITS,
+            "Pose acceleration, backward difference (Pa_dot_k - Pa_dot_k-1)/h", size=5,
+            depends_on=("qdot", "attitude")),
+        out("q", "m", "Bellow lengths q11..q23", size=6),
+        out("r0", _XYZ, "Base CM in the inertial frame, Eq. 13", size=3,
+            depends_on=("attitude",)),
+        out("backbone", "m",
+            f"Arm centreline, {BACKBONE_POINTS} points per section, as x1,y1,z1,x2,...",
+            size=2 * BACKBONE_POINTS * 3, depends_on=("attitude",)),
+        out("phi", "rad", "Bending-plane angle per section, Eq. 2", size=2),
+        out("kappa", "1/m", "Curvature per section, Eq. 2", size=2),
+        out("l", "m", "Centreline arc length per section, Eq. 2", size=2),
+        out("saturated", "1", "1 if a bellow hit q_min or q_max in the step that ended here"),
+        param("d", "m", 0.05, "Bellow distance from the section axis (arm radius)"),
+        param("m0", "kg", 5.0, "Base mass"),
+        param("m1", "kg", 0.5, "Section 1 mass"),
+        param("m2", "kg", 0.5, "Section 2 mass"),
+        param("b0", "m", (0.0, 0.0, 0.1), "Base CM to arm root, base frame", size=3),
+        param("q0", "m", Q0_PAPER, "Initial bellow lengths", size=6),
+        param("q_min", "m", 0.12, "Lower bellow length limit (saturating)"),
+        param("q_max", "m", 0.28, "Upper bellow length limit (saturating)"),
+    )
+
+    def __init__(self) -> None:
+        self._memo: tuple[bytes, Kinematics, np.ndarray] | None = None
+
+    @staticmethod
+    def geometry(params: Mapping[str, Any]) -> ArmGeometry:
+        return ArmGeometry(d=params["d"], m0=params["m0"], m1=params["m1"], m2=params["m2"],
+                           b0=tuple(params["b0"]))
+
+    def check(self, params: Mapping[str, Any]) -> list[str]:
+        errs = self.check_choices(params)
+        check_range(errs, "d", params["d"], params["d"] > 0, "d > 0 m")
+        for m in ("m0", "m1", "m2"):
+            check_range(errs, m, params[m], params[m] > 0, f"{m} > 0 kg")
+        lo, hi = params["q_min"], params["q_max"]
+        check_range(errs, "q_min", lo, lo > 0, "q_min > 0 m")
+        check_range(errs, "q_max", hi, hi > lo, f"q_max > q_min = {lo} m")
+        q0 = params["q0"]
+        check_range(errs, "q0", list(q0), bool(np.all((q0 >= lo) & (q0 <= hi))),
+                    f"q_min <= q0[i] <= q_max ({lo}..{hi} m)")
+        return errs
+
+    def initial_state(self, params: Mapping[str, Any]) -> State:
+        return {"q": np.array(params["q0"], dtype=float), "Pa_dot_prev": np.zeros(5),
+                "h_prev": 0.0, "saturated": 0.0}
+
+    def kinematics(self, q: np.ndarray, attitude: np.ndarray,
+                   params: Mapping[str, Any]) -> tuple[Kinematics, np.ndarray]:
+        """FK with Jacobian and backbone, memoised on (q, attitude, geometry)."""
+        geo = self.geometry(params)
+        key = q.tobytes() + attitude.tobytes() + repr(geo).encode()
+        if self._memo is None or self._memo[0] != key:
+            kin = forward(q, attitude, geo, jacobian=True)
+            self._memo = (key, kin, backbone(q, attitude, geo, BACKBONE_POINTS))
+        return self._memo[1], self._memo[2]
+
+    def outputs(self, t, state, inputs, params):
+        q = state["q"]
+        kin, spine = self.kinematics(q, inputs["attitude"], params)
+        pa_dot = kin.J @ inputs["qdot"]
+        h_prev = state["h_prev"]  # 0 before the first step: no history, no acceleration
+        pa_ddot = (pa_dot - state["Pa_dot_prev"]) / h_prev if h_prev > 0 else np.zeros(5)
+        cfg = [section_configuration(q[0:3], params["d"]),
+               section_configuration(q[3:6], params["d"])]
+        return {
+            "Pa": kin.Pa, "Pa_dot": pa_dot, "Pa_ddot": pa_ddot, "q": q.copy(), "r0": kin.r0,
+            "backbone": spine.reshape(-1),
+            "phi": np.array([c[0] for c in cfg]), "kappa": np.array([c[1] for c in cfg]),
+            "l": np.array([c[2] for c in cfg]), "saturated": state["saturated"],
+        }
+
+    def advance(self, t, h, state, inputs, params):
+        kin, _ = self.kinematics(state["q"], inputs["attitude"], params)
+        q_free = state["q"] + h * inputs["qdot"]
+        q_next = np.clip(q_free, params["q_min"], params["q_max"])
+        return {"q": q_next, "Pa_dot_prev": kin.J @ inputs["qdot"], "h_prev": float(h),
+                "saturated": float(np.any(q_next != q_free))}

@@ -1,0 +1,3 @@
+from .component import Disturbance
+
+__all__ = ["Disturbance"]

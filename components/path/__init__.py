@@ -1,0 +1,3 @@
+from .component import Path
+
+__all__ = ["Path"]

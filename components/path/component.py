@@ -1,0 +1,65 @@
+"""Path: the paper's desired trajectories with analytic derivatives (Sec. "Simulation results").
+
+With ``Td`` the duration, ``k`` the size and ``c`` the start point:
+
+- circle (tilted by ``tilt`` about x), ``s = sin^2(0.5 pi t / Td)``, ``u = 2 pi s``:
+  ``X = k cos u - k + cx``, ``Y = k cos(tilt) sin u + cy``, ``Z = k sin(tilt) sin u + cz``
+- clover: ``X = k sin(3 pi t/Td) cos(pi t/Td) + cx``,
+  ``Y = k sin(3 pi t/Td) sin(pi t/Td) + cy``, ``Z = cz``
+
+The orientation is held at ``orientation = (alpha1, alpha2)`` (rad). Lengths m, time s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from components.cabin_robot.component import PA_DOT_UNITS, PA_UNITS
+from components.contract import Component, Type, check_range, out, param
+
+
+class Path(Component):
+    fmu_name = "Path"
+    fmu_description = "Desired end-effector pose: the paper's circle or clover, analytic rate"
+    ports = (
+        out("Pd", PA_UNITS, "Desired pose [x, y, z, alpha1, alpha2]", size=5),
+        out("Pd_dot", PA_DOT_UNITS, "Desired pose rate (analytic)", size=5),
+        param("shape", "1", "circle", "circle or clover", type=Type.STRING,
+              choices=("circle", "clover")),
+        param("size", "m", 0.05, "Circle radius k1 / clover amplitude k2 (paper: 0.05 / 0.02)"),
+        param("start", "m", (0.0875, 0.0, 0.4362), "Offset (cx, cy, cz): the circle's start "
+              "point, the clover's centre", size=3),
+        param("duration", "s", 20.0, "Task duration Td"),
+        param("tilt", "rad", float(np.pi / 6), "Circle plane tilt about x"),
+        param("orientation", "rad", (0.0, 1.11), "Desired (alpha1, alpha2)", size=2),
+    )
+
+    def check(self, params):
+        errs = self.check_choices(params)
+        check_range(errs, "duration", params["duration"], params["duration"] > 0, "> 0 s")
+        check_range(errs, "size", params["size"], params["size"] >= 0, ">= 0 m")
+        return errs
+
+    def outputs(self, t, state, inputs, params):
+        pos, vel = path_point(params["shape"], t, params["size"], params["duration"],
+                              params["tilt"])
+        pd = np.concatenate([pos + params["start"], params["orientation"]])
+        return {"Pd": pd, "Pd_dot": np.concatenate([vel, np.zeros(2)])}
+
+
+def path_point(shape: str, t: float, k: float, td: float, tilt: float):
+    """Position relative to the offset (m) and its time derivative (m/s) at time t (s)."""
+    if shape == "circle":
+        a = 0.5 * np.pi * t / td
+        s = np.sin(a) ** 2
+        ds = 2 * np.sin(a) * np.cos(a) * 0.5 * np.pi / td
+        u, du = 2 * np.pi * s, 2 * np.pi * ds
+        cu, su = np.cos(u), np.sin(u)
+        pos = np.array([k * cu - k, k * np.cos(tilt) * su, k * np.sin(tilt) * su])
+        vel = np.array([-k * su, k * np.cos(tilt) * cu, k * np.sin(tilt) * cu]) * du
+        return pos, vel
+    w3, w1 = 3 * np.pi / td, np.pi / td
+    s3, c3, s1, c1 = np.sin(w3 * t), np.cos(w3 * t), np.sin(w1 * t), np.cos(w1 * t)
+    pos = np.array([k * s3 * c1, k * s3 * s1, 0.0])
+    vel = np.array([k * (w3 * c3 * c1 - w1 * s3 * s1), k * (w3 * c3 * s1 + w1 * s3 * c1), 0.0])
+    return pos, vel

@@ -1,0 +1,3 @@
+from .component import ZnnController
+
+__all__ = ["ZnnController"]
