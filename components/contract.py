@@ -96,6 +96,8 @@ class Port:
             if arr.size != self.size:
                 raise ValueError(f"{self.name}: expected {self.size} values, got {arr.size}")
             return arr
+        if isinstance(value, np.ndarray):
+            value = value.reshape(-1)[0] if value.size == 1 else value
         if self.type is Type.REAL:
             return float(value)
         if self.type is Type.INTEGER:

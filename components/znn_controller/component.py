@@ -27,16 +27,15 @@ from components.contract import Component, Kind, Type, check_range, inp, out, pa
 from .activation import activation
 
 # J(0) of CabinRobot at its default q0, from the model-free calibration
-# (orchestrator.calibration, central differences of +-0.1 mm); tests check it is current.
+# (orchestrator.calibration, central differences of +-0.1 mm, printed to 6 decimals);
+# a test checks it is still what the calibration gives.
 J0_DEFAULT = (
-    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.034325, 3.129953, -3.061303, 0.108971, 1.154682, -0.936739,
+    -3.664261, 1.832131, 1.832131, -1.299671, 0.649835, 0.649835,
+    0.288989, -0.626233, 1.204211, 0.299529, -0.126108, 0.725167,
+    -28.080149, 14.040193, 14.040193, -29.654722, 14.827480, 14.827480,
+    0.000000, -11.546994, 11.546994, 0.000000, -11.546994, 11.546994,
 )
-
-MIXED_RATE = PA_DOT_UNITS
 
 
 def controller_ports(extra: tuple = ()) -> tuple:

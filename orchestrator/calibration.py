@@ -1,0 +1,47 @@
+"""Model-free J(0): drive each bellow of a plant through its ports and measure dPa.
+
+"The initial value of the Jacobian matrix J(0) can be computed as J_i(0) = dPa_i/dq by
+driving each actuator independently" (paper, Simulation results). This works on any unit
+with ``qdot[1..6]`` inputs and ``Pa[1..5]`` outputs: for each bellow j it commands
+``qdot_j = +-delta/h`` for one step, reads Pa, and restores the saved state (or drives back
+when the unit cannot save its state). The model's internals are never called.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orchestrator.units import Unit
+
+
+def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e-4) -> np.ndarray:
+    """Central-difference estimate of dPa/dq (5x6, m/m and rad/m) at time t (s).
+
+    ``delta`` (m) is the bellow perturbation. The plant is left in the state it was in,
+    with qdot set back to zero.
+    """
+    qdot_vr = plant.vrs(plant.port_names("qdot"))
+    pa_vr = plant.vrs(plant.port_names("Pa"))
+    n_in = len(qdot_vr)
+    J = np.zeros((len(pa_vr), n_in))
+    saved = plant.get_state() if plant.can_get_state else None
+    clock = t
+    for j in range(n_in):
+        readings = []
+        for sign in (1.0, -1.0):
+            rate = np.zeros(n_in)
+            rate[j] = sign * delta / h
+            plant.set_real(qdot_vr, rate)
+            plant.do_step(clock, h)
+            clock += h
+            readings.append(plant.get_real(pa_vr).copy())
+            if saved is not None:
+                plant.set_state(saved)
+                clock = t
+            else:  # drive back to where we were
+                plant.set_real(qdot_vr, -rate)
+                plant.do_step(clock, h)
+                clock += h
+        J[:, j] = (readings[0] - readings[1]) / (2 * delta)
+    plant.set_real(qdot_vr, np.zeros(n_in))
+    return J

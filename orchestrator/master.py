@@ -1,0 +1,201 @@
+"""The lockstep master (DESIGN.md §4).
+
+At tick k (``t_k = t0 + k h``, integer ticks, never ``t += h``):
+1. evaluate outputs in direct-feedthrough order (a plan compiled once from each unit's
+   dependencies): set the inputs whose sources are known, get the outputs that are ready;
+2. record every output for ``t_k``;
+3. ``doStep(t_k, h)`` on every unit.
+
+A feedthrough cycle is an error unless a connection in it is declared delayed; a delayed
+input receives its source's value from the previous tick. After the last step the outputs
+at ``t_end`` are evaluated and recorded too, so a run of N steps has N + 1 samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from orchestrator.units import Unit, UnitError
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``source.output -> target.input`` on flat variable names."""
+
+    source: str
+    output: str
+    target: str
+    input: str
+    delayed: bool = False
+
+
+class CycleError(ValueError):
+    def __init__(self, members: list[str]):
+        self.members = members
+        super().__init__("feedthrough cycle with no delayed connection among: "
+                         + ", ".join(members))
+
+
+@dataclass
+class _Get:
+    unit: Unit
+    vrs: np.ndarray
+    slots: np.ndarray  # where the values go in the signal row
+
+
+@dataclass
+class _Set:
+    unit: Unit
+    vrs: np.ndarray
+    slots: np.ndarray  # where the values come from in the signal row
+
+
+@dataclass
+class Plan:
+    """The evaluation order, compiled once: alternating set and get actions."""
+
+    actions: list[_Get | _Set]
+    delayed: list[_Set]
+    signals: list[tuple[str, str]]               # (unit, flat output) per row slot
+    order: list[tuple[str, list[str]]] = field(default_factory=list)  # for `info`
+
+
+def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Plan:
+    """Order every unit's outputs so each is read after the inputs it depends on are set."""
+    by_name = {u.name: u for u in units}
+    signals = [(u.name, o) for u in units for o in u.outputs()]
+    slot = {s: i for i, s in enumerate(signals)}
+    driver = {(c.target, c.input): c for c in connections}
+    done: set[tuple[str, str]] = set()
+    inputs_set: set[tuple[str, str]] = set()
+    actions: list[_Get | _Set] = []
+    order: list[tuple[str, list[str]]] = []
+    pending = {u.name: list(u.outputs()) for u in units}
+
+    def source_ready(unit: str, inp: str) -> bool:
+        c = driver.get((unit, inp))
+        return c is None or c.delayed or (c.source, c.output) in done
+
+    def emit_sets(unit: Unit, wanted: list[str]) -> None:
+        todo = [i for i in wanted if (unit.name, i) not in inputs_set
+                and (c := driver.get((unit.name, i))) is not None and not c.delayed
+                and (c.source, c.output) in done]
+        if todo:
+            srcs = [slot[(driver[(unit.name, i)].source, driver[(unit.name, i)].output)]
+                    for i in todo]
+            actions.append(_Set(unit, unit.vrs(todo), np.array(srcs)))
+            inputs_set.update((unit.name, i) for i in todo)
+
+    while any(pending.values()):
+        progressed = False
+        for u in units:
+            ready = [o for o in pending[u.name]
+                     if all(source_ready(u.name, i) for i in u.dependencies.get(o, ()))]
+            if not ready:
+                continue
+            needed = sorted({i for o in ready for i in u.dependencies.get(o, ())},
+                            key=lambda n: u.variables[n].vr)
+            emit_sets(u, needed)
+            actions.append(_Get(u, u.vrs(ready), np.array([slot[(u.name, o)] for o in ready])))
+            order.append((u.name, ready))
+            done.update((u.name, o) for o in ready)
+            pending[u.name] = [o for o in pending[u.name] if o not in ready]
+            progressed = True
+        if not progressed:
+            stuck = [f"{n}.{o}" for n, outs in pending.items() for o in outs]
+            raise CycleError(stuck)
+    for u in units:  # every remaining connected input, for doStep
+        emit_sets(u, [i for i in u.inputs()])
+    delayed = []
+    for c in connections:
+        if c.delayed:
+            tgt = by_name[c.target]
+            delayed.append(_Set(tgt, tgt.vrs([c.input]), np.array([slot[(c.source, c.output)]])))
+    return Plan(actions, delayed, signals, order)
+
+
+class NonFiniteError(RuntimeError):
+    pass
+
+
+class Master:
+    """Advances units in lockstep and keeps every signal at every tick.
+
+    ``results`` is a (ticks, signals) float64 array filled up to ``ticks_done``.
+    ``observers`` are called as ``observer(first_tick, times, block)`` on each recorded
+    block, and must copy what they keep.
+    """
+
+    def __init__(self, units: Sequence[Unit], connections: Sequence[Connection],
+                 start: float, stop: float, step: float):
+        if step <= 0:
+            raise ValueError("step must be > 0 s")
+        self.units = list(units)
+        self.start, self.step_size = float(start), float(step)
+        self.n_steps = int(round((stop - start) / step))
+        self.plan = compile_plan(self.units, connections)
+        self.tick = 0
+        self.results = np.full((self.n_steps + 1, len(self.plan.signals)), np.nan)
+        self.ticks_done = 0
+        self._evaluated = False
+
+    def time(self, tick: int | None = None) -> float:
+        return self.start + (self.tick if tick is None else tick) * self.step_size
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.start + np.arange(self.ticks_done) * self.step_size
+
+    def evaluate(self) -> np.ndarray:
+        """Outputs at the current tick, in plan order; recorded into ``results``."""
+        row = self.results[self.tick]
+        if self.tick > 0:
+            prev = self.results[self.tick - 1]
+            for a in self.plan.delayed:
+                a.unit.set_real(a.vrs, prev[a.slots])
+        for a in self.plan.actions:
+            if isinstance(a, _Get):
+                row[a.slots] = a.unit.get_real(a.vrs)
+            else:
+                a.unit.set_real(a.vrs, row[a.slots])
+        if not np.isfinite(row).all():
+            bad = [f"{u}.{o}" for (u, o), v in zip(self.plan.signals, row, strict=True)
+                   if not np.isfinite(v)]
+            unit = bad[0].split(".")[0]
+            raise UnitError(unit, "getReal", "non-finite output", self.time(),
+                            "non-finite values in " + ", ".join(bad[:8])
+                            + (" ..." if len(bad) > 8 else ""))
+        self.ticks_done = self.tick + 1
+        self._evaluated = True
+        return row
+
+    def step(self) -> None:
+        """Record the current tick (if not yet) and advance every unit by one step."""
+        if self.tick >= self.n_steps:
+            raise StopIteration("the run is at its stop time")
+        if not self._evaluated:
+            self.evaluate()
+        t = self.time()
+        for u in self.units:
+            u.do_step(t, self.step_size)
+        self.tick += 1
+        self._evaluated = False
+
+    def run(self, until_tick: int | None = None,
+            on_tick: Callable[[int], None] | None = None) -> None:
+        """Step up to ``until_tick`` (default: the end) and evaluate the final tick."""
+        end = self.n_steps if until_tick is None else min(until_tick, self.n_steps)
+        while self.tick < end:
+            self.step()
+            if on_tick is not None:
+                on_tick(self.tick)
+        if not self._evaluated:
+            self.evaluate()
+
+    def signal(self, unit: str, port_names: Sequence[str]) -> np.ndarray:
+        """Recorded columns for flat outputs of a unit, shape (ticks_done, len(port_names))."""
+        idx = [self.plan.signals.index((unit, n)) for n in port_names]
+        return self.results[: self.ticks_done, idx]

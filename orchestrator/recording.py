@@ -1,0 +1,53 @@
+"""What the master hands to logging sinks (Rerun, MCAP): the run's layout and signal blocks.
+
+A sink receives ``open(info)``, then ``write(first_tick, block)`` for consecutive blocks of
+recorded ticks (rows of ``block`` are ticks, columns follow ``info.signals``), and finally
+``close(error)`` with ``None`` on success or the failure message. Sinks must copy what they
+keep (the master reuses its buffers) and must leave a readable file after every ``write``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+
+@dataclass(frozen=True)
+class SignalGroup:
+    """One component output port: its flat columns in the signal row, names and units."""
+
+    unit: str            # component instance name, e.g. "plant"
+    port: str            # e.g. "Pa"
+    columns: list[int]   # slots in the signal row
+    names: list[str]     # flat names, e.g. ["Pa[1]", ...]
+    units: list[str]     # unit per column, e.g. ["m", "m", "m", "rad", "rad"]
+    description: str = ""
+
+
+@dataclass
+class RunInfo:
+    """Static facts of a run. Times: ``start`` and ``step`` in s; tick k is at start + k*step."""
+
+    signals: list[tuple[str, str]]        # (unit, flat output name) per column
+    groups: list[SignalGroup]
+    start: float
+    step: float
+    n_ticks: int
+    scenario_text: str = ""
+    parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    fmu_sha256: dict[str, str] = field(default_factory=dict)
+    models: dict[str, str] = field(default_factory=dict)   # unit -> model name
+    roles: dict[str, str] = field(default_factory=dict)    # "plant"/"controller"/"path"/...
+    package_version: str = ""
+
+    def tick_ns(self, tick: int) -> int:
+        """Simulation time of a tick in integer ns (exact for steps that are whole ns)."""
+        return int(round(self.start * 1e9)) + tick * int(round(self.step * 1e9))
+
+
+class Sink(Protocol):
+    def open(self, info: RunInfo) -> None: ...
+
+    def write(self, first_tick: int, block) -> None: ...
+
+    def close(self, error: str | None) -> None: ...

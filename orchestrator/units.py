@@ -1,0 +1,210 @@
+"""Units: what the master drives. One interface for FMUs and in-process components.
+
+A unit exposes flat FMI-style variables (``Pa[1]``..), addressed by value reference, and
+the FMI co-simulation life cycle. :class:`InProcessUnit` steps a component of the contract
+directly (tests and the speed baseline); ``orchestrator.fmu_unit.FmuUnit`` drives an FMU
+through fmpy. The master, the calibration and the Python API only see this interface.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from components.contract import Component, Kind, Type, copy_state
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One flat scalar variable. ``causality``: input, output, parameter (or FMI's others)."""
+
+    name: str
+    vr: int
+    causality: str
+    type: str = "Real"
+    unit: str = ""
+    start: Any = None
+    description: str = ""
+    port: str = ""        # vector port name (``Pa`` for ``Pa[3]``)
+    index: int = 0        # 0-based position in the port
+
+
+class UnitError(RuntimeError):
+    """A unit failed. Names the component, the function, the status, the time and the cause."""
+
+    def __init__(self, unit: str, function: str, status: str, time: float, message: str):
+        self.unit, self.function, self.status, self.time = unit, function, status, time
+        self.log_message = message
+        super().__init__(f"{unit}: {function} returned {status} at t = {time:.6g} s: {message}")
+
+
+class Unit(ABC):
+    """The co-simulation slave interface the master uses (FMI 2 semantics, Real fast path)."""
+
+    name: str
+    model_name: str
+    variables: dict[str, Variable]
+    dependencies: dict[str, tuple[str, ...]]   # output -> inputs with direct feedthrough
+    can_get_state: bool = True
+
+    @abstractmethod
+    def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
+        """Instantiate, set parameters (flat names), and initialise at ``start_time`` (s)."""
+
+    @abstractmethod
+    def get_real(self, vrs: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def set_real(self, vrs: np.ndarray, values: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def do_step(self, t: float, h: float) -> None: ...
+
+    @abstractmethod
+    def get_state(self) -> Any: ...
+
+    @abstractmethod
+    def set_state(self, state: Any) -> None: ...
+
+    @abstractmethod
+    def close(self) -> None:
+        """Terminate and free; after an error only free. Safe to call twice."""
+
+    # --- conveniences on top of the fast path ---------------------------------------------
+    def vrs(self, names: Sequence[str]) -> np.ndarray:
+        return np.array([self.variables[n].vr for n in names], dtype=np.uint32)
+
+    def port_names(self, port: str) -> list[str]:
+        """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``; a scalar -> itself)."""
+        if port in self.variables and self.variables[port].port in ("", port):
+            return [port]
+        names = [v.name for v in self.variables.values() if v.port == port]
+        return sorted(names, key=lambda n: self.variables[n].index)
+
+    def outputs(self) -> list[str]:
+        return [n for n, v in self.variables.items() if v.causality == "output"]
+
+    def inputs(self) -> list[str]:
+        return [n for n, v in self.variables.items() if v.causality == "input"]
+
+
+def flat_variables(component: type[Component]) -> dict[str, Variable]:
+    """The flat variable layout of a component: value references in declaration order.
+
+    The FMU adapter registers variables in this same order, so vrs agree in and out of FMI.
+    """
+    result: dict[str, Variable] = {}
+    vr = 0
+    for port in component.ports:
+        for i, (name, unit, start) in enumerate(
+                zip(port.flat_names(), port.units(), port.start_values(), strict=True)):
+            result[name] = Variable(name, vr, port.kind.value, port.type.value, unit, start,
+                                    port.description, port.name, i)
+            vr += 1
+    return result
+
+
+def flat_dependencies(component: type[Component]) -> dict[str, tuple[str, ...]]:
+    deps = {}
+    for port in component.ports_of(Kind.OUTPUT):
+        ins = tuple(n for d in port.depends_on for n in component.port(d).flat_names())
+        for name in port.flat_names():
+            deps[name] = ins
+    return deps
+
+
+class InProcessUnit(Unit):
+    """Steps a component of the contract directly, with FMU-like lazy outputs."""
+
+    def __init__(self, name: str, component: type[Component]):
+        self.name = name
+        self.model_name = component.fmu_name
+        self.component_cls = component
+        self.component = component()
+        self.variables = flat_variables(component)
+        self.dependencies = flat_dependencies(component)
+        n = len(self.variables)
+        self._values = np.zeros(n)       # every Real variable, indexed by vr
+        self._other: dict[str, Any] = {}  # non-Real parameters, by port name
+        self._slices = {}
+        for port in component.ports:
+            first = self.variables[port.flat_names()[0]].vr
+            self._slices[port.name] = slice(first, first + port.width)
+            if port.type is Type.REAL:
+                self._values[self._slices[port.name]] = port.start_values()
+            else:
+                self._other[port.name] = port.coerce(port.start)
+        self._inputs = {p.name: self._view(p) for p in component.ports_of(Kind.INPUT)}
+        self._outputs = component.ports_of(Kind.OUTPUT)
+        self.params: dict[str, Any] = {}
+        self.state: dict[str, Any] = {}
+        self.time = 0.0
+        self._dirty = True
+
+    def _view(self, port):
+        return self._values[self._slices[port.name]] if port.is_vector else None
+
+    def _input_values(self) -> dict[str, Any]:
+        ins = dict(self._inputs)
+        for name, v in ins.items():
+            if v is None:  # scalar input
+                ins[name] = float(self._values[self._slices[name]][0])
+        return ins
+
+    def setup(self, start_time, parameters):
+        for name, value in parameters.items():
+            var = self.variables[name]
+            if var.type == "Real":
+                self._values[var.vr] = float(value)
+            else:
+                self._other[var.port] = self.component_cls.port(var.port).coerce(value)
+        self.params = {}
+        for port in self.component_cls.ports_of(Kind.PARAMETER):
+            if port.type is Type.REAL:
+                self.params[port.name] = port.coerce(self._values[self._slices[port.name]])
+            else:
+                self.params[port.name] = self._other[port.name]
+        errors = self.component.check(self.params)
+        if errors:
+            raise UnitError(self.name, "exitInitializationMode", "fmi2Error", start_time,
+                            "; ".join(errors))
+        self.state = self.component.initial_state(self.params)
+        self.time = start_time
+        self._dirty = True
+
+    def _refresh(self):
+        outs = self.component.outputs(self.time, self.state, self._input_values(), self.params)
+        for port in self._outputs:
+            self._values[self._slices[port.name]] = outs[port.name]
+        self._dirty = False
+
+    def get_real(self, vrs):
+        if self._dirty:
+            self._refresh()
+        return self._values[vrs]
+
+    def set_real(self, vrs, values):
+        self._values[vrs] = values
+        self._dirty = True
+
+    def do_step(self, t, h):
+        self.state = self.component.advance(t, h, self.state, self._input_values(), self.params)
+        self.time = t + h
+        self._dirty = True
+
+    def get_state(self):
+        return (copy_state(self.state), self._values.copy(), self.time)
+
+    def set_state(self, state):
+        s, values, t = state
+        self.state = copy_state(s)
+        self._values[:] = values
+        self.time = t
+        self._dirty = True
+
+    def close(self):
+        pass
