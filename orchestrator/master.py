@@ -125,9 +125,11 @@ class Master:
     """Advances units in lockstep and keeps every signal at every tick.
 
     ``results`` is a (ticks, signals) float64 array filled up to ``ticks_done``.
-    ``observers`` are called as ``observer(first_tick, times, block)`` on each recorded
-    block, and must copy what they keep.
+    ``sinks`` (see ``orchestrator.recording``) get the recorded rows in blocks of
+    ``flush_every`` ticks, so a killed run loses at most that many; they must copy.
     """
+
+    flush_every = 100
 
     def __init__(self, units: Sequence[Unit], connections: Sequence[Connection],
                  start: float, stop: float, step: float):
@@ -141,6 +143,8 @@ class Master:
         self.results = np.full((self.n_steps + 1, len(self.plan.signals)), np.nan)
         self.ticks_done = 0
         self._evaluated = False
+        self.sinks: list = []
+        self._flushed = 0
 
     def time(self, tick: int | None = None) -> float:
         return self.start + (self.tick if tick is None else tick) * self.step_size
@@ -170,7 +174,17 @@ class Master:
                             + (" ..." if len(bad) > 8 else ""))
         self.ticks_done = self.tick + 1
         self._evaluated = True
+        if self.ticks_done - self._flushed >= self.flush_every:
+            self.flush()
         return row
+
+    def flush(self) -> None:
+        """Hand the rows recorded since the last flush to every sink."""
+        if self.ticks_done > self._flushed:
+            block = self.results[self._flushed:self.ticks_done]
+            for sink in self.sinks:
+                sink.write(self._flushed, block)
+            self._flushed = self.ticks_done
 
     def step(self) -> None:
         """Record the current tick (if not yet) and advance every unit by one step."""

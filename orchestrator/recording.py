@@ -51,3 +51,27 @@ class Sink(Protocol):
     def write(self, first_tick: int, block) -> None: ...
 
     def close(self, error: str | None) -> None: ...
+
+
+def signal_groups(units, signals: list[tuple[str, str]]) -> list[SignalGroup]:
+    """Group flat output columns by (unit, port), keeping units and descriptions."""
+    by_name = {u.name: u for u in units}
+    groups: dict[tuple[str, str], SignalGroup] = {}
+    for col, (unit, name) in enumerate(signals):
+        var = by_name[unit].variables[name]
+        port = var.port or name
+        g = groups.get((unit, port))
+        if g is None:
+            g = groups[(unit, port)] = SignalGroup(unit, port, [], [], [], var.description)
+        g.columns.append(col)
+        g.names.append(name)
+        g.units.append(var.unit or "1")
+    return list(groups.values())
+
+
+def make_run_info(master, **meta) -> RunInfo:
+    """RunInfo of a compiled master; ``meta`` fills the optional fields."""
+    signals = list(master.plan.signals)
+    return RunInfo(signals=signals, groups=signal_groups(master.units, signals),
+                   start=master.start, step=master.step_size, n_ticks=master.n_steps + 1,
+                   models={u.name: u.model_name for u in master.units}, **meta)
