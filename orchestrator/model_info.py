@@ -1,0 +1,98 @@
+"""Static description of a unit's model: variables and feedthrough, without instantiating it.
+
+Read from an FMU's modelDescription.xml (any FMI 2.0 co-simulation FMU) or from a component
+class of the contract. The scenario checks and the evaluation plan use this, so a scenario
+is fully checked before any FMU is loaded.
+"""
+
+from __future__ import annotations
+
+import re
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from components.contract import Component
+from orchestrator.units import Variable, flat_dependencies, flat_variables
+
+_INDEXED = re.compile(r"^(?P<port>.+)\[(?P<i>\d+)\]$")
+
+
+class ModelInfoError(ValueError):
+    pass
+
+
+@dataclass
+class ModelInfo:
+    """What the checks need to know about a model. ``source``: FMU path or component name."""
+
+    model_name: str
+    variables: dict[str, Variable]
+    dependencies: dict[str, tuple[str, ...]]
+    source: str
+    fmi_version: str = "2.0"
+    description: str = ""
+    can_get_state: bool = True
+    ranges: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+
+    def ports(self, causality: str | None = None) -> dict[str, list[str]]:
+        """Port name -> flat names (``Pa`` -> ``Pa[1]``..), optionally of one causality."""
+        result: dict[str, list[str]] = {}
+        for v in self.variables.values():
+            if causality is None or v.causality == causality:
+                result.setdefault(v.port or v.name, []).append(v.name)
+        for names in result.values():
+            names.sort(key=lambda n: self.variables[n].index)
+        return result
+
+
+def from_component(cls: type[Component]) -> ModelInfo:
+    return ModelInfo(cls.fmu_name, flat_variables(cls), flat_dependencies(cls),
+                     source=f"component:{cls.fmu_name}", description=cls.fmu_description)
+
+
+def from_fmu(path: str | Path) -> ModelInfo:
+    """Read an FMU's modelDescription; raises ModelInfoError for non-FMUs, model exchange
+    only FMUs and FMI versions other than 2.0."""
+    import fmpy
+
+    path = Path(path)
+    if not path.exists():
+        raise ModelInfoError(f"FMU not found: {path}")
+    if not zipfile.is_zipfile(path):
+        raise ModelInfoError(f"not an FMU (not a zip archive): {path}")
+    try:
+        md = fmpy.read_model_description(str(path), validate=False)
+    except Exception as exc:  # fmpy raises various types for broken archives
+        raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
+    if md.fmiVersion != "2.0":
+        raise ModelInfoError(f"{path.name} is FMI {md.fmiVersion}; this master runs FMI 2.0 "
+                             "co-simulation FMUs")
+    if md.coSimulation is None:
+        raise ModelInfoError(f"{path.name} is not a co-simulation FMU (model exchange only)")
+    variables: dict[str, Variable] = {}
+    ranges = {}
+    for sv in md.modelVariables:
+        m = _INDEXED.match(sv.name)
+        port, index = (m["port"], int(m["i"]) - 1) if m else (sv.name, 0)
+        unit = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
+        variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, unit,
+                                      sv.start, sv.description or "", port, index)
+        lo = getattr(sv, "min", None)
+        hi = getattr(sv, "max", None)
+        if lo is not None or hi is not None:
+            ranges[sv.name] = (None if lo is None else float(lo), None if hi is None else float(hi))
+    inputs = [n for n, v in variables.items() if v.causality == "input"]
+    deps: dict[str, tuple[str, ...]] = {}
+    listed = {u.variable.name: u for u in md.outputs}
+    for name, v in variables.items():
+        if v.causality != "output":
+            continue
+        u = listed.get(name)
+        if u is None or u.dependencies is None:  # FMI: no information = depends on all inputs
+            deps[name] = tuple(inputs)
+        else:
+            deps[name] = tuple(d.name for d in u.dependencies if d.causality == "input")
+    return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
+                     description=md.description or "",
+                     can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges)

@@ -1,0 +1,190 @@
+"""Python API: load a scenario, run it (whole or step by step), read results, summarise.
+
+    from orchestrator import Simulation
+    with Simulation.load("paper_circle", overrides={"controller.gamma": 3.0}) as sim:
+        sim.run_until(5.0)
+        print(sim.get("plant.Pa"))
+        sim.run()
+        res = sim.results()          # {"time": (n,), "plant.Pa": (n, 5), ...}
+        print(sim.summary())
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from components import REGISTRY
+from orchestrator.calibration import calibrate_jacobian
+from orchestrator.master import Master
+from orchestrator.scenario import ComponentSpec, Scenario, load_scenario
+from orchestrator.units import InProcessUnit, Unit, UnitError
+
+
+def make_unit(spec: ComponentSpec) -> Unit:
+    if spec.fmu is None:
+        return InProcessUnit(spec.name, REGISTRY[spec.component])
+    from orchestrator.fmu_unit import FmuUnit
+
+    return FmuUnit(spec.name, spec.fmu)
+
+
+class Simulation:
+    """A checked scenario with its units set up and a master ready at the start time."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.units: list[Unit] = []
+        self.calibrated_J0: np.ndarray | None = None
+        try:
+            self._setup()
+        except BaseException:
+            self.close()
+            raise
+        self.master = Master(self.units, scenario.connections, scenario.start, scenario.stop,
+                             scenario.step)
+
+    @classmethod
+    def load(cls, source: str | Path | None = None, overrides: dict[str, Any] | None = None,
+             stop_time: float | None = None, inprocess: bool = False) -> Simulation:
+        return cls(load_scenario(source, overrides, stop_time, inprocess))
+
+    def _setup(self) -> None:
+        sc = self.scenario
+        cal = sc.calibration
+        specs = list(sc.components.values())
+        if cal:  # the plant first: the controller's J0 comes from driving it
+            specs.sort(key=lambda s: s.name != cal["plant"])
+        params = {s.name: dict(s.parameters) for s in specs}
+        for spec in specs:
+            unit = make_unit(spec)
+            self.units.append(unit)
+            if cal and spec.name == cal["controller"]:
+                for i, v in enumerate(self.calibrated_J0.reshape(-1), start=1):
+                    params[spec.name][f"J0[{i}]"] = float(v)
+            unit.setup(sc.start, params[spec.name])
+            if cal and spec.name == cal["plant"]:
+                self.calibrated_J0 = calibrate_jacobian(unit, sc.start, sc.step, cal["delta"])
+        order = {name: i for i, name in enumerate(sc.components)}
+        self.units.sort(key=lambda u: order[u.name])
+        self.parameters = params
+
+    # --- stepping -------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Current communication point (s)."""
+        return self.master.time()
+
+    def step(self) -> None:
+        self.master.step()
+
+    def run_until(self, t: float) -> None:
+        """Advance to the communication point nearest t (s) and evaluate its outputs."""
+        tick = int(round((t - self.master.start) / self.master.step_size))
+        self.master.run(until_tick=tick)
+
+    def run(self, on_tick=None) -> None:
+        self.master.run(on_tick=on_tick)
+
+    # --- variables --------------------------------------------------------------------------
+    def _unit(self, comp: str) -> Unit:
+        for u in self.units:
+            if u.name == comp:
+                return u
+        raise KeyError(f"unknown component {comp!r}")
+
+    def get(self, ref: str) -> np.ndarray | float:
+        """Current value of ``component.port`` (a vector port returns an array)."""
+        comp, _, port = ref.partition(".")
+        unit = self._unit(comp)
+        names = unit.port_names(port)
+        if not names:
+            raise KeyError(f"{comp} has no port {port!r}")
+        if unit.variables[names[0]].type != "Real":
+            raise TypeError(f"{ref} is not Real; use the FMU directly for other types")
+        values = unit.get_real(unit.vrs(names)).copy()
+        return values if len(names) > 1 or names[0] != port else float(values[0])
+
+    def set(self, ref: str, value) -> None:
+        """Set an input (unconnected inputs keep it; connected ones are overwritten at the
+        next evaluation)."""
+        comp, _, port = ref.partition(".")
+        unit = self._unit(comp)
+        names = unit.port_names(port)
+        if not names:
+            raise KeyError(f"{comp} has no port {port!r}")
+        unit.set_real(unit.vrs(names), np.broadcast_to(np.asarray(value, float), len(names)))
+
+    # --- results ----------------------------------------------------------------------------
+    def results(self) -> dict[str, np.ndarray]:
+        """Recorded signals keyed by ``component.port``; vectors are (ticks, size) arrays."""
+        m = self.master
+        out: dict[str, np.ndarray] = {"time": m.times}
+        cols: dict[str, list[int]] = {}
+        for col, (unit, name) in enumerate(m.plan.signals):
+            var = self._unit(unit).variables[name]
+            cols.setdefault(f"{unit}.{var.port or name}", []).append(col)
+        data = m.results[: m.ticks_done]
+        for key, idx in cols.items():
+            block = data[:, idx]
+            out[key] = block[:, 0] if len(idx) == 1 and "[" not in m.plan.signals[idx[0]][1] \
+                else block.copy()
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        return summarize(self.results())
+
+    def close(self) -> None:
+        for u in self.units:
+            try:
+                u.close()
+            except Exception:  # closing must not hide the original failure
+                pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def find_port(results: dict[str, np.ndarray], port: str) -> np.ndarray | None:
+    """The first recorded ``<component>.<port>`` (roles are recognised by port names)."""
+    for key, value in results.items():
+        if key.endswith(f".{port}"):
+            return value
+    return None
+
+
+def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Tracking figures of a run: RMSE = sqrt(mean |e|^2) over all samples.
+
+    Position in mm, orientation in rad (norm of the two angle errors), bellow lengths in
+    mm, base displacement = max |r0(t) - r0(0)| in mm.
+    """
+    s: dict[str, Any] = {"samples": int(len(results["time"])),
+                         "t_end_s": float(results["time"][-1]) if len(results["time"]) else 0.0}
+    pd, pa = find_port(results, "Pd"), find_port(results, "Pa")
+    if pd is not None and pa is not None:
+        e = pd - pa
+        ep = np.linalg.norm(e[:, :3], axis=1) * 1e3
+        eo = np.linalg.norm(e[:, 3:5], axis=1)
+        s.update(position_rmse_mm=float(np.sqrt(np.mean(ep**2))),
+                 orientation_rmse_rad=float(np.sqrt(np.mean(eo**2))),
+                 position_max_mm=float(ep.max()), orientation_max_rad=float(eo.max()),
+                 position_final_mm=float(ep[-1]))
+    q = find_port(results, "q")
+    if q is not None and q.ndim == 2:
+        s.update(bellow_min_mm=float(q.min() * 1e3), bellow_max_mm=float(q.max() * 1e3))
+    r0 = find_port(results, "r0")
+    if r0 is not None:
+        s["base_displacement_max_mm"] = float(np.linalg.norm(r0 - r0[0], axis=1).max() * 1e3)
+    sat = find_port(results, "saturated")
+    if sat is not None:
+        s["saturated_steps"] = int(np.sum(sat > 0.5))
+    return s
+
+
+__all__ = ["Simulation", "UnitError", "summarize", "make_unit"]
