@@ -3,11 +3,17 @@
 ``REGISTRY`` maps each FMU model name to its component class.
 """
 
+from components.broyden_controller import BroydenController
 from components.cabin_robot import CabinRobot
 from components.disturbance import Disturbance
+from components.model_based_controller import ModelBasedController
 from components.path import Path
+from components.pneumatic_robot import PneumaticCabinRobot
 from components.znn_controller import ZnnController
 
-REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, Path, Disturbance)}
+REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, Path, Disturbance,
+                                           PneumaticCabinRobot, BroydenController,
+                                           ModelBasedController)}
 
-__all__ = ["REGISTRY", "CabinRobot", "ZnnController", "Path", "Disturbance"]
+__all__ = ["REGISTRY", "CabinRobot", "ZnnController", "Path", "Disturbance",
+           "PneumaticCabinRobot", "BroydenController", "ModelBasedController"]

@@ -1,0 +1,3 @@
+from .component import BroydenController
+
+__all__ = ["BroydenController"]

@@ -1,0 +1,3 @@
+from .component import ModelBasedController
+
+__all__ = ["ModelBasedController"]

@@ -1,0 +1,3 @@
+from .component import PneumaticCabinRobot
+
+__all__ = ["PneumaticCabinRobot"]
