@@ -1,0 +1,205 @@
+"""``znn-cosim``: run, validate and inspect co-simulation scenarios.
+
+Exit status: 0 success, 1 the run failed (an FMU error or non-finite output), 2 invalid
+input (scenario, FMU or option), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from orchestrator.scenario import ScenarioError, load_scenario, parse_value
+
+EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
+
+
+def _parse_sets(items: list[str]) -> dict:
+    sets = {}
+    for item in items or []:
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise ScenarioError([f"--set {item!r}: expected component.parameter=value"], "--set")
+        sets[key.strip()] = parse_value(value.strip())
+    return sets
+
+
+def _print_summary(summary: dict) -> None:
+    rows = [
+        ("status", summary.get("status")),
+        ("steps", summary.get("steps")),
+        ("position RMSE", _fmt(summary.get("position_rmse_mm"), "mm")),
+        ("orientation RMSE", _fmt(summary.get("orientation_rmse_rad"), "rad")),
+        ("max position error", _fmt(summary.get("position_max_mm"), "mm")),
+        ("max orientation error", _fmt(summary.get("orientation_max_rad"), "rad")),
+        ("bellow range", f"{_fmt(summary.get('bellow_min_mm'), '')}.."
+                         f"{_fmt(summary.get('bellow_max_mm'), 'mm')}"),
+        ("base displacement (max)", _fmt(summary.get("base_displacement_max_mm"), "mm")),
+        ("wall time", _fmt(summary.get("wall_time_s"), "s")),
+    ]
+    for name, value in rows:
+        print(f"  {name:<24} {value}")
+
+
+def _fmt(v, unit):
+    return "n/a" if v is None else f"{v:.6g} {unit}".rstrip()
+
+
+def cmd_run(args) -> int:
+    from orchestrator.runner import Interrupted, execute, run_folder
+    from orchestrator.session import Simulation
+    from orchestrator.units import UnitError
+
+    scenario = load_scenario(args.scenario, _parse_sets(args.set), args.stop_time,
+                             inprocess=args.inprocess)
+    logging = scenario.logging
+    rerun = logging["rerun"] and not args.no_rerun
+    mcap = logging["mcap"] and not args.no_mcap
+    every = args.every or logging["every"]
+
+    def on_term(signum, frame):
+        raise Interrupted("SIGTERM")
+
+    signal.signal(signal.SIGTERM, on_term)
+    try:
+        sim = Simulation(scenario)
+    except UnitError as exc:
+        print(f"error: setting up the run failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    folder = run_folder(scenario.path, Path(args.out) if args.out else None)
+    try:
+        result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
+    except Interrupted:
+        print(f"terminated: logs kept in {folder}", file=sys.stderr)
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
+        print(f"interrupted: logs kept in {folder}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        sim.close()
+    print(f"run folder: {folder}")
+    _print_summary(result.summary)
+    if not result.ok:
+        print(f"error: {result.error}", file=sys.stderr)
+        return EXIT_FAILED
+    return 0
+
+
+def cmd_validate(args) -> int:
+    scenario = load_scenario(args.scenario, _parse_sets(args.set))
+    print(f"{scenario.path}: valid ({len(scenario.components)} components, "
+          f"{len(scenario.connections)} connections, {scenario.n_steps} steps)")
+    for w in scenario.warnings:
+        print(f"  note: {w}")
+    return 0
+
+
+def cmd_info(args) -> int:
+    from orchestrator import info
+
+    target = Path(args.target)
+    if target.suffix == ".fmu":
+        print(info.describe_fmu(target))
+    else:
+        print(info.describe_scenario(load_scenario(target)))
+    return 0
+
+
+def cmd_build(args) -> int:
+    from components.fmu.build import build_all
+
+    for path in build_all(args.out, force=args.force):
+        print(path)
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from orchestrator.replay import replay
+
+    return replay(Path(args.run_dir))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="znn-cosim",
+        description="FMI 2.0 co-simulation of the ZNN model-free tracking controller for a "
+                    "space in-cabin robot with a pneumatic continuum arm.",
+        epilog="Exit status: 0 ok, 1 run failed, 2 invalid input, 130 Ctrl-C, 143 SIGTERM.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run a scenario into a run folder under logs/",
+                       description="Run a scenario (default: the bundled paper circle) and "
+                                   "write run.rrd, run.mcap and summary.json.")
+    p.add_argument("scenario", nargs="?", default=None,
+                   help="scenario file or bundled name (default: paper_circle)")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE",
+                   help="override a parameter (TOML value syntax; repeatable)")
+    p.add_argument("--stop-time", type=float, metavar="T", help="stop time (s)")
+    p.add_argument("--out", metavar="DIR", help="run folder (default: logs/<scenario>-<time>)")
+    p.add_argument("--no-rerun", action="store_true", help="do not write run.rrd")
+    p.add_argument("--no-mcap", action="store_true", help="do not write run.mcap")
+    p.add_argument("--every", type=int, metavar="N", help="log every Nth step")
+    p.add_argument("--inprocess", action="store_true",
+                   help="step our models in-process instead of through their FMUs")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("validate", help="check a scenario without running it",
+                       description="Check a scenario and list every problem at once.")
+    p.add_argument("scenario")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE",
+                   help="override a parameter before checking")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("info", help="ports of an FMU, or a scenario's wiring and order",
+                       description="Describe an FMU (ports, units, feedthrough) or a scenario "
+                                   "(components, connections, execution order).")
+    p.add_argument("target", help="an .fmu or a scenario file")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("build", help="build our FMUs into fmus/",
+                       description="Build CabinRobot, ZnnController, Path, Disturbance (and "
+                                   "the swap-in components) as FMI 2.0 co-simulation FMUs.")
+    p.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "fmus"),
+                   help="output folder (default: the project's fmus/)")
+    p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("replay", help="open a run's recording in the Rerun viewer",
+                       description="Open RUN_DIR/run.rrd in the Rerun viewer.")
+    p.add_argument("run_dir")
+    p.set_defaults(func=cmd_replay)
+
+    for extra in ("paper", "compare"):
+        _add_optional_command(sub, extra)
+    return parser
+
+
+def _add_optional_command(sub, name: str) -> None:
+    """Commands whose module registers itself (``orchestrator.<name>.add_command``)."""
+    import importlib
+
+    try:
+        module = importlib.import_module(f"orchestrator.{name}")
+    except ImportError:
+        return
+    module.add_command(sub)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

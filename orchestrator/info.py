@@ -1,0 +1,70 @@
+"""Human-readable descriptions for ``znn-cosim info``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from orchestrator.model_info import ModelInfo, from_fmu
+from orchestrator.scenario import Scenario
+
+
+def _port_rows(info: ModelInfo) -> list[str]:
+    rows = []
+    for causality in ("input", "output", "parameter"):
+        ports = info.ports(causality)
+        if not ports:
+            continue
+        rows.append(f"{causality}s:")
+        for port, names in ports.items():
+            v = info.variables[names[0]]
+            units = sorted({info.variables[n].unit or "1" for n in names},
+                           key=[info.variables[n].unit or "1" for n in names].index)
+            size = f"[1..{len(names)}]" if len(names) > 1 or names[0] != port else ""
+            line = f"  {port}{size:<9} [{', '.join(units)}]  {v.description}"
+            if causality == "output":
+                deps = sorted({info.variables[d].port for n in names
+                               for d in info.dependencies.get(n, ())})
+                line += f"  (feedthrough from: {', '.join(deps) if deps else 'none'})"
+            if causality == "parameter":
+                starts = [info.variables[n].start for n in names]
+                line += f"  (start {starts[0] if len(starts) == 1 else starts})"
+            rows.append(line)
+    return rows
+
+
+def describe_fmu(path: Path) -> str:
+    info = from_fmu(path)
+    head = [f"{info.model_name} (FMI {info.fmi_version} co-simulation): {info.description}",
+            f"  file: {path}", f"  can get/set state: {info.can_get_state}"]
+    return "\n".join(head + _port_rows(info))
+
+
+def describe_scenario(sc: Scenario) -> str:
+    lines = [f"scenario {sc.path}", f"  time: {sc.start} .. {sc.stop} s, step {sc.step} s "
+             f"({sc.n_steps} steps)", "components:"]
+    for name, spec in sc.components.items():
+        src = spec.fmu if spec.fmu else f"in-process {spec.component}"
+        lines.append(f"  {name}: {spec.info.model_name} from {src}")
+        for key, value in spec.parameters.items():
+            lines.append(f"      {key} = {value!r}")
+    lines.append("connections:")
+    grouped: dict[tuple, int] = {}
+    for c in sc.connections:
+        sp = spec_port(sc, c.source, c.output)
+        tp = spec_port(sc, c.target, c.input)
+        key = (c.source, sp, c.target, tp, c.delayed)
+        grouped[key] = grouped.get(key, 0) + 1
+    for (s, sp, t, tp, delayed), n in grouped.items():
+        lines.append(f"  {s}.{sp} -> {t}.{tp}  ({n} value{'s' * (n > 1)}"
+                     f"{', delayed' if delayed else ''})")
+    lines.append("evaluation order at each communication point, then doStep on all:")
+    for i, (unit, names) in enumerate(sc.order, start=1):
+        ports = list(dict.fromkeys(sc.components[unit].info.variables[n].port for n in names))
+        lines.append(f"  {i}. {unit}: {', '.join(ports)}")
+    for w in sc.warnings:
+        lines.append(f"note: {w}")
+    return "\n".join(lines)
+
+
+def spec_port(sc: Scenario, comp: str, flat: str) -> str:
+    return sc.components[comp].info.variables[flat].port or flat

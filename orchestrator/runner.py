@@ -1,0 +1,151 @@
+"""One run into a run folder: scenario copy, run.rrd, run.mcap and summary.json.
+
+The folder is ``logs/<scenario>-<UTC time>`` unless given. Sinks are opened before the first
+step and closed on every exit path (success, FMU failure, Ctrl-C, SIGTERM), so the files
+written so far stay readable.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from orchestrator.recording import make_run_info
+from orchestrator.scenario import PROJECT_ROOT
+from orchestrator.session import Simulation
+from orchestrator.units import UnitError
+
+LOG_DIR = PROJECT_ROOT / "logs"
+
+
+class Interrupted(KeyboardInterrupt):
+    """Raised by the SIGTERM handler so that the same clean-up path as Ctrl-C runs."""
+
+
+@dataclass
+class RunResult:
+    summary: dict[str, Any]
+    folder: Path | None
+    error: str | None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def package_version() -> str:
+    try:
+        return metadata.version("znn-cosim")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def run_folder(scenario_path: Path | None, out: Path | None) -> Path:
+    if out is not None:
+        folder = Path(out)
+    else:
+        stem = scenario_path.stem if scenario_path else "scenario"
+        stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S-%f")
+        folder = LOG_DIR / f"{stem}-{stamp}"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _finite(x):
+    """JSON has no NaN or infinity: write them as null."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
+
+
+def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
+    sinks = []
+    if rerun:
+        from orchestrator.sinks.rerun_sink import RerunSink
+
+        sinks.append(RerunSink(folder / "run.rrd", every=every))
+    if mcap:
+        from orchestrator.sinks.mcap_sink import McapSink
+
+        sinks.append(McapSink(folder / "run.mcap", every=every))
+    return sinks
+
+
+def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
+            every: int = 1, progress: bool = False) -> RunResult:
+    """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
+    (the result carries the error), re-raises KeyboardInterrupt after closing everything."""
+    sc = sim.scenario
+    master = sim.master
+    sinks = make_sinks(folder, rerun, mcap, every) if folder is not None else []
+    fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
+    info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
+                         fmu_sha256=fmu_hashes, package_version=package_version())
+    if folder is not None:
+        (folder / "scenario.toml").write_text(sc.text)
+    opened = []
+    error: str | None = None
+    bar = None
+    wall = time.perf_counter()
+    try:
+        for sink in sinks:
+            sink.open(info)
+            opened.append(sink)
+        master.sinks = opened
+        on_tick = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=master.n_steps, unit="step", delay=1.0, mininterval=0.25,
+                       desc=sc.path.stem if sc.path else "run", leave=False)
+            on_tick = _progress(bar)
+        sim.run(on_tick=on_tick)
+    except UnitError as exc:
+        error = str(exc)
+    except KeyboardInterrupt:
+        error = "interrupted"
+        raise
+    finally:
+        wall = time.perf_counter() - wall
+        if bar is not None:
+            bar.close()
+        try:
+            master.flush()
+        finally:
+            for sink in opened:
+                sink.close(error)
+            summary = sim.summary() if master.ticks_done else {}
+            summary.update(status="ok" if error is None else "error", error=error,
+                           wall_time_s=wall, steps=master.tick, step_s=sc.step,
+                           scenario=str(sc.path) if sc.path else None,
+                           parameters=sim.parameters,
+                           calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
+                                          if sim.calibrated_J0 is not None else None))
+            if folder is not None:
+                (folder / "summary.json").write_text(json.dumps(_finite(summary), indent=2))
+    return RunResult(summary, folder, error)
+
+
+def _progress(bar):
+    every = 100
+
+    def on_tick(tick: int) -> None:
+        if tick % every == 0:
+            bar.update(every)
+
+    return on_tick
