@@ -51,6 +51,19 @@ def from_component(cls: type[Component]) -> ModelInfo:
                      source=f"component:{cls.fmu_name}", description=cls.fmu_description)
 
 
+def _fmi_version(path: Path) -> str | None:
+    """The fmiVersion attribute, read before fmpy parses (it cannot parse every version)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        with zipfile.ZipFile(path) as z, z.open("modelDescription.xml") as f:
+            for _, elem in ET.iterparse(f, events=("start",)):
+                return elem.get("fmiVersion")
+    except (KeyError, ET.ParseError, OSError) as exc:
+        raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
+    return None
+
+
 def from_fmu(path: str | Path) -> ModelInfo:
     """Read an FMU's modelDescription; raises ModelInfoError for non-FMUs, model exchange
     only FMUs and FMI versions other than 2.0."""
@@ -61,6 +74,10 @@ def from_fmu(path: str | Path) -> ModelInfo:
         raise ModelInfoError(f"FMU not found: {path}")
     if not zipfile.is_zipfile(path):
         raise ModelInfoError(f"not an FMU (not a zip archive): {path}")
+    version = _fmi_version(path)
+    if version is not None and version != "2.0":
+        raise ModelInfoError(f"{path.name} is FMI {version}; this master runs FMI 2.0 "
+                             "co-simulation FMUs")
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises various types for broken archives

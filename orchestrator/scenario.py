@@ -286,7 +286,7 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
                 problems.append(f"{comp}.{n} = {v} is out of range [{lo}, {hi}]")
             flat[n] = v
     cls = REGISTRY.get(info.model_name)
-    if cls is not None and not any(p.startswith(f"{comp}.") for p in problems):
+    if cls is not None:
         problems.extend(f"{comp}.{msg}" for msg in _component_range_problems(cls, info, flat))
     return flat
 
@@ -384,16 +384,23 @@ def _check_connections(table, components, problems) -> list[Connection]:
                 problems.append(f"{where}: size mismatch ({len(snames)} vs {len(dnames)})")
                 continue
             sinfo, dinfo = components[sc].info, components[dc].info
+            mismatches: list[str] = []
+            pairs = []
             for sn, dn in zip(snames, dnames, strict=True):
                 sv, dv = sinfo.variables[sn], dinfo.variables[dn]
                 if sv.type != dv.type:
-                    problems.append(f"{where}: type mismatch {sc}.{sn} is {sv.type}, "
-                                    f"{dc}.{dn} is {dv.type}")
-                    continue
-                if sv.unit and dv.unit and sv.unit != dv.unit:
-                    problems.append(f"{where}: unit mismatch {sc}.{sn} [{sv.unit}] -> "
-                                    f"{dc}.{dn} [{dv.unit}]")
-                    continue
+                    mismatches.append(f"type mismatch {sc}.{sn} is {sv.type}, "
+                                      f"{dc}.{dn} is {dv.type}")
+                elif sv.unit and dv.unit and sv.unit != dv.unit:
+                    mismatches.append(f"unit mismatch {sc}.{sn} [{sv.unit}] -> "
+                                      f"{dc}.{dn} [{dv.unit}]")
+                else:
+                    pairs.append((sn, dn))
+            if mismatches:
+                more = f" (and {len(mismatches) - 1} more)" if len(mismatches) > 1 else ""
+                problems.append(f"{where}: {mismatches[0]}{more}")
+                continue
+            for sn, dn in pairs:
                 if (dc, dn) in driven:
                     problems.append(f"{dc}.{dn} is driven twice: by {driven[(dc, dn)]} and "
                                     f"by {sc}.{sn}")

@@ -1,0 +1,80 @@
+"""Scenario checks: every planted problem of each broken scenario is reported at once."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from orchestrator.scenario import ScenarioError, check_scenario, load_scenario
+from tests.fake_fmus import vector, write_fake_fmu
+
+BROKEN = Path(__file__).resolve().parent.parent / "scenarios" / "broken"
+
+
+def expected(path: Path) -> list[str]:
+    return [line.split("# expect:", 1)[1].strip() for line in path.read_text().splitlines()
+            if line.startswith("# expect:")]
+
+
+def make_fakes(folder: Path) -> None:
+    write_fake_fmu(folder / "FAKE_me.fmu", "Me", vector("y", 1, "output"), cosim=False)
+    write_fake_fmu(folder / "FAKE_fmi3.fmu", "Three", vector("y", 1, "output"), version="3.0")
+    (folder / "FAKE_junk.fmu").write_text("not a zip")
+    write_fake_fmu(folder / "FAKE_mm_plant.fmu", "MmPlant",
+                   vector("Pa", 5, "output", "mm")
+                   + [dict(name="mode", causality="output", type="Integer", start=None)])
+    write_fake_fmu(folder / "FAKE_filter.fmu", "Filter",
+                   [dict(name="u", causality="input", unit="m", start=None),
+                    dict(name="y", causality="output", unit="m", deps=[1])])
+
+
+def broken_copy(tmp_path: Path, name: str) -> Path:
+    make_fakes(tmp_path)
+    target = tmp_path / name
+    shutil.copy(BROKEN / name, target)
+    return target
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in BROKEN.glob("*.toml")))
+def test_every_planted_problem_is_reported(tmp_path, name):
+    path = broken_copy(tmp_path, name)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path, build=False)
+    report = "\n".join(info.value.problems)
+    missing = [e for e in expected(path) if e not in report]
+    assert not missing, f"not reported: {missing}\nreport:\n{report}"
+    assert len(info.value.problems) >= len(expected(path))
+
+
+def test_each_problem_names_component_and_port(tmp_path):
+    path = broken_copy(tmp_path, "wiring.toml")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    for problem in info.value.problems:
+        assert any(c in problem for c in ("plant.", "ctrl.", "path.")), problem
+
+
+def test_delayed_connection_breaks_the_cycle():
+    text = (BROKEN / "cycle.toml").read_text().replace(
+        '"plant.Pa_dot" = "ctrl.zeta"', '"plant.Pa_dot" = { to = "ctrl.zeta", delayed = true }')
+    scenario = check_scenario(text)
+    assert any(c.delayed for c in scenario.connections)
+
+
+def test_valid_bundled_scenarios_pass_in_process():
+    for name in ("paper_circle", "paper_clover"):
+        sc = load_scenario(name, inprocess=True)
+        assert sc.n_steps == 20000
+        assert [u for u, _ in sc.order][:2] == ["path", "plant"]
+
+
+def test_overrides_are_checked_too():
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("paper_circle", {"controller.gamma": 0.0, "nobody.x": 1,
+                                       "controller.nope": 2}, inprocess=True)
+    text = "\n".join(info.value.problems)
+    assert "gamma = 0.0 is out of range" in text
+    assert "unknown component 'nobody'" in text
+    assert "controller.nope: unknown parameter" in text
