@@ -1,0 +1,56 @@
+"""Logging sinks (DESIGN.md §6): Rerun (.rrd) and MCAP, plus clean shutdown on signals.
+
+Both sinks follow :class:`orchestrator.recording.Sink`: ``open(info)``, ``write(first_tick,
+block)`` for each block the master flushes, ``close(error)``. Each ``write`` leaves a file
+that the readers accept up to that block, so a killed run keeps all but the last block.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from collections.abc import Callable
+
+from .mcap_sink import McapSink, read_mcap
+from .rerun_sink import RerunSink
+
+__all__ = ["McapSink", "RerunSink", "install_signal_handlers", "read_mcap",
+           "EXIT_SIGTERM", "EXIT_INTERRUPT"]
+
+EXIT_SIGTERM = 128 + signal.SIGTERM     # 143, the shell's convention
+EXIT_INTERRUPT = 128 + signal.SIGINT    # 130
+
+
+def install_signal_handlers(close_fn: Callable[[str], None],
+                            exit_fn: Callable[[int], None] = sys.exit) -> Callable[[], None]:
+    """Turn SIGTERM and Ctrl-C (SIGINT) into ``close_fn(reason)`` and a non-zero exit.
+
+    ``close_fn`` gets a reason such as ``"interrupted by SIGTERM"`` and should close the sinks
+    (``sink.close(reason)``). It is called at most once; a second signal while closing is
+    ignored so the files still get their footers. The exit codes are 143 (SIGTERM) and 130
+    (SIGINT). Returns a function that restores the previous handlers. Main thread only.
+    """
+    done = False
+    previous = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+
+    def handler(signum, _frame):
+        nonlocal done
+        if done:
+            return
+        done = True
+        for s in previous:  # ignore repeats while the files are being finished
+            signal.signal(s, signal.SIG_IGN)
+        name = signal.Signals(signum).name
+        try:
+            close_fn(f"interrupted by {name}")
+        finally:
+            exit_fn(EXIT_SIGTERM if signum == signal.SIGTERM else EXIT_INTERRUPT)
+
+    for s in previous:
+        signal.signal(s, handler)
+
+    def restore() -> None:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+    return restore

@@ -1,0 +1,236 @@
+"""Rerun (.rrd) sink: every output of every unit on the timelines ``step`` and ``sim_time``.
+
+Layout (DESIGN.md §6):
+- ``/<unit>/<port>``: batched ``Scalars`` (one column per flat name) sent with
+  ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``;
+- ``/world``: the 3D scene (see :mod:`orchestrator.sinks.scene`): ``/world/base``
+  (Transform3D + static Boxes3D), ``/world/arm`` (LineStrips3D backbone),
+  ``/world/end_effector`` (Transform3D + TransformAxes3D), ``/world/desired_path`` and
+  ``/world/travelled_path`` (LineStrips3D, accumulated; the desired path is also logged
+  static over the whole run on close);
+- ``/metadata``: static ``TextDocument`` (scenario, run facts) and ``AnyValues``;
+- a default blueprint: the 3D view and the panels of the paper's Fig. 8.
+
+Deterministic: no wall-clock ``log_time``, no recording properties (start time), and a
+recording id derived from the run's content, so the same run twice logs the same data
+(chunk ids are still random, so the bytes differ).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import uuid
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from orchestrator.recording import RunInfo, SignalGroup
+
+from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layout
+
+APPLICATION_ID = "znn_cosim"
+
+
+def series_name(name: str, unit: str) -> str:
+    return f"{name} [{unit}]"
+
+
+def entity_path(group: SignalGroup) -> str:
+    return f"/{group.unit}/{group.port}"
+
+
+def recording_id(info: RunInfo) -> str:
+    """A content-derived id: same scenario and layout, same id."""
+    h = hashlib.sha256()
+    h.update(info.scenario_text.encode())
+    h.update(json.dumps([info.signals, info.start, info.step, info.n_ticks,
+                         info.fmu_sha256], sort_keys=True, default=str).encode())
+    return str(uuid.UUID(bytes=h.digest()[:16], version=4))
+
+
+def _ns(info: RunInfo, ticks: np.ndarray) -> np.ndarray:
+    start = int(round(info.start * 1e9))
+    step = int(round(info.step * 1e9))
+    return (start + ticks.astype(np.int64) * step).astype("timedelta64[ns]")
+
+
+def _find_group(info: RunInfo, port: str) -> SignalGroup | None:
+    return next((g for g in info.groups if g.port == port), None)
+
+
+def default_blueprint(info: RunInfo) -> rrb.Blueprint:
+    """The 3D view beside the panels of the paper's Fig. 8 (those whose ports exist)."""
+    panels = []
+    q, r0, e = (_find_group(info, p) for p in ("q", "r0", "e"))
+    if q is not None:
+        panels.append(rrb.TimeSeriesView(origin=entity_path(q), name="Bellow lengths q (m)"))
+    if r0 is not None:
+        panels.append(rrb.TimeSeriesView(origin=entity_path(r0), name="Base displacement r0 (m)"))
+    if e is not None and len(e.columns) >= 5:
+        path = entity_path(e)
+        n = len(e.columns)
+        pos = [i < 3 for i in range(n)]
+        ori = [3 <= i < 5 for i in range(n)]
+        panels.append(rrb.TimeSeriesView(
+            origin=path, name="Position error e[1..3] (m)",
+            overrides={path: rr.SeriesLines.from_fields(visible_series=pos).visualizer()}))
+        panels.append(rrb.TimeSeriesView(
+            origin=path, name="Orientation error e[4..5] (rad)",
+            overrides={path: rr.SeriesLines.from_fields(visible_series=ori).visualizer()}))
+    scene = rrb.Spatial3DView(origin="/world", name="Scene")
+    if panels:
+        layout = rrb.Horizontal(scene, rrb.Vertical(*panels), column_shares=[3, 2])
+    else:
+        layout = rrb.Horizontal(scene)
+    return rrb.Blueprint(layout, rrb.TimePanel(timeline="sim_time"), collapse_panels=True)
+
+
+class RerunSink:
+    """Writes a run to ``path`` (.rrd). ``every``: log every Nth tick (the last one too).
+
+    ``scene_every``: ticks between 3D-scene frames; ``trace_every``: ticks between points of
+    the accumulated desired and travelled paths.
+    """
+
+    def __init__(self, path: str | Path, every: int = 1, scene_every: int = 10,
+                 trace_every: int = 20, blueprint: bool = True):
+        if every < 1 or scene_every < 1:
+            raise ValueError("every and scene_every must be >= 1")
+        self.path = Path(path)
+        self.every = int(every)
+        self.scene_every = int(scene_every)
+        self.trace_every = int(trace_every)
+        self.blueprint = blueprint
+        self.rec: rr.RecordingStream | None = None
+        self.info: RunInfo | None = None
+        self.closed = False
+
+    # --- Sink protocol ----------------------------------------------------------------------
+    def open(self, info: RunInfo) -> None:
+        self.info = info
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(info),
+                                 send_properties=False)
+        rec.set_log_time_enabled(False)
+        rec.set_log_tick_enabled(False)
+        rec.save(self.path, default_blueprint=default_blueprint(info) if self.blueprint
+                 else None)
+        self.rec = rec
+        self._log_metadata(info)
+        for g in info.groups:
+            rec.log(entity_path(g), rr.SeriesLines(
+                names=[series_name(n, u) for n, u in zip(g.names, g.units, strict=True)]),
+                static=True)
+        self.layout = scene_layout(info)
+        self._box_done = False
+        self._desired = PathTrace(self.trace_every)
+        self._travelled = PathTrace(self.trace_every)
+        if self.layout is not None:
+            rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            rec.log("/world/end_effector", rr.TransformAxes3D(EE_AXIS_LENGTH), static=True)
+            rec.log("/world/arm", rr.LineStrips3D([], colors=[[230, 140, 40]], radii=[0.006]),
+                    static=True)
+        rec.flush()
+
+    def _log_metadata(self, info: RunInfo) -> None:
+        rec = self.rec
+        facts = {
+            "package_version": info.package_version, "start_s": info.start,
+            "step_s": info.step, "n_ticks": info.n_ticks, "every": self.every,
+            "models": info.models, "roles": info.roles, "fmu_sha256": info.fmu_sha256,
+            "parameters": info.parameters,
+        }
+        text = "```json\n" + json.dumps(facts, indent=2, sort_keys=True, default=str) + "\n```\n"
+        rec.log("/metadata/run", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN),
+                static=True)
+        rec.log("/metadata/scenario", rr.TextDocument(info.scenario_text or "(no scenario text)",
+                                                      media_type=rr.MediaType.TEXT), static=True)
+        rec.log("/metadata/run", rr.AnyValues(
+            package_version=info.package_version,
+            parameters_json=json.dumps(info.parameters, sort_keys=True, default=str),
+            fmu_sha256_json=json.dumps(info.fmu_sha256, sort_keys=True),
+            models_json=json.dumps(info.models, sort_keys=True)), static=True)
+
+    def _selected(self, first_tick: int, n: int, every: int) -> np.ndarray:
+        ticks = first_tick + np.arange(n)
+        last = self.info.n_ticks - 1
+        return np.flatnonzero((ticks % every == 0) | (ticks == last))
+
+    def write(self, first_tick: int, block) -> None:
+        if self.rec is None or self.closed:
+            return
+        block = np.asarray(block)
+        rec, info = self.rec, self.info
+        sel = self._selected(first_tick, len(block), self.every)
+        if len(sel):
+            ticks = first_tick + sel
+            idx = [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
+                   rr.TimeColumn("sim_time", duration=_ns(info, ticks))]
+            rows = block[sel]  # fancy indexing: a copy, the master reuses its buffer
+            for g in info.groups:
+                vals = np.ascontiguousarray(rows[:, g.columns], dtype=np.float64)
+                rec.send_columns(entity_path(g), indexes=idx,
+                                 columns=rr.Scalars.columns(scalars=vals))
+        if self.layout is not None:
+            self._write_scene(first_tick, block)
+        rec.flush()
+
+    def _write_scene(self, first_tick: int, block: np.ndarray) -> None:
+        rec, info, lay = self.rec, self.info, self.layout
+        if not self._box_done and len(block):
+            half, centre = base_box(lay, block[0])
+            if lay.r0:
+                rec.log("/world/base/box", rr.Boxes3D(half_sizes=[half], centers=[centre],
+                                                      colors=[[120, 140, 170]],
+                                                      fill_mode="solid"), static=True)
+            self._box_done = True
+        sel = self._selected(first_tick, len(block), self.scene_every)
+        if len(sel):
+            ticks = first_tick + sel
+            fr = scene_frames(lay, block[sel])
+            idx = [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
+                   rr.TimeColumn("sim_time", duration=_ns(info, ticks))]
+            n = len(sel)
+            rec.send_columns("/world/arm", indexes=idx, columns=rr.LineStrips3D.columns(
+                strips=[s for s in fr.backbone]).partition([1] * n))
+            if fr.base_position is not None:
+                rec.send_columns("/world/base", indexes=idx, columns=rr.Transform3D.columns(
+                    translation=fr.base_position, quaternion=fr.base_quaternion))
+            if fr.ee_position is not None:
+                rec.send_columns("/world/end_effector", indexes=idx,
+                                 columns=rr.Transform3D.columns(translation=fr.ee_position,
+                                                                quaternion=fr.ee_quaternion))
+        last = first_tick + len(block) - 1
+        block_idx = None
+        for trace, cols, ent, color in (
+                (self._desired, lay.pd, "/world/desired_path", [60, 160, 255]),
+                (self._travelled, lay.pa[:3] if lay.pa else None, "/world/travelled_path",
+                 [255, 80, 80])):
+            if cols is None or not trace.add(first_tick, block[:, cols]):
+                continue
+            if block_idx is None:
+                rec.set_time("step", sequence=last)
+                rec.set_time("sim_time", duration=np.timedelta64(info.tick_ns(last), "ns"))
+                block_idx = True
+            rec.log(ent, rr.LineStrips3D([trace.points], colors=[color], radii=[0.0015]))
+
+    def close(self, error: str | None) -> None:
+        if self.rec is None or self.closed:
+            return
+        rec = self.rec
+        try:
+            if self.layout is not None and self.layout.pd is not None \
+                    and len(self._desired.points):
+                rec.log("/world/desired_path", rr.LineStrips3D(
+                    [self._desired.points], colors=[[60, 160, 255]], radii=[0.0015]),
+                    static=True)
+            status = "ok" if error is None else f"error: {error}"
+            rec.log("/metadata/status", rr.TextDocument(status), static=True)
+            rec.flush()
+        finally:
+            self.closed = True
+            rec.disconnect()
+            self.rec = None

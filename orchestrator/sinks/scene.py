@@ -1,0 +1,195 @@
+"""3D-scene geometry shared by the Rerun and MCAP sinks (DESIGN.md §6).
+
+Roles are found by port names, so foreign FMUs with the same ports work too:
+the unit with a ``backbone`` output is the plant (``Pa``, ``r0``, optional ``attitude``
+output), the unit with a ``Pd`` output is the path. Without a ``backbone`` output there is
+no scene. Any missing piece (no ``r0``, no ``Pa``, no path) is just left out.
+
+Base attitude: the plant's ``attitude`` is an *input* and the master records outputs only.
+The scene uses an output port named ``attitude`` (3 wide) if some unit has one (the plant
+first), and otherwise takes the attitude as 0 (the paper's value).
+
+Frames: ``world`` (inertial), ``base`` (at r0, rotated by R_B = Rx(alpha) Ry(beta) Rz(theta),
+Eq. 6) and ``end_effector`` (at Pa[1..3], z axis along the tool direction
+n = (cos a2 cos a1, cos a2 sin a1, sin a2), i.e. R = Rz(alpha1) Ry(pi/2 - alpha2); the roll
+about n is not part of the 5-DOF pose and is taken as 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestrator.recording import RunInfo, SignalGroup
+
+BASE_HALF_XY = 0.1  # m, drawn half width of the base box (the paper gives no size)
+EE_AXIS_LENGTH = 0.04  # m
+
+
+@dataclass
+class SceneLayout:
+    """Where the scene's inputs sit in the signal row (``None``: absent)."""
+
+    plant: str
+    backbone: list[int]
+    r0: list[int] | None = None
+    pa: list[int] | None = None
+    attitude: list[int] | None = None
+    path: str | None = None
+    pd: list[int] | None = None
+
+    @property
+    def n_points(self) -> int:
+        return len(self.backbone) // 3
+
+
+def _find(groups: list[SignalGroup], port: str, width: int | None = None,
+          unit: str | None = None) -> SignalGroup | None:
+    for g in groups:
+        if g.port == port and (unit is None or g.unit == unit) \
+                and (width is None or len(g.columns) >= width):
+            return g
+    return None
+
+
+def scene_layout(info: RunInfo) -> SceneLayout | None:
+    """The scene's columns, or ``None`` when no unit has a ``backbone`` output."""
+    bb = _find(info.groups, "backbone")
+    if bb is None or len(bb.columns) < 6 or len(bb.columns) % 3:
+        return None
+    plant = bb.unit
+    r0 = _find(info.groups, "r0", 3, plant)
+    pa = _find(info.groups, "Pa", 5, plant)
+    att = _find(info.groups, "attitude", 3, plant) or _find(info.groups, "attitude", 3)
+    pd = _find(info.groups, "Pd", 3)
+    return SceneLayout(plant=plant, backbone=list(bb.columns),
+                       r0=r0.columns[:3] if r0 else None,
+                       pa=pa.columns[:5] if pa else None,
+                       attitude=att.columns[:3] if att else None,
+                       path=pd.unit if pd else None,
+                       pd=pd.columns[:3] if pd else None)
+
+
+# --- rotations (vectorised over rows; quaternions are x, y, z, w) ---------------------------
+def _axis_quat(axis: int, angle: np.ndarray) -> np.ndarray:
+    q = np.zeros((len(angle), 4))
+    q[:, axis] = np.sin(0.5 * angle)
+    q[:, 3] = np.cos(0.5 * angle)
+    return q
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a*b of (n, 4) xyzw quaternions."""
+    ax, ay, az, aw = a.T
+    bx, by, bz, bw = b.T
+    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz], axis=1)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate (n, 3) vectors by (n, 4) xyzw unit quaternions."""
+    u, w = q[:, :3], q[:, 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def base_quaternion(attitude: np.ndarray) -> np.ndarray:
+    """R_B = Rx(alpha) Ry(beta) Rz(theta) as (n, 4) xyzw quaternions."""
+    a = np.asarray(attitude, dtype=float).reshape(-1, 3)
+    return quat_mul(quat_mul(_axis_quat(0, a[:, 0]), _axis_quat(1, a[:, 1])),
+                    _axis_quat(2, a[:, 2]))
+
+
+def ee_quaternion(alpha1: np.ndarray, alpha2: np.ndarray) -> np.ndarray:
+    """Rz(alpha1) Ry(pi/2 - alpha2): maps the local z axis onto the tool direction n."""
+    a1 = np.asarray(alpha1, dtype=float).reshape(-1)
+    a2 = np.asarray(alpha2, dtype=float).reshape(-1)
+    return quat_mul(_axis_quat(2, a1), _axis_quat(1, 0.5 * np.pi - a2))
+
+
+def tool_direction(alpha1: np.ndarray, alpha2: np.ndarray) -> np.ndarray:
+    a1, a2 = np.asarray(alpha1, float), np.asarray(alpha2, float)
+    return np.stack([np.cos(a2) * np.cos(a1), np.cos(a2) * np.sin(a1), np.sin(a2)], axis=-1)
+
+
+@dataclass
+class SceneFrames:
+    """Scene geometry for a set of rows (n = number of rows)."""
+
+    backbone: np.ndarray                 # (n, points, 3)
+    base_position: np.ndarray | None     # (n, 3)
+    base_quaternion: np.ndarray | None   # (n, 4) xyzw
+    ee_position: np.ndarray | None       # (n, 3)
+    ee_quaternion: np.ndarray | None     # (n, 4)
+    desired: np.ndarray | None           # (n, 3) Pd[1..3]
+
+
+def scene_frames(layout: SceneLayout, rows: np.ndarray) -> SceneFrames:
+    """Geometry of the scene for the given signal rows (float arrays; always fresh copies)."""
+    rows = np.asarray(rows, dtype=float)
+    n = rows.shape[0]
+    spine = rows[:, layout.backbone].reshape(n, layout.n_points, 3)
+    att = rows[:, layout.attitude] if layout.attitude else np.zeros((n, 3))
+    base_p = rows[:, layout.r0] if layout.r0 else None
+    base_q = base_quaternion(att) if layout.r0 else None
+    ee_p = ee_q = None
+    if layout.pa:
+        pa = rows[:, layout.pa]
+        ee_p = pa[:, :3].copy()
+        ee_q = ee_quaternion(pa[:, 3], pa[:, 4])
+    desired = rows[:, layout.pd] if layout.pd else None
+    return SceneFrames(spine, base_p, base_q, ee_p, ee_q, desired)
+
+
+def base_box(layout: SceneLayout, first_row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Half sizes and centre (base frame) of the drawn base box.
+
+    The box is centred on the base CM and reaches up to the arm root, so its top face holds
+    the arm: the root offset b0 is read from the first row (backbone point 0 minus r0, in
+    the base frame), which keeps foreign plants with another b0 right.
+    """
+    hz = 0.1
+    if layout.r0:
+        row = np.asarray(first_row, dtype=float)
+        att = row[layout.attitude] if layout.attitude else np.zeros(3)
+        q = base_quaternion(att)
+        inv = q * np.array([-1.0, -1.0, -1.0, 1.0])
+        b0 = quat_rotate(inv, (row[layout.backbone[:3]] - row[layout.r0])[None, :])[0]
+        if np.isfinite(b0[2]) and b0[2] > 0.01:
+            hz = float(b0[2])
+    return np.array([BASE_HALF_XY, BASE_HALF_XY, hz]), np.zeros(3)
+
+
+class PathTrace:
+    """A polyline accumulated over the run (desired or travelled path), sampled every
+    ``every`` ticks, so a viewer shows the path up to the current time."""
+
+    def __init__(self, every: int = 20):
+        self.every = max(1, int(every))
+        self._points: list[np.ndarray] = []
+        self.last_tick = -1
+
+    def add(self, first_tick: int, xyz: np.ndarray) -> bool:
+        """Add the sampled rows of a block; True if a point was added."""
+        ticks = first_tick + np.arange(len(xyz))
+        take = ticks % self.every == 0
+        if len(ticks) and ticks[-1] > self.last_tick:
+            take[-1] = True  # keep the path up to the end of each block
+        pts = np.asarray(xyz, dtype=float)[take]
+        if not len(pts):
+            return False
+        # drop the previous block's trailing point if it was not on the sampling grid
+        if self._points and self.last_tick % self.every:
+            self._points[-1] = self._points[-1][:-1]
+        self._points.append(pts.copy())
+        self.last_tick = int(ticks[-1])
+        return True
+
+    @property
+    def points(self) -> np.ndarray:
+        if not self._points:
+            return np.zeros((0, 3))
+        return np.concatenate(self._points)
