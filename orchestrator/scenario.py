@@ -118,10 +118,11 @@ def parse_value(text: str) -> Any:
 
 def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
                   stop_time: float | None = None, inprocess: bool = False,
-                  build: bool = True) -> Scenario:
+                  build: bool = True, step: float | None = None) -> Scenario:
     """Read and check a scenario file (default: the bundled paper circle).
 
     ``overrides`` maps ``component.parameter`` to values (as with ``--set``);
+    ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
     ``inprocess`` steps our own models in-process instead of through their FMUs (the speed
     baseline); ``build`` (re)builds our FMUs under ``fmus/`` when missing or stale.
     """
@@ -133,12 +134,13 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
     if not path.exists():
         raise ScenarioError([f"scenario file not found: {source}"], str(source))
     text = path.read_text()
-    return check_scenario(text, path, overrides, stop_time, inprocess, build)
+    return check_scenario(text, path, overrides, stop_time, inprocess, build, step)
 
 
 def check_scenario(text: str, path: Path | None = None,
                    overrides: dict[str, Any] | None = None, stop_time: float | None = None,
-                   inprocess: bool = False, build: bool = True) -> Scenario:
+                   inprocess: bool = False, build: bool = True,
+                   step: float | None = None) -> Scenario:
     src = str(path) if path else "scenario"
     problems: list[str] = []
     try:
@@ -150,7 +152,7 @@ def check_scenario(text: str, path: Path | None = None,
         if key not in _TOP:
             problems.append(f"unknown section [{key}] (known: {', '.join(sorted(_TOP))})")
 
-    start, stop, step = _check_simulation(doc.get("simulation"), stop_time, problems)
+    start, stop, step = _check_simulation(doc.get("simulation"), stop_time, problems, step)
     components = _check_components(doc.get("components"), base, overrides or {}, inprocess,
                                    build, problems)
     connections = _check_connections(doc.get("connections", {}), components, problems)
@@ -164,7 +166,7 @@ def check_scenario(text: str, path: Path | None = None,
                     calibration, warnings, order)
 
 
-def _check_simulation(sim, stop_time, problems):
+def _check_simulation(sim, stop_time, problems, step_time=None):
     if not isinstance(sim, dict):
         problems.append("missing [simulation] with start, stop and step (s)")
         return 0.0, 0.0, 1.0
@@ -183,6 +185,8 @@ def _check_simulation(sim, stop_time, problems):
         vals[key] = float(v)
     if stop_time is not None:
         vals["stop"] = float(stop_time)
+    if step_time is not None:
+        vals["step"] = float(step_time)
     start, stop, step = vals["start"], vals["stop"], vals["step"]
     if step <= 0:
         problems.append(f"[simulation]: step = {step} must be > 0 s")

@@ -48,8 +48,10 @@ class Simulation:
 
     @classmethod
     def load(cls, source: str | Path | None = None, overrides: dict[str, Any] | None = None,
-             stop_time: float | None = None, inprocess: bool = False) -> Simulation:
-        return cls(load_scenario(source, overrides, stop_time, inprocess))
+             stop_time: float | None = None, inprocess: bool = False,
+             step: float | None = None) -> Simulation:
+        """``stop_time`` and ``step`` (s) replace the scenario file's values."""
+        return cls(load_scenario(source, overrides, stop_time, inprocess, step=step))
 
     def _setup(self) -> None:
         sc = self.scenario
