@@ -1,0 +1,424 @@
+"""One generic adapter: any component of the contract as a pythonfmu ``Fmi2Slave``.
+
+Nothing here is specific to a component: the variables, the modelDescription and the
+behaviour all come from the component's port declaration (``components.contract``).
+
+- Variables are registered in exactly the order of ``orchestrator.units.flat_variables``
+  (declaration order, vectors flattened to ``name[1]..name[n]``), so value references agree
+  with ``InProcessUnit``.
+- Outputs are computed lazily, as in ``InProcessUnit``: setting an input marks the outputs
+  dirty, and the next output read recomputes them for the current inputs at the current
+  communication point (direct feedthrough).
+- Parameters are checked at exitInitializationMode with ``component.check``; each message
+  names the parameter and its allowed range. pythonfmu turns the raised exception into an
+  error status (``fmi2Fatal`` in pythonfmu 0.7.0: its C layer maps every Python exception to
+  that) and forwards the logged messages to the FMI logger first.
+- An exception in a step is logged with its traceback through the FMI logger and the step
+  returns ``False``, which pythonfmu reports as ``fmi2Discard`` (the instance stays valid,
+  so a careless host cannot crash on a second call).
+- FMU state = every variable value + the component's explicit state + time, pickled for
+  serialisation (pythonfmu's default only saves registered variables, as JSON).
+- No FMU writes to stdout: all messages go through the FMI logger.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import sys
+import traceback
+import uuid
+from typing import Any, ClassVar
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from components.contract import Component, Kind, Port, Type, copy_state
+
+GENERATOR = "znn-cosim components.fmu.adapter"
+
+_CONVERT = {Type.REAL: float, Type.INTEGER: int, Type.BOOLEAN: bool, Type.STRING: str}
+_PYFMU_TYPE = {Type.REAL: Real, Type.INTEGER: Integer, Type.BOOLEAN: Boolean, Type.STRING: String}
+
+
+class ParameterError(ValueError):
+    """Invalid parameters at exitInitializationMode (message names parameter and range)."""
+
+
+# --- the declaration, flattened ---------------------------------------------------------
+def flat_ports(component: type[Component]) -> list[tuple[Port, int]]:
+    """(port, first value reference) in declaration order (= ``flat_variables`` order)."""
+    result, vr = [], 0
+    for port in component.ports:
+        result.append((port, vr))
+        vr += port.width
+    return result
+
+
+def _causality(port: Port) -> Fmi2Causality:
+    return {Kind.INPUT: Fmi2Causality.input, Kind.OUTPUT: Fmi2Causality.output,
+            Kind.PARAMETER: Fmi2Causality.parameter}[port.kind]
+
+
+def _variability(port: Port) -> Fmi2Variability:
+    if port.kind is Kind.PARAMETER:
+        return Fmi2Variability.fixed
+    return Fmi2Variability.continuous if port.type is Type.REAL else Fmi2Variability.discrete
+
+
+def _initial(port: Port) -> Fmi2Initial | None:
+    return {Kind.INPUT: None, Kind.OUTPUT: Fmi2Initial.calculated,
+            Kind.PARAMETER: Fmi2Initial.exact}[port.kind]
+
+
+def _start_values(port: Port) -> list[Any]:
+    conv = _CONVERT[port.type]
+    if port.size is None:
+        return [conv(port.coerce(port.start))]
+    return [conv(v) for v in port.start_values()]
+
+
+# --- modelDescription.xml ---------------------------------------------------------------
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+_DERIVED = {"Hz": {"s": -1}, "N": {"kg": 1, "m": 1, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2}}
+
+
+def base_unit(unit: str) -> dict[str, int] | None:
+    """SI exponents of a unit string like ``m/s2``, ``rad/s``, ``1/m``, ``kg``, ``Hz``, ``1``.
+
+    None when a symbol is not known (the Unit is then declared without a BaseUnit).
+    """
+    exps: dict[str, int] = {}
+    num, _, den = unit.partition("/")
+    for sign, part in ((1, num), (-1, den)):
+        for tok in filter(None, part.replace("*", ".").split(".")):
+            sym = tok.rstrip("-0123456789")
+            power = int(tok[len(sym):] or 1)
+            if sym == "1" or (sym == "" and tok == "1"):
+                continue
+            if sym in _BASE_UNITS:
+                exps[sym] = exps.get(sym, 0) + sign * power
+            elif sym in _DERIVED:
+                for k, v in _DERIVED[sym].items():
+                    exps[k] = exps.get(k, 0) + sign * power * v
+            else:
+                return None
+    return {k: v for k, v in exps.items() if v}
+
+
+def _fmt(value: Any, typ: Type) -> str:
+    if typ is Type.REAL:
+        return repr(float(value))  # shortest round-trip form: start values are exact
+    if typ is Type.INTEGER:
+        return str(int(value))
+    if typ is Type.BOOLEAN:
+        return "true" if value else "false"
+    return str(value)
+
+
+def model_description(component: type[Component], guid: str, model_identifier: str,
+                      log_categories: dict[str, str]) -> Element:
+    """The complete FMI 2.0 co-simulation modelDescription, from the port declaration."""
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": component.fmu_name, "guid": guid,
+        "description": component.fmu_description or component.__doc__ or component.fmu_name,
+        "generationTool": f"{GENERATOR} (PythonFMU)",
+        "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": model_identifier, "needsExecutionTool": "true",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false"})
+    units = sorted({u for p in component.ports if p.type is Type.REAL for u in p.units()})
+    if units:
+        defs = SubElement(root, "UnitDefinitions")
+        for u in units:
+            unit_el = SubElement(defs, "Unit", {"name": u})
+            exps = base_unit(u)
+            if exps is not None:
+                SubElement(unit_el, "BaseUnit", {k: str(v) for k, v in exps.items()})
+    cats = SubElement(root, "LogCategories")
+    for name, text in log_categories.items():
+        SubElement(cats, "Category", {"name": name, "description": text})
+    variables = SubElement(root, "ModelVariables")
+    index: dict[str, int] = {}
+    for port, first in flat_ports(component):
+        units_ = port.units()
+        starts = _start_values(port)
+        for i, name in enumerate(port.flat_names()):
+            index[name] = first + i + 1
+            desc = port.description or port.name
+            if port.is_vector:
+                desc = f"{desc} (element {i + 1} of {port.size})"
+            attrs = {"name": name, "valueReference": str(first + i), "description": desc,
+                     "causality": _causality(port).name,
+                     "variability": _variability(port).name}
+            initial = _initial(port)
+            if initial is not None:
+                attrs["initial"] = initial.name
+            sv = SubElement(variables, "ScalarVariable", attrs)
+            type_attrs = {}
+            if port.kind is not Kind.OUTPUT:
+                type_attrs["start"] = _fmt(starts[i], port.type)
+            if port.type is Type.REAL:
+                type_attrs["unit"] = units_[i]
+            SubElement(sv, port.type.value, type_attrs)
+    structure = SubElement(root, "ModelStructure")
+    outputs = [(p, n) for p in component.ports_of(Kind.OUTPUT) for n in p.flat_names()]
+    params = [n for p in component.ports_of(Kind.PARAMETER) for n in p.flat_names()]
+    if outputs:
+        outs = SubElement(structure, "Outputs")
+        for port, name in outputs:
+            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
+            SubElement(outs, "Unknown", {"index": str(index[name]),
+                                         "dependencies": " ".join(map(str, sorted(deps)))})
+        # Initial unknowns (outputs are initial="calculated"): the feedthrough inputs plus
+        # every parameter (the initial state is computed from the parameters).
+        init = SubElement(structure, "InitialUnknowns")
+        for port, name in outputs:
+            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
+            deps += [index[n] for n in params]
+            SubElement(init, "Unknown", {"index": str(index[name]),
+                                         "dependencies": " ".join(map(str, sorted(deps)))})
+    return root
+
+
+def guid_for(component: type[Component], source_hash: str) -> str:
+    """Deterministic GUID: the same sources give the same GUID."""
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL,
+                                f"znn-cosim:{component.fmu_name}:{source_hash}")) + "}"
+
+
+# --- the slave --------------------------------------------------------------------------
+class ComponentSlave(Fmi2Slave):
+    """Generic pythonfmu slave for ``component_cls`` (set by :func:`slave_class`)."""
+
+    component_cls: ClassVar[type[Component]]
+    source_hash: ClassVar[str] = ""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        cls = self.component_cls
+        self.description = cls.fmu_description
+        # pythonfmu put the resources folder at sys.path[0] for the import of the slave
+        # module; the module is imported now, so leave the host's sys.path as it was.
+        res = self.resources
+        if res and os.path.isfile(os.path.join(res, "slavemodule.txt")) and res in sys.path:
+            sys.path.remove(res)
+        self.component = cls()
+        self._ports = flat_ports(cls)
+        vals: list[Any] = []
+        kinds = {t: set() for t in Type}
+        settable = {t: set() for t in Type}
+        inputs_only = {t: set() for t in Type}
+        for port, first in self._ports:
+            vals.extend(_start_values(port))
+            vrs = range(first, first + port.width)
+            kinds[port.type].update(vrs)
+            if port.kind is not Kind.OUTPUT:
+                settable[port.type].update(vrs)
+            if port.kind is Kind.INPUT:
+                inputs_only[port.type].update(vrs)
+        self._vals = vals
+        self._type_vrs = {t: frozenset(v) for t, v in kinds.items()}
+        self._settable_init = {t: frozenset(v) for t, v in settable.items()}
+        self._settable_run = {t: frozenset(v) for t, v in inputs_only.items()}
+        self._settable = self._settable_init
+        self._in_ports = [(p, f) for p, f in self._ports if p.kind is Kind.INPUT]
+        self._out_ports = [(p, f) for p, f in self._ports if p.kind is Kind.OUTPUT]
+        self._par_ports = [(p, f) for p, f in self._ports if p.kind is Kind.PARAMETER]
+        self._out_vr_set = frozenset(f + i for p, f in self._out_ports for i in range(p.width))
+        for port, first in self._ports:
+            var_cls = _PYFMU_TYPE[port.type]
+            for i, name in enumerate(port.flat_names()):
+                vr = first + i
+                self.register_variable(var_cls(
+                    name, causality=_causality(port), variability=_variability(port),
+                    initial=_initial(port), description=port.description,
+                    getter=self._getter(vr), setter=self._setter(vr, port.type)))
+        self.params: dict[str, Any] = {}
+        self.state: dict[str, Any] = {}
+        self.time = 0.0
+        self._initialized = False
+        self._dirty = True
+
+    # pythonfmu's per-variable accessors (used by its defaults only; the fast paths below
+    # work on the value list directly)
+    def _getter(self, vr: int):
+        def get():
+            if self._dirty and vr in self._out_vr_set:
+                self._refresh()
+            return self._vals[vr]
+        return get
+
+    def _setter(self, vr: int, typ: Type):
+        conv = _CONVERT[typ]
+
+        def set_(value):
+            self._vals[vr] = conv(value)
+            self._dirty = True
+        return set_
+
+    # --- XML -----------------------------------------------------------------------------
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        return model_description(self.component_cls, guid_for(self.component_cls,
+                                                               self.source_hash),
+                                 self.modelName, self.log_categories)
+
+    # --- values --------------------------------------------------------------------------
+    def _port_value(self, port: Port, first: int) -> Any:
+        if port.size is None:
+            return self._vals[first]
+        return np.array(self._vals[first:first + port.width], dtype=float)
+
+    def _inputs(self) -> dict[str, Any]:
+        return {p.name: self._port_value(p, f) for p, f in self._in_ports}
+
+    def _collect_params(self) -> dict[str, Any]:
+        return {p.name: p.coerce(self._port_value(p, f)) for p, f in self._par_ports}
+
+    def _refresh(self) -> None:
+        if not self._initialized:  # outputs read in initialization mode
+            params = self._checked_params()
+            state = self.component.initial_state(params)
+        else:
+            params, state = self.params, self.state
+        outs = self.component.outputs(self.time, state, self._inputs(), params)
+        vals = self._vals
+        for port, first in self._out_ports:
+            value = outs[port.name]
+            if port.size is None:
+                vals[first] = _CONVERT[port.type](value)
+            else:
+                vals[first:first + port.width] = np.asarray(value, dtype=float).tolist()
+        self._dirty = False
+
+    def _checked_params(self) -> dict[str, Any]:
+        params = self._collect_params()
+        errors = self.component.check(params)
+        if errors:
+            text = (f"{self.component_cls.fmu_name} ({self.instance_name}): invalid "
+                    "parameters: " + "; ".join(errors))
+            self.log(text, Fmi2Status.error)
+            raise ParameterError(text)
+        return params
+
+    def _get(self, vrs, typ: Type) -> list:
+        if not self._type_vrs[typ].issuperset(vrs):
+            bad = [vr for vr in vrs if vr not in self._type_vrs[typ]]
+            raise TypeError(f"valueReference(s) {bad} are not of type {typ.value}")
+        if self._dirty:
+            self._refresh()
+        vals = self._vals
+        return [vals[vr] for vr in vrs]
+
+    def _set(self, vrs, values, typ: Type) -> None:
+        if not self._settable[typ].issuperset(vrs):
+            bad = [vr for vr in vrs if vr not in self._settable[typ]]
+            raise TypeError(f"valueReference(s) {bad} cannot be set as {typ.value} now "
+                            "(wrong type, an output, or a parameter after initialization)")
+        vals = self._vals
+        if typ is Type.REAL:
+            for vr, v in zip(vrs, values, strict=True):
+                vals[vr] = v
+        else:
+            conv = _CONVERT[typ]
+            for vr, v in zip(vrs, values, strict=True):
+                vals[vr] = conv(v)
+        self._dirty = True
+
+    def get_real(self, vrs):
+        return self._get(vrs, Type.REAL)
+
+    def get_integer(self, vrs):
+        return self._get(vrs, Type.INTEGER)
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, Type.BOOLEAN)
+
+    def get_string(self, vrs):
+        return self._get(vrs, Type.STRING)
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, Type.REAL)
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, Type.INTEGER)
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, Type.BOOLEAN)
+
+    def set_string(self, vrs, values):
+        self._set(vrs, values, Type.STRING)
+
+    # --- life cycle ----------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+        self._dirty = True
+
+    def enter_initialization_mode(self):
+        self._initialized = False
+        self._settable = self._settable_init
+        self._dirty = True
+
+    def exit_initialization_mode(self):
+        try:
+            self.params = self._checked_params()
+            self.state = self.component.initial_state(self.params)
+        except ParameterError:
+            raise
+        except Exception:
+            self.log("exitInitializationMode failed:\n" + traceback.format_exc(),
+                     Fmi2Status.error)
+            raise
+        self._initialized = True
+        self._settable = self._settable_run
+        self._dirty = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.state = self.component.advance(current_time, step_size, self.state,
+                                                self._inputs(), self.params)
+        except Exception:
+            self.log(f"{self.component_cls.fmu_name} ({self.instance_name}): doStep at "
+                     f"t = {current_time!r} s, h = {step_size!r} s raised:\n"
+                     + traceback.format_exc(), Fmi2Status.error)
+            return False  # pythonfmu: fmi2Discard; the instance stays usable
+        self.time = current_time + step_size
+        self._dirty = True
+        return True
+
+    # --- FMU state -----------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {"vals": list(self._vals), "state": copy_state(self.state),
+                "params": copy_state(self.params), "time": self.time,
+                "initialized": self._initialized, "dirty": self._dirty}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        self._vals[:] = state["vals"]
+        self.state = copy_state(state["state"])
+        self.params = copy_state(state["params"])
+        self.time = state["time"]
+        self._initialized = state["initialized"]
+        self._settable = self._settable_run if self._initialized else self._settable_init
+        self._dirty = True  # recompute outputs from the restored state and inputs
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
+        return pickle.loads(data)  # noqa: S301 - the host's own serialised state
+
+
+def slave_class(component: type[Component], source_hash: str = "") -> type[ComponentSlave]:
+    """A concrete ``Fmi2Slave`` subclass for ``component``."""
+    return type(f"{component.fmu_name}Slave", (ComponentSlave,),
+                {"component_cls": component, "source_hash": source_hash,
+                 "__module__": __name__})

@@ -1,0 +1,446 @@
+"""FmuUnit: any FMI 2.0 co-simulation FMU (ours or foreign) as a :class:`Unit`, via fmpy.
+
+Every FMI call goes through one choke point, :meth:`FmuUnit._call`, which checks the
+status. fmi2OK and fmi2Warning pass; anything else raises
+``UnitError(unit, function, status, time, log message)`` with the FMU's log messages from
+that call, and the instance is marked failed: from then on only ``fmi2FreeInstance`` may be
+called on it (with pythonfmu a second call crashes the host process), which :meth:`close`
+respects. Log messages arrive through our logger callback (fmpy's native proxy formats the
+printf-style arguments) and the last ones are kept per instance in ``log_messages``.
+
+The fast path (``get_real``/``set_real``/``do_step``) calls the shared library through
+ctypes prototypes on raw pointers: value references are converted once per distinct vr
+array and cached with their value buffers, so a call does no list building.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import re
+import shutil
+import weakref
+from collections import deque
+from collections.abc import Callable, Mapping
+from ctypes import byref, c_char_p, c_double, c_int, c_size_t, c_void_p
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2FMUstate,
+    fmi2ValueReference,
+)
+from fmpy.fmi2 import calloc as _calloc
+from fmpy.fmi2 import free as _free
+
+from orchestrator.units import Unit, UnitError, Variable
+
+STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+_WARNING = 1
+_VEC = re.compile(r"^(.*)\[(\d+)\]$")
+
+_P = c_void_p
+# (restype, argtypes) of the functions we call; pointers are passed raw (c_void_p)
+_PROTOTYPES: dict[str, tuple[Any, tuple]] = {
+    "fmi2Instantiate": (c_void_p, (c_char_p, c_int, c_char_p, c_char_p, _P, c_int, c_int)),
+    "fmi2FreeInstance": (None, (_P,)),
+    "fmi2SetupExperiment": (c_int, (_P, c_int, c_double, c_double, c_int, c_double)),
+    "fmi2EnterInitializationMode": (c_int, (_P,)),
+    "fmi2ExitInitializationMode": (c_int, (_P,)),
+    "fmi2Terminate": (c_int, (_P,)),
+    "fmi2DoStep": (c_int, (_P, c_double, c_double, c_int)),
+    "fmi2GetReal": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2SetReal": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2GetInteger": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2SetInteger": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2GetBoolean": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2SetBoolean": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2GetString": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2SetString": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2GetFMUstate": (c_int, (_P, _P)),
+    "fmi2SetFMUstate": (c_int, (_P, _P)),
+    "fmi2FreeFMUstate": (c_int, (_P, _P)),
+    "fmi2SerializedFMUstateSize": (c_int, (_P, _P, _P)),
+    "fmi2SerializeFMUstate": (c_int, (_P, _P, _P, c_size_t)),
+    "fmi2DeSerializeFMUstate": (c_int, (_P, _P, c_size_t, _P)),
+}
+_OPTIONAL = {"fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
+             "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
+
+
+class FmuState:
+    """An ``fmi2FMUstate`` of one FmuUnit instance; freed when collected or at close."""
+
+    __slots__ = ("pointer", "_unit", "__weakref__")
+
+    def __init__(self, unit: FmuUnit, pointer: fmi2FMUstate):
+        self.pointer = pointer
+        self._unit = weakref.ref(unit)
+
+    def __del__(self):
+        unit = self._unit()
+        if unit is not None:
+            unit._release_state(self)
+
+
+class _Buffers:
+    """Converted value references and a value buffer, for one vr array."""
+
+    __slots__ = ("vrs", "vr_ptr", "n", "values", "val_ptr")
+
+    def __init__(self, vrs: np.ndarray):
+        self.vrs = np.ascontiguousarray(vrs, dtype=np.uint32)  # fmi2ValueReference
+        assert ctypes.sizeof(fmi2ValueReference) == 4
+        self.n = c_size_t(self.vrs.size)
+        self.vr_ptr = c_void_p(self.vrs.ctypes.data)
+        self.values = np.zeros(self.vrs.size)
+        self.val_ptr = c_void_p(self.values.ctypes.data)
+
+
+def _convert_start(var) -> Any:
+    if var.start is None:
+        return None
+    s = var.start
+    if var.type == "Real":
+        return float(s)
+    if var.type in ("Integer", "Enumeration"):
+        return int(s)
+    if var.type == "Boolean":
+        return s in (True, 1, "true", "1")
+    return s
+
+
+class FmuUnit(Unit):
+    """Drives one FMI 2.0 co-simulation FMU (a ``.fmu`` file or an unzipped folder)."""
+
+    def __init__(self, name: str, fmu: str | Path, *, log_size: int = 200,
+                 log_sink: Callable[[str, int, str, str], None] | None = None,
+                 logging_on: bool = True):
+        self.name = name
+        self.fmu_path = Path(fmu)
+        self._own_dir = not self.fmu_path.is_dir()
+        self.unzip_dir = Path(extract(self.fmu_path)) if self._own_dir else self.fmu_path
+        self._c = None
+        self._fmu = None
+        self._failed: str | None = None
+        self._closed = False
+        self._initialized = False
+        self.time = 0.0
+        self.log_messages: deque[tuple[int, str, str]] = deque(maxlen=log_size)
+        self._log_seq = 0
+        self._log_sink = log_sink
+        self._logging_on = logging_on  # pythonfmu forwards no message at all without it
+        self._live_states: dict[int, fmi2FMUstate] = {}
+        self._bufs: dict[bytes, _Buffers] = {}
+        try:
+            md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
+            if md.coSimulation is None:
+                raise ValueError(f"{self.fmu_path}: not a co-simulation FMU")
+            if md.fmiVersion != "2.0":
+                raise ValueError(f"{self.fmu_path}: FMI {md.fmiVersion}, expected 2.0")
+            self.model_description = md
+            self.model_name = md.modelName
+            cs = md.coSimulation
+            self.can_get_state = bool(cs.canGetAndSetFMUstate)
+            self.can_serialize_state = bool(cs.canSerializeFMUstate)
+            self.variables = self._read_variables(md)
+            self.dependencies = self._read_dependencies(md)
+            self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip_dir),
+                                  modelIdentifier=cs.modelIdentifier, instanceName=name)
+            self._fn = self._bind(self._fmu.dll)
+        except BaseException:
+            self._cleanup_dir()
+            raise
+
+    # --- model description ---------------------------------------------------------------
+    @staticmethod
+    def _read_variables(md) -> dict[str, Variable]:
+        result = {}
+        for v in md.modelVariables:
+            m = _VEC.match(v.name)
+            port, index = (m.group(1), int(m.group(2)) - 1) if m else (v.name, 0)
+            unit = v.unit or (v.declaredType.unit if v.declaredType is not None else "") or ""
+            result[v.name] = Variable(v.name, v.valueReference, v.causality, v.type, unit,
+                                      _convert_start(v), v.description or "", port, index)
+        return result
+
+    @staticmethod
+    def _read_dependencies(md) -> dict[str, tuple[str, ...]]:
+        inputs = tuple(v.name for v in md.modelVariables if v.causality == "input")
+        listed = {u.variable.name: u for u in md.outputs}
+        deps = {}
+        for v in md.modelVariables:
+            if v.causality != "output":
+                continue
+            u = listed.get(v.name)
+            if u is None or u.dependencies is None:  # FMI 2: no info = all inputs
+                deps[v.name] = inputs
+            else:
+                deps[v.name] = tuple(d.name for d in u.dependencies if d.causality == "input")
+        return deps
+
+    def _bind(self, dll) -> dict[str, Any]:
+        fns = {}
+        for fname, (restype, argtypes) in _PROTOTYPES.items():
+            try:
+                addr = ctypes.cast(getattr(dll, fname), c_void_p).value
+            except AttributeError:
+                if fname in _OPTIONAL:
+                    continue
+                raise
+            fns[fname] = ctypes.CFUNCTYPE(restype, *argtypes)(addr)
+        return fns
+
+    # --- the choke point -----------------------------------------------------------------
+    def _call(self, fname: str, *args: Any) -> Any:
+        """Call FMI function ``fname`` with ``args`` (after the instance); check the status."""
+        if self._failed is not None and fname != "fmi2FreeInstance":
+            raise UnitError(self.name, fname, "not called", self.time,
+                            f"the instance failed in {self._failed}; only fmi2FreeInstance "
+                            "may be called on it")
+        fn = self._fn.get(fname)
+        if fn is None:
+            self._failed = self._failed or fname
+            raise UnitError(self.name, fname, "missing", self.time,
+                            f"the FMU does not export {fname}")
+        mark = self._log_seq
+        if fname == "fmi2Instantiate":
+            result = fn(*args)
+            if not result:
+                self._failed = fname
+                raise UnitError(self.name, fname, "NULL", self.time, self._messages_since(mark))
+            return result
+        if fname == "fmi2FreeInstance":
+            fn(self._c, *args)
+            return None
+        status = fn(self._c, *args)
+        if status > _WARNING:
+            self._failed = fname
+            label = STATUS[status] if 0 <= status < len(STATUS) else f"status {status}"
+            raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
+        return status
+
+    def _messages_since(self, mark: int) -> str:
+        new = self._log_seq - mark
+        msgs = list(self.log_messages)[-new:] if new > 0 else []
+        if not msgs and self.log_messages:
+            msgs = [self.log_messages[-1]]
+        return " | ".join(m for _, _, m in msgs) if msgs else "(no log message)"
+
+    def _on_log(self, env, instance, status, category, message) -> None:
+        def text(b):
+            return b.decode("utf-8", "replace") if b else ""
+        entry = (int(status), text(category), text(message))
+        self.log_messages.append(entry)
+        self._log_seq += 1
+        if self._log_sink is not None:
+            try:
+                self._log_sink(self.name, *entry)
+            except Exception:  # a broken sink must not unwind through C
+                pass
+
+    @property
+    def failed(self) -> bool:
+        return self._failed is not None
+
+    # --- life cycle ----------------------------------------------------------------------
+    def setup(self, start_time: float, parameters: Mapping[str, Any],
+              stop_time: float | None = None, tolerance: float | None = None) -> None:
+        if self._c is not None or self._closed:
+            raise RuntimeError(f"{self.name}: setup() may be called once")
+        self.time = float(start_time)
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(byref(cb))  # formats printf-style messages natively
+        except Exception:  # pragma: no cover - the proxy library is optional
+            pass
+        self._callbacks = cb  # keep alive as long as the instance
+        resources = (self.unzip_dir / "resources").resolve().as_uri().encode()
+        self._c = c_void_p(self._call(
+            "fmi2Instantiate", self.name.encode(), 1,
+            self.model_description.guid.encode(), resources,
+            ctypes.addressof(cb), 0, int(self._logging_on)))
+        self._call("fmi2SetupExperiment", int(tolerance is not None),
+                   float(tolerance or 0.0), float(start_time),
+                   int(stop_time is not None), float(stop_time or 0.0))
+        self._call("fmi2EnterInitializationMode")
+        self.set_values(parameters)
+        self._call("fmi2ExitInitializationMode")
+        self._initialized = True
+
+    def set_values(self, values: Mapping[str, Any]) -> None:
+        """Set variables of any type by flat name (parameters, inputs, start values)."""
+        by_type: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            try:
+                var = self.variables[name]
+            except KeyError:
+                raise KeyError(f"{self.name} ({self.model_name}) has no variable {name!r}") \
+                    from None
+            vrs, vals = by_type.setdefault(var.type, ([], []))
+            vrs.append(var.vr)
+            vals.append(value)
+        for typ, (vrs, vals) in by_type.items():
+            vr_arr = np.array(vrs, dtype=np.uint32)
+            vp, n = c_void_p(vr_arr.ctypes.data), len(vrs)
+            if typ == "Real":
+                buf = np.array(vals, dtype=np.float64)
+                self._call("fmi2SetReal", vp, n, c_void_p(buf.ctypes.data))
+            elif typ in ("Integer", "Enumeration"):
+                buf = np.array(vals, dtype=np.int32)
+                self._call("fmi2SetInteger", vp, n, c_void_p(buf.ctypes.data))
+            elif typ == "Boolean":
+                buf = np.array([1 if v else 0 for v in vals], dtype=np.int32)
+                self._call("fmi2SetBoolean", vp, n, c_void_p(buf.ctypes.data))
+            elif typ == "String":
+                arr = (c_char_p * n)(*[str(v).encode() for v in vals])
+                self._call("fmi2SetString", vp, n, ctypes.cast(arr, c_void_p))
+            else:
+                raise TypeError(f"{self.name}: cannot set {typ} variables")
+
+    def get_values(self, names: list[str]) -> dict[str, Any]:
+        """Read variables of any type by flat name."""
+        out: dict[str, Any] = {}
+        groups: dict[str, list[Variable]] = {}
+        for n in names:
+            groups.setdefault(self.variables[n].type, []).append(self.variables[n])
+        for typ, vars_ in groups.items():
+            vr_arr = np.array([v.vr for v in vars_], dtype=np.uint32)
+            vp, n = c_void_p(vr_arr.ctypes.data), len(vars_)
+            if typ == "Real":
+                buf = np.zeros(n)
+                self._call("fmi2GetReal", vp, n, c_void_p(buf.ctypes.data))
+                vals = buf.tolist()
+            elif typ in ("Integer", "Enumeration", "Boolean"):
+                buf = np.zeros(n, dtype=np.int32)
+                fname = "fmi2GetBoolean" if typ == "Boolean" else "fmi2GetInteger"
+                self._call(fname, vp, n, c_void_p(buf.ctypes.data))
+                vals = [bool(x) for x in buf] if typ == "Boolean" else buf.tolist()
+            elif typ == "String":
+                arr = (c_char_p * n)()
+                self._call("fmi2GetString", vp, n, ctypes.cast(arr, c_void_p))
+                vals = [(s or b"").decode() for s in arr]
+            else:
+                raise TypeError(f"{self.name}: cannot get {typ} variables")
+            out.update({v.name: x for v, x in zip(vars_, vals, strict=True)})
+        return {n: out[n] for n in names}
+
+    # --- fast path -----------------------------------------------------------------------
+    def _buffers(self, vrs) -> _Buffers:
+        arr = vrs if type(vrs) is np.ndarray else np.asarray(vrs, dtype=np.uint32)
+        key = arr.tobytes() + arr.dtype.char.encode()
+        b = self._bufs.get(key)
+        if b is None:
+            if len(self._bufs) > 1024:
+                self._bufs.clear()
+            b = self._bufs[key] = _Buffers(arr)
+        return b
+
+    def get_real(self, vrs: np.ndarray) -> np.ndarray:
+        b = self._buffers(vrs)
+        self._call("fmi2GetReal", b.vr_ptr, b.n, b.val_ptr)
+        return b.values.copy()
+
+    def set_real(self, vrs: np.ndarray, values: np.ndarray) -> None:
+        b = self._buffers(vrs)
+        b.values[:] = values
+        self._call("fmi2SetReal", b.vr_ptr, b.n, b.val_ptr)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.time = t
+        self._call("fmi2DoStep", t, h, 1)
+        self.time = t + h
+
+    # --- state ---------------------------------------------------------------------------
+    def get_state(self) -> FmuState:
+        if not self.can_get_state:
+            raise UnitError(self.name, "fmi2GetFMUstate", "unsupported", self.time,
+                            "the FMU has canGetAndSetFMUstate = false")
+        ptr = fmi2FMUstate()
+        self._call("fmi2GetFMUstate", ctypes.addressof(ptr))
+        state = FmuState(self, ptr)
+        self._live_states[id(state)] = ptr
+        return state
+
+    def set_state(self, state: FmuState | bytes) -> None:
+        if isinstance(state, bytes | bytearray):
+            state = self.deserialize_state(bytes(state))
+        self._call("fmi2SetFMUstate", state.pointer)
+
+    def serialize_state(self, state: FmuState) -> bytes:
+        size = c_size_t()
+        self._call("fmi2SerializedFMUstateSize", state.pointer, ctypes.addressof(size))
+        buf = ctypes.create_string_buffer(size.value)
+        self._call("fmi2SerializeFMUstate", state.pointer, ctypes.addressof(buf), size.value)
+        return buf.raw
+
+    def deserialize_state(self, data: bytes) -> FmuState:
+        buf = ctypes.create_string_buffer(data, len(data))
+        ptr = fmi2FMUstate()
+        self._call("fmi2DeSerializeFMUstate", ctypes.addressof(buf), len(data),
+                   ctypes.addressof(ptr))
+        state = FmuState(self, ptr)
+        self._live_states[id(state)] = ptr
+        return state
+
+    def _release_state(self, state: FmuState) -> None:
+        ptr = self._live_states.pop(id(state), None)
+        if ptr is not None and self._c is not None and not self._closed and not self._failed:
+            try:
+                self._call("fmi2FreeFMUstate", ctypes.addressof(ptr))
+            except UnitError:
+                pass
+
+    # --- teardown ------------------------------------------------------------------------
+    def close(self) -> None:
+        """Terminate (if healthy) and free the instance, unload, delete the unzip folder."""
+        if self._closed:
+            return
+        self.terminate_error: UnitError | None = None
+        try:
+            if self._c is not None:
+                if self._failed is None:
+                    try:
+                        for ptr in list(self._live_states.values()):
+                            self._call("fmi2FreeFMUstate", ctypes.addressof(ptr))
+                        self._live_states.clear()
+                        if self._initialized:
+                            self._call("fmi2Terminate")
+                    except UnitError as e:
+                        self.terminate_error = e
+                self._call("fmi2FreeInstance")
+                self._live_states.clear()
+        finally:
+            self._closed = True
+            self._c = None
+            if self._fmu is not None:
+                try:
+                    self._fmu.freeLibrary()
+                except Exception:
+                    pass
+                self._fmu = None
+            self._bufs.clear()
+            self._cleanup_dir()
+
+    def _cleanup_dir(self) -> None:
+        if self._own_dir:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+__all__ = ["FmuUnit", "FmuState", "STATUS"]
