@@ -60,7 +60,10 @@ class CabinRobot(Component):
     )
 
     def __init__(self) -> None:
-        self._memo: tuple[bytes, Kinematics, np.ndarray] | None = None
+        # (key, Kinematics, backbone, (phi, kappa, l)): outputs() runs twice per step and
+        # advance() once, all at the same (q, attitude)
+        self._memo: tuple | None = None
+        self._geo: tuple[tuple, ArmGeometry] | None = None  # (parameter key, geometry)
 
     @staticmethod
     def geometry(params: Mapping[str, Any]) -> ArmGeometry:
@@ -84,34 +87,47 @@ class CabinRobot(Component):
         return {"q": np.array(params["q0"], dtype=float), "Pa_dot_prev": np.zeros(5),
                 "h_prev": 0.0, "saturated": 0.0}
 
-    def kinematics(self, q: np.ndarray, attitude: np.ndarray,
-                   params: Mapping[str, Any]) -> tuple[Kinematics, np.ndarray]:
-        """FK with Jacobian and backbone, memoised on (q, attitude, geometry)."""
-        geo = self.geometry(params)
-        key = q.tobytes() + attitude.tobytes() + repr(geo).encode()
+    def _geometry(self, params: Mapping[str, Any]) -> ArmGeometry:
+        """``geometry(params)``, rebuilt only when those parameters change."""
+        key = (params["d"], params["m0"], params["m1"], params["m2"],
+               np.asarray(params["b0"], dtype=float).tobytes())
+        if self._geo is None or self._geo[0] != key:
+            self._geo = (key, self.geometry(params))
+        return self._geo[1]
+
+    def _memoised(self, q: np.ndarray, attitude: np.ndarray, params: Mapping[str, Any]):
+        geo = self._geometry(params)
+        # the geometry object is reused while unchanged, so comparing keys is cheap
+        key = (q.tobytes(), attitude.tobytes(), geo)
         if self._memo is None or self._memo[0] != key:
             kin = forward(q, attitude, geo, jacobian=True)
-            self._memo = (key, kin, backbone(q, attitude, geo, BACKBONE_POINTS))
-        return self._memo[1], self._memo[2]
+            spine = backbone(q, attitude, geo, BACKBONE_POINTS, kin=kin).reshape(-1)
+            cfg = (section_configuration(q[0:3], geo.d), section_configuration(q[3:6], geo.d))
+            self._memo = (key, kin, spine, tuple(np.array(c) for c in zip(*cfg, strict=True)))
+        return self._memo
+
+    def kinematics(self, q: np.ndarray, attitude: np.ndarray,
+                   params: Mapping[str, Any]) -> tuple[Kinematics, np.ndarray]:
+        """FK with Jacobian and backbone (2 n, 3) m, memoised on (q, attitude, geometry)."""
+        memo = self._memoised(q, attitude, params)
+        return memo[1], memo[2].reshape(-1, 3)
 
     def outputs(self, t, state, inputs, params):
         q = state["q"]
-        kin, spine = self.kinematics(q, inputs["attitude"], params)
+        _, kin, spine, (phi, kappa, l) = self._memoised(q, inputs["attitude"], params)
         pa_dot = kin.J @ inputs["qdot"]
         h_prev = state["h_prev"]  # 0 before the first step: no history, no acceleration
         pa_ddot = (pa_dot - state["Pa_dot_prev"]) / h_prev if h_prev > 0 else np.zeros(5)
-        cfg = [section_configuration(q[0:3], params["d"]),
-               section_configuration(q[3:6], params["d"])]
         return {
             "Pa": kin.Pa, "Pa_dot": pa_dot, "Pa_ddot": pa_ddot, "q": q.copy(), "r0": kin.r0,
-            "backbone": spine.reshape(-1),
-            "phi": np.array([c[0] for c in cfg]), "kappa": np.array([c[1] for c in cfg]),
-            "l": np.array([c[2] for c in cfg]), "saturated": state["saturated"],
+            "backbone": spine, "phi": phi, "kappa": kappa, "l": l,
+            "saturated": state["saturated"],
         }
 
     def advance(self, t, h, state, inputs, params):
-        kin, _ = self.kinematics(state["q"], inputs["attitude"], params)
+        kin = self._memoised(state["q"], inputs["attitude"], params)[1]
         q_free = state["q"] + h * inputs["qdot"]
-        q_next = np.clip(q_free, params["q_min"], params["q_max"])
+        # = np.clip (NaN included), without its per-call overhead
+        q_next = np.minimum(np.maximum(q_free, params["q_min"]), params["q_max"])
         return {"q": q_next, "Pa_dot_prev": kin.J @ inputs["qdot"], "h_prev": float(h),
-                "saturated": float(np.any(q_next != q_free))}
+                "saturated": float((q_next != q_free).any())}

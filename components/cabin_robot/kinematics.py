@@ -22,15 +22,23 @@ Base attitude (Eq. 6): ``R_B = Rx(alpha) Ry(beta) Rz(theta)``. CM conservation
 ``r0 = -R_B (m1 a1 + m2 a2) / (m0 + m1 + m2)``. The task-space output (Eqs. 1, 14, 15) is
 ``Pa = [x, y, z, alpha1, alpha2]`` with ``n = R_B R1 R2 e_z``,
 ``alpha1 = atan2(ny, nx)`` and ``alpha2 = atan2(nz, hypot(nx, ny))``.
+
+Speed: :func:`forward` runs up to twice per simulated millisecond, on 2-4 element
+quantities where each numpy call costs more than the arithmetic. It is written with Python
+floats and :mod:`math` (3x3 matrices as row-major 9-tuples) and builds arrays only for its
+results; :func:`arc_poses` and :func:`backbone` stay vectorised over many arcs.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 SQRT3 = np.sqrt(3.0)
+_SQRT3 = float(SQRT3)  # a Python float: np.float64 would make the scalar code below slow
 _SMALL_S = 1e-4  # below this theta^2 the Taylor series of f1, f2 is exact to ~1e-20
 _VERTICAL_RHO = 1e-9  # |(nx, ny)| below which n counts as vertical
 
@@ -56,30 +64,80 @@ class ArmGeometry:
         ])
 
 
+@lru_cache(maxsize=32)
+def _section_map(d: float) -> np.ndarray:
+    """Read-only ``ArmGeometry(d=d).section_map()``, cached: it is needed every step."""
+    M = ArmGeometry(d=d).section_map()
+    M.setflags(write=False)
+    return M
+
+
+@lru_cache(maxsize=32)
+def _fractions(n: int) -> np.ndarray:
+    """Read-only column (n, 1) of arc fractions 0..1 for the backbone points."""
+    f = np.linspace(0.0, 1.0, n)[:, None]
+    f.setflags(write=False)
+    return f
+
+
+def _floats(x) -> list[float]:
+    """A 1-D vector as a list of Python floats (fast path for float ndarrays)."""
+    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+
+
+def _lw(q1: float, q2: float, q3: float, d: float) -> tuple[float, float, float]:
+    """(l m, wx rad, wy rad) of one section from its bellow lengths (m): ``M @ q``."""
+    return (q1 + q2 + q3) / 3, (2 * q1 - q2 - q3) / (3 * d), (q2 - q3) / (_SQRT3 * d)
+
+
 def section_configuration(q_section: np.ndarray, d: float) -> tuple[float, float, float]:
     """(phi rad, kappa 1/m, l m) of one section from its 3 bellow lengths (m), Eq. 2.
 
     Uses the Webster & Jones argument order (the printed Eq. 2 swaps them).
     """
-    q1, q2, q3 = (float(v) for v in q_section)
-    phi = float(np.arctan2(SQRT3 * (q2 + q3 - 2 * q1), 3 * (q2 - q3)))
+    q1, q2, q3 = _floats(q_section)
+    phi = math.atan2(_SQRT3 * (q2 + q3 - 2 * q1), 3 * (q2 - q3))
     sq = q1 * q1 + q2 * q2 + q3 * q3 - q1 * q2 - q2 * q3 - q1 * q3
-    kappa = 2 * np.sqrt(max(sq, 0.0)) / (d * (q1 + q2 + q3))
+    kappa = 2 * math.sqrt(max(sq, 0.0)) / (d * (q1 + q2 + q3))
     return phi, float(kappa), (q1 + q2 + q3) / 3
+
+
+def _rot_base(a: float, b: float, t: float) -> tuple[float, ...]:
+    """Rx(a) Ry(b) Rz(t) as a row-major 9-tuple; Rx Ry = [[cb, 0, sb], [sa sb, ca, -sa cb],
+    [-ca sb, sa, ca cb]] multiplied out."""
+    ca, sa, cb, sb, ct, st = math.cos(a), math.sin(a), math.cos(b), math.sin(b), \
+        math.cos(t), math.sin(t)
+    sasb, casb = sa * sb, -ca * sb
+    return (cb * ct, -cb * st, sb,
+            sasb * ct + ca * st, sasb * -st + ca * ct, -sa * cb,
+            casb * ct + sa * st, casb * -st + sa * ct, ca * cb)
 
 
 def base_rotation(attitude: np.ndarray) -> np.ndarray:
     """R_B = Rx(alpha) Ry(beta) Rz(theta) (Eq. 6); attitude = (alpha, beta, theta) rad."""
-    a, b, t = attitude
-    ca, sa, cb, sb, ct, st = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(t), np.sin(t)
-    rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
-    ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
-    rz = np.array([[ct, -st, 0], [st, ct, 0], [0, 0, 1]])
-    return rx @ ry @ rz
+    return np.array(_rot_base(*_floats(attitude))).reshape(3, 3)
 
 
-def _f12(s: np.ndarray):
-    """f1, f2 and their derivatives d/ds, elementwise, finite at s = 0."""
+def _mv(A, v) -> tuple[float, float, float]:
+    """A v for a row-major 9-tuple A and a 3-vector v."""
+    x, y, z = v
+    return (A[0] * x + A[1] * y + A[2] * z, A[3] * x + A[4] * y + A[5] * z,
+            A[6] * x + A[7] * y + A[8] * z)
+
+
+def _mm(A, B) -> tuple[float, ...]:
+    """A B for row-major 9-tuples."""
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = B
+    return (A[0] * b0 + A[1] * b3 + A[2] * b6, A[0] * b1 + A[1] * b4 + A[2] * b7,
+            A[0] * b2 + A[1] * b5 + A[2] * b8,
+            A[3] * b0 + A[4] * b3 + A[5] * b6, A[3] * b1 + A[4] * b4 + A[5] * b7,
+            A[3] * b2 + A[4] * b5 + A[5] * b8,
+            A[6] * b0 + A[7] * b3 + A[8] * b6, A[6] * b1 + A[7] * b4 + A[8] * b7,
+            A[6] * b2 + A[7] * b5 + A[8] * b8)
+
+
+def _f12(s: np.ndarray, with_derivative: bool = True):
+    """f1, f2 and (if asked) their derivatives d/ds, elementwise, finite at s = 0."""
     s = np.asarray(s, dtype=float)
     small = s < _SMALL_S
     th = np.sqrt(np.where(small, 1.0, s))
@@ -87,55 +145,99 @@ def _f12(s: np.ndarray):
     s_safe = np.where(small, 1.0, s)
     f2 = np.where(small, 1 - s / 6 + s * s / 120, sn / th)
     f1 = np.where(small, 0.5 - s / 24 + s * s / 720, (1 - c) / s_safe)
+    if not with_derivative:
+        return f1, f2
     df2 = np.where(small, -1 / 6 + s / 60 - s * s / 2520, (c - f2) / (2 * s_safe))
     df1 = np.where(small, -1 / 24 + s / 360 - s * s / 13440, (f2 / 2 - f1) / s_safe)
     return f1, f2, df1, df2
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    """[w]x for w of shape (..., 3)."""
-    z = np.zeros(w.shape[:-1])
-    wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
-    return np.stack([
-        np.stack([z, -wz, wy], -1),
-        np.stack([wz, z, -wx], -1),
-        np.stack([-wy, wx, z], -1),
-    ], -2)
-
-
-_E = _skew(np.eye(3))  # _E[k] = [e_k]x
+def _f12_scalar(s: float) -> tuple[float, float, float, float]:
+    """``_f12`` for one Python float s: (f1, f2, df1/ds, df2/ds)."""
+    if s < _SMALL_S:
+        return (0.5 - s / 24 + s * s / 720, 1 - s / 6 + s * s / 120,
+                -1 / 24 + s / 360 - s * s / 13440, -1 / 6 + s / 60 - s * s / 2520)
+    th = math.sqrt(s)
+    c = math.cos(th)
+    f2 = math.sin(th) / th
+    f1 = (1 - c) / s
+    return f1, f2, (f2 / 2 - f1) / s, (c - f2) / (2 * s)
 
 
 def arc_poses(lw: np.ndarray, with_derivative: bool = False):
     """Pose (R, p) of constant-curvature arcs given (l, wx, wy) rows of shape (..., 3).
 
     Returns R (..., 3, 3), p (..., 3) and, if asked, dR (..., 3, 3, 3) and dp (..., 3, 3),
-    the derivatives with respect to (l, wx, wy) on axis -3 resp. -2.
+    the derivatives with respect to (l, wx, wy) on axis -3 resp. -2. With
+    ``w = (wx, wy, 0)`` and ``[w]x^2 = w w^T - s I`` Rodrigues' formula is written out
+    entry by entry (small numpy ops dominate the cost); :func:`_arc` is the scalar twin.
     """
-    l, wx, wy = lw[..., 0], lw[..., 1], lw[..., 2]
-    w = np.stack([wx, wy, np.zeros_like(wx)], -1)
+    lw = np.asarray(lw, dtype=float)
+    lead = lw.shape[:-1]
+    lw = lw.reshape(-1, 3)
+    l, wx, wy = lw[:, 0], lw[:, 1], lw[:, 2]
     s = wx * wx + wy * wy
     f1, f2, df1, df2 = _f12(s)
-    W = _skew(w)
-    W2 = W @ W
-    R = np.eye(3) + f2[..., None, None] * W + f1[..., None, None] * W2
-    p = l[..., None] * np.stack([wy * f1, -wx * f1, f2], -1)
+    a, b, c = f1 * wx * wy, f2 * wx, f2 * wy
+    R = np.array([[1 - f1 * wy * wy, a, c],
+                  [a, 1 - f1 * wx * wx, -b],
+                  [-c, b, 1 - f1 * s]]).transpose(2, 0, 1).reshape(lead + (3, 3))
+    p = np.array([l * wy * f1, -l * wx * f1, l * f2]).T.reshape(lead + (3,))
     if not with_derivative:
         return R, p
-    dR = np.zeros(lw.shape[:-1] + (3, 3, 3))
-    dp = np.zeros(lw.shape[:-1] + (3, 3))
-    dp[..., 0, :] = np.stack([wy * f1, -wx * f1, f2], -1)
-    common = df2[..., None, None] * W + df1[..., None, None] * W2
-    for k, wk in ((0, wx), (1, wy)):
-        Ek = _E[k]
-        dR[..., k + 1, :, :] = (f2[..., None, None] * Ek + f1[..., None, None] * (Ek @ W + W @ Ek)
-                                + 2 * wk[..., None, None] * common)
-    two_wx, two_wy = 2 * wx, 2 * wy
-    dp[..., 1, :] = l[..., None] * np.stack(
-        [wy * df1 * two_wx, -f1 - wx * df1 * two_wx, df2 * two_wx], -1)
-    dp[..., 2, :] = l[..., None] * np.stack(
-        [f1 + wy * df1 * two_wy, -wx * df1 * two_wy, df2 * two_wy], -1)
+    # d/dwk of f(s) is 2 wk f'(s)
+    gx1, gy1, gx2, gy2 = 2 * wx * df1, 2 * wy * df1, 2 * wx * df2, 2 * wy * df2
+    dR_dwx = np.array([
+        [-gx1 * wy * wy, f1 * wy + gx1 * wx * wy, gx2 * wy],
+        [f1 * wy + gx1 * wx * wy, -2 * f1 * wx - gx1 * wx * wx, -f2 - gx2 * wx],
+        [-gx2 * wy, f2 + gx2 * wx, -(gx1 * s + 2 * f1 * wx)]])
+    dR_dwy = np.array([
+        [-2 * f1 * wy - gy1 * wy * wy, f1 * wx + gy1 * wx * wy, f2 + gy2 * wy],
+        [f1 * wx + gy1 * wx * wy, -gy1 * wx * wx, -gy2 * wx],
+        [-f2 - gy2 * wy, gy2 * wx, -(gy1 * s + 2 * f1 * wy)]])
+    dR_dl = np.zeros_like(dR_dwx)
+    dR = np.array([dR_dl, dR_dwx, dR_dwy]).transpose(3, 0, 1, 2).reshape(lead + (3, 3, 3))
+    dp = np.array([
+        [wy * f1, -wx * f1, f2],
+        [l * wy * gx1, l * (-f1 - wx * gx1), l * gx2],
+        [l * (f1 + wy * gy1), -l * wx * gy1, l * gy2]]).transpose(2, 0, 1).reshape(lead + (3, 3))
     return R, p, dR, dp
+
+
+def _arc(l: float, wx: float, wy: float, rotation: bool = True):
+    """One arc in Python floats: (R as a 9-tuple or None, p, (f1, f2, df1, df2))."""
+    s = wx * wx + wy * wy
+    f = _f12_scalar(s)
+    f1, f2 = f[0], f[1]
+    p = (l * wy * f1, -l * wx * f1, l * f2)
+    if not rotation:
+        return None, p, f
+    a, b, c = f1 * wx * wy, f2 * wx, f2 * wy
+    return (1 - f1 * wy * wy, a, c, a, 1 - f1 * wx * wx, -b, -c, b, 1 - f1 * s), p, f
+
+
+def _arc_dp(l: float, wx: float, wy: float, f) -> tuple[tuple[float, float, float], ...]:
+    """dp/dl, dp/dwx, dp/dwy of one arc (the p part of ``arc_poses``' derivative)."""
+    f1, f2, df1, df2 = f
+    gx1, gy1, gx2, gy2 = 2 * wx * df1, 2 * wy * df1, 2 * wx * df2, 2 * wy * df2
+    return ((wy * f1, -wx * f1, f2),
+            (l * wy * gx1, l * (-f1 - wx * gx1), l * gx2),
+            (l * (f1 + wy * gy1), -l * wx * gy1, l * gy2))
+
+
+def _arc_dR(wx: float, wy: float, f) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """dR/dwx, dR/dwy of one arc as 9-tuples (dR/dl = 0)."""
+    f1, f2, df1, df2 = f
+    s = wx * wx + wy * wy
+    gx1, gy1, gx2, gy2 = 2 * wx * df1, 2 * wy * df1, 2 * wx * df2, 2 * wy * df2
+    x01 = f1 * wy + gx1 * wx * wy
+    y01 = f1 * wx + gy1 * wx * wy
+    return ((-gx1 * wy * wy, x01, gx2 * wy,
+             x01, -2 * f1 * wx - gx1 * wx * wx, -f2 - gx2 * wx,
+             -gx2 * wy, f2 + gx2 * wx, -(gx1 * s + 2 * f1 * wx)),
+            (-2 * f1 * wy - gy1 * wy * wy, y01, f2 + gy2 * wy,
+             y01, -gy1 * wx * wx, -gy2 * wx,
+             -f2 - gy2 * wy, gy2 * wx, -(gy1 * s + 2 * f1 * wy)))
 
 
 @dataclass(frozen=True)
@@ -152,81 +254,140 @@ class Kinematics:
 def forward(q: np.ndarray, attitude: np.ndarray, geo: ArmGeometry,
             jacobian: bool = False) -> Kinematics:
     """FK (and optionally its Jacobian) for bellow lengths q (6,) m and base attitude (3,) rad."""
-    M = geo.section_map()
-    lw = np.stack([M @ q[0:3], M @ q[3:6]])            # (2 sections, 3)
-    lw_all = np.concatenate([lw, 0.5 * lw])            # tips, then half arcs (CMs)
-    out = arc_poses(lw_all, with_derivative=jacobian)
-    R, p = out[0], out[1]
-    R1, R2 = R[0], R[1]
-    p1, p2, p1h, p2h = p[0], p[1], p[2], p[3]
-    b0 = np.asarray(geo.b0, dtype=float)
-    mass = geo.m0 + geo.m1 + geo.m2
-    RB = base_rotation(attitude)
+    q11, q12, q13, q21, q22, q23 = _floats(q)
+    d = float(geo.d)
+    lw1, lw2 = _lw(q11, q12, q13, d), _lw(q21, q22, q23, d)
+    h1 = (0.5 * lw1[0], 0.5 * lw1[1], 0.5 * lw1[2])  # half arcs: the section CMs
+    h2 = (0.5 * lw2[0], 0.5 * lw2[1], 0.5 * lw2[2])
+    R1, p1, F1 = _arc(*lw1)
+    R2, p2, F2 = _arc(*lw2)
+    _, p1h, H1 = _arc(*h1, rotation=False)
+    _, p2h, H2 = _arc(*h2, rotation=False)
+    RB = _rot_base(*_floats(attitude))
+    bx, by, bz = (float(v) for v in geo.b0)
+    m1, m2 = float(geo.m1), float(geo.m2)
+    mass = float(geo.m0 + geo.m1 + geo.m2)
 
-    tip = b0 + p1 + R1 @ p2                      # base frame
-    a1 = b0 + p1h
-    a2 = b0 + p1 + R1 @ p2h
-    cm_arm = (geo.m1 * a1 + geo.m2 * a2) / mass
-    r0 = -RB @ cm_arm
-    pos = RB @ (tip - cm_arm)
-    R_end = RB @ R1 @ R2
-    n = R_end[:, 2]
-    rho2 = n[0] ** 2 + n[1] ** 2
-    rho = np.sqrt(rho2)
-    Pa = np.array([pos[0], pos[1], pos[2], np.arctan2(n[1], n[0]), np.arctan2(n[2], rho)])
+    # base frame: a1, a2 are the section CMs (Eq. 12), e the section 2 root
+    e = (bx + p1[0], by + p1[1], bz + p1[2])
+    R1p2, R1p2h = _mv(R1, p2), _mv(R1, p2h)
+    tip = (e[0] + R1p2[0], e[1] + R1p2[1], e[2] + R1p2[2])
+    a1 = (bx + p1h[0], by + p1h[1], bz + p1h[2])
+    a2 = (e[0] + R1p2h[0], e[1] + R1p2h[1], e[2] + R1p2h[2])
+    cm = ((m1 * a1[0] + m2 * a2[0]) / mass, (m1 * a1[1] + m2 * a2[1]) / mass,
+          (m1 * a1[2] + m2 * a2[2]) / mass)
+    r0 = _mv(RB, cm)
+    pos = _mv(RB, (tip[0] - cm[0], tip[1] - cm[1], tip[2] - cm[2]))
+    RB1 = _mm(RB, R1)
+    R_end = _mm(RB1, R2)
+    n0, n1, n2 = R_end[2], R_end[5], R_end[8]
+    rho2 = n0 * n0 + n1 * n1
+    rho = math.sqrt(rho2)
+    Pa = np.array([pos[0], pos[1], pos[2], math.atan2(n1, n0), math.atan2(n2, rho)])
     J = None
     if jacobian:
-        dR, dp = out[2], out[3]
-        # chain (l, wx, wy) -> q: tips scale 1, half arcs scale 0.5
-        dRq = np.einsum("spij,pk->skij", dR, M)   # (4, 3 q, 3, 3)
-        dpq = np.einsum("spi,pk->ski", dp, M)     # (4, 3 q, 3)
-        dRq[2:] *= 0.5
-        dpq[2:] *= 0.5
-        dtip = np.concatenate([dpq[0] + dRq[0] @ p2, (R1 @ dpq[1].T).T])      # (6, 3)
-        da1 = np.concatenate([dpq[2], np.zeros((3, 3))])
-        da2 = np.concatenate([dpq[0] + dRq[0] @ p2h, (R1 @ dpq[3].T).T])
-        dpos = (dtip - (geo.m1 * da1 + geo.m2 * da2) / mass) @ RB.T             # (6, 3)
-        dn = np.concatenate([(RB @ dRq[0] @ R2)[:, :, 2], (RB @ R1 @ dRq[1])[:, :, 2]])
-        # azimuths of n; alpha1 is undefined for a vertical n, so its row is then 0
-        if rho > _VERTICAL_RHO:
-            da_1 = (n[0] * dn[:, 1] - n[1] * dn[:, 0]) / rho2
-            drho = (n[0] * dn[:, 0] + n[1] * dn[:, 1]) / rho
+        J = _jacobian(lw1, lw2, h1, h2, (F1, F2, H1, H2), R1, R2, p2, p2h, RB, RB1,
+                      m1, m2, mass, (n0, n1, n2), rho2, rho, d)
+    return Kinematics(Pa=Pa, r0=np.array([-r0[0], -r0[1], -r0[2]]),
+                      R_base=np.array(RB).reshape(3, 3), R_end=np.array(R_end).reshape(3, 3),
+                      J=J)
+
+
+def _jacobian(lw1, lw2, h1, h2, fs, R1, R2, p2, p2h, RB, RB1, m1, m2, mass, n, rho2, rho, d):
+    """dPa/dq (5, 6) for :func:`forward`, built column by column in (l, wx, wy) of each
+    section and mapped to q with the section map at the end (everything before the
+    angles is linear in these columns)."""
+    F1, F2, H1, H2 = fs
+    dp1, dp2 = _arc_dp(*lw1, F1), _arc_dp(*lw2, F2)
+    dp1h, dp2h = _arc_dp(*h1, H1), _arc_dp(*h2, H2)
+    dR1, dR2 = _arc_dR(lw1[1], lw1[2], F1), _arc_dR(lw2[1], lw2[2], F2)
+    r2z = (R2[2], R2[5], R2[8])
+    zero = (0.0, 0.0, 0.0)
+    dpos, dn = [], []  # per column: d(pos) and d(n), inertial frame
+    for k in range(3):  # section 1: tip, both CMs and everything distal move
+        dp, dph = dp1[k], dp1h[k]
+        if k == 0:  # dR/dl = 0
+            dtip, da2, dnk = dp, dp, zero
         else:
-            da_1 = np.zeros(6)
-            drho = np.hypot(dn[:, 0], dn[:, 1])
-        da_2 = (rho * dn[:, 2] - n[2] * drho) / (rho2 + n[2] ** 2)
-        J = np.vstack([dpos.T, da_1, da_2])
-    return Kinematics(Pa=Pa, r0=r0, R_base=RB, R_end=R_end, J=J)
+            dR = dR1[k - 1]
+            Rp2, Rp2h = _mv(dR, p2), _mv(dR, p2h)
+            dtip = (dp[0] + Rp2[0], dp[1] + Rp2[1], dp[2] + Rp2[2])
+            da2 = (dp[0] + Rp2h[0], dp[1] + Rp2h[1], dp[2] + Rp2h[2])
+            dnk = _mv(RB, _mv(dR, r2z))
+        # half arc: d/dlw of p(lw / 2) is 0.5 p'(lw / 2)
+        du = (dtip[0] - (m1 * (0.5 * dph[0]) + m2 * da2[0]) / mass,
+              dtip[1] - (m1 * (0.5 * dph[1]) + m2 * da2[1]) / mass,
+              dtip[2] - (m1 * (0.5 * dph[2]) + m2 * da2[2]) / mass)
+        dpos.append(_mv(RB, du))
+        dn.append(dnk)
+    for k in range(3):  # section 2: its tip and CM, rotated by R1
+        dtip = _mv(R1, dp2[k])
+        dph = dp2h[k]
+        da2 = _mv(R1, (0.5 * dph[0], 0.5 * dph[1], 0.5 * dph[2]))
+        du = (dtip[0] - m2 * da2[0] / mass, dtip[1] - m2 * da2[1] / mass,
+              dtip[2] - m2 * da2[2] / mass)
+        dpos.append(_mv(RB, du))
+        dn.append(zero if k == 0 else _mv(RB1, (dR2[k - 1][2], dR2[k - 1][5], dR2[k - 1][8])))
+    M = _section_map(d)
+    n0, n1, n2 = n
+    if rho > _VERTICAL_RHO:
+        # the angle rows are linear in d(n) here, so they map to q like the position rows
+        rows = [[c[i] for c in dpos] for i in range(3)]
+        rows.append([(n0 * c[1] - n1 * c[0]) / rho2 for c in dn])
+        rows.append([(rho * c[2] - n2 * ((n0 * c[0] + n1 * c[1]) / rho)) / (rho2 + n2 * n2)
+                     for c in dn])
+        return (np.array(rows).reshape(5, 2, 3) @ M).reshape(5, 6)
+    # vertical n: alpha1 is undefined (its row is 0) and |d(nx, ny)| is not linear
+    A = (np.array([[c[i] for c in dpos + dn] for i in range(3)]).reshape(3, 4, 3) @ M)
+    A = A.reshape(3, 2, 6)
+    dnq = A[:, 1]
+    J = np.zeros((5, 6))
+    J[:3] = A[:, 0]
+    J[4] = (rho * dnq[2] - n2 * np.hypot(dnq[0], dnq[1])) / (rho2 + n2 * n2)
+    return J
+
+
+def _base_frame_cms(q, geo: ArmGeometry):
+    """Section CMs a1, a2 (m, base frame, Eq. 12) for bellow lengths q (m)."""
+    qf = _floats(q)
+    d = float(geo.d)
+    lw1, lw2 = _lw(*qf[0:3], d), _lw(*qf[3:6], d)
+    R1, p1, _ = _arc(*lw1)
+    _, p1h, _ = _arc(*(0.5 * v for v in lw1), rotation=False)
+    _, p2h, _ = _arc(*(0.5 * v for v in lw2), rotation=False)
+    b0 = np.asarray(geo.b0, dtype=float)
+    return b0 + p1h, b0 + p1 + np.array(_mv(R1, p2h))
 
 
 def system_cm(q: np.ndarray, attitude: np.ndarray, geo: ArmGeometry) -> np.ndarray:
     """Mass-weighted mean of base and section CMs in the inertial frame (m); 0 by Eq. 10."""
-    M = geo.section_map()
-    lw = np.stack([M @ q[0:3], M @ q[3:6]])
-    R, p = arc_poses(np.concatenate([lw, 0.5 * lw]))
     kin = forward(q, attitude, geo)
-    b0 = np.asarray(geo.b0, dtype=float)
-    a1 = b0 + p[2]
-    a2 = b0 + p[0] + R[0] @ p[3]
+    a1, a2 = _base_frame_cms(q, geo)
     RB = kin.R_base
     total = (geo.m0 * kin.r0 + geo.m1 * (kin.r0 + RB @ a1) + geo.m2 * (kin.r0 + RB @ a2))
     return total / (geo.m0 + geo.m1 + geo.m2)
 
 
 def backbone(q: np.ndarray, attitude: np.ndarray, geo: ArmGeometry,
-             points_per_section: int = 11) -> np.ndarray:
+             points_per_section: int = 11, kin: Kinematics | None = None) -> np.ndarray:
     """Points along the arm centreline in the inertial frame, shape (2 n, 3) m.
 
     Section 1 from the arm root to its tip, then section 2 from its root (= section 1 tip,
-    repeated) to the end effector.
+    repeated) to the end effector. ``kin``: ``forward(q, attitude, geo)`` if already at hand
+    (only its r0 and R_base are used), to save computing it again.
     """
-    M = geo.section_map()
-    f = np.linspace(0.0, 1.0, points_per_section)
-    lw1, lw2 = M @ q[0:3], M @ q[3:6]
-    R, p = arc_poses(np.concatenate([f[:, None] * lw1, f[:, None] * lw2]))
     n = points_per_section
-    R1, p1 = R[n - 1], p[n - 1]
+    qf = _floats(q)
+    d = float(geo.d)
+    lw1, lw2 = _lw(*qf[0:3], d), _lw(*qf[3:6], d)
+    f = _fractions(n)
+    lw = np.concatenate([f * lw1, f * lw2])
+    l, wx, wy = lw[:, 0], lw[:, 1], lw[:, 2]
+    f1, f2 = _f12(wx * wx + wy * wy, with_derivative=False)
+    p = np.stack([l * wy * f1, -l * wx * f1, l * f2], axis=1)
+    R1 = np.array(_arc(*lw1)[0]).reshape(3, 3)
     b0 = np.asarray(geo.b0, dtype=float)
-    pts = np.concatenate([b0 + p[:n], b0 + p1 + p[n:] @ R1.T])
-    kin = forward(q, attitude, geo)
+    pts = np.concatenate([b0 + p[:n], b0 + p[n - 1] + p[n:] @ R1.T])
+    if kin is None:
+        kin = forward(q, attitude, geo)
     return kin.r0 + pts @ kin.R_base.T
