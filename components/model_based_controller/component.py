@@ -69,9 +69,9 @@ class ModelBasedController(Component):
         for m in ("m0", "m1", "m2"):
             check_range(errs, m, params[m], params[m] > 0, f"{m} > 0 kg")
         b0 = np.asarray(params["b0"])
-        check_range(errs, "b0", list(b0), bool(np.all(np.isfinite(b0))), "finite (m)")
+        check_range(errs, "b0", b0.tolist(), bool(np.all(np.isfinite(b0))), "finite (m)")
         att = np.asarray(params["attitude"])
-        check_range(errs, "attitude", list(att), bool(np.all(np.abs(att) <= np.pi)),
+        check_range(errs, "attitude", att.tolist(), bool(np.all(np.abs(att) <= np.pi)),
                     "-pi <= attitude[i] <= pi rad")
         return errs
 

@@ -62,7 +62,7 @@ class PneumaticCabinRobot(CabinRobot):
         check_range(errs, "rate_max", rmax, bool(np.isfinite(rmax)) and rmax > 0,
                     "0 < rate_max < inf m/s")
         sig = np.asarray(params["sigma_Pa"])
-        check_range(errs, "sigma_Pa", list(sig), bool(np.all(np.isfinite(sig) & (sig >= 0))),
+        check_range(errs, "sigma_Pa", sig.tolist(), bool(np.all(np.isfinite(sig) & (sig >= 0))),
                     "finite and >= 0 (m, m, m, rad, rad)")
         check_range(errs, "seed", params["seed"], params["seed"] >= 0, "integer >= 0")
         return errs
