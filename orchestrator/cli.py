@@ -172,7 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir")
     p.set_defaults(func=cmd_replay)
 
-    for extra in ("paper", "compare"):
+    for extra in ("paper", "compare", "sweep"):
         _add_optional_command(sub, extra)
     return parser
 
