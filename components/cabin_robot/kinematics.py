@@ -41,6 +41,7 @@ SQRT3 = np.sqrt(3.0)
 _SQRT3 = float(SQRT3)  # a Python float: np.float64 would make the scalar code below slow
 _SMALL_S = 1e-4  # below this theta^2 the Taylor series of f1, f2 is exact to ~1e-20
 _VERTICAL_RHO = 1e-9  # |(nx, ny)| below which n counts as vertical
+_TINY = 1e-300  # rad; keeps sin(x)/x finite at x = 0 (see backbone)
 
 
 @dataclass(frozen=True)
@@ -73,11 +74,13 @@ def _section_map(d: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=32)
-def _fractions(n: int) -> np.ndarray:
-    """Read-only column (n, 1) of arc fractions 0..1 for the backbone points."""
-    f = np.linspace(0.0, 1.0, n)[:, None]
+def _fractions(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only arc fractions f = 0..1 (n,) of the backbone points, and f^2."""
+    f = np.linspace(0.0, 1.0, n)
+    ff = f * f
     f.setflags(write=False)
-    return f
+    ff.setflags(write=False)
+    return f, ff
 
 
 def _floats(x) -> list[float]:
@@ -379,15 +382,30 @@ def backbone(q: np.ndarray, attitude: np.ndarray, geo: ArmGeometry,
     n = points_per_section
     qf = _floats(q)
     d = float(geo.d)
-    lw1, lw2 = _lw(*qf[0:3], d), _lw(*qf[3:6], d)
-    f = _fractions(n)
-    lw = np.concatenate([f * lw1, f * lw2])
-    l, wx, wy = lw[:, 0], lw[:, 1], lw[:, 2]
-    f1, f2 = _f12(wx * wx + wy * wy, with_derivative=False)
-    p = np.stack([l * wy * f1, -l * wx * f1, l * f2], axis=1)
-    R1 = np.array(_arc(*lw1)[0]).reshape(3, 3)
-    b0 = np.asarray(geo.b0, dtype=float)
-    pts = np.concatenate([b0 + p[:n], b0 + p[n - 1] + p[n:] @ R1.T])
+    (l1, wx1, wy1), (l2, wx2, wy2) = _lw(*qf[0:3], d), _lw(*qf[3:6], d)
     if kin is None:
         kin = forward(q, attitude, geo)
-    return kin.r0 + pts @ kin.R_base.T
+    RB = kin.R_base.ravel().tolist()
+    R1, p1, _ = _arc(l1, wx1, wy1)
+    r0 = kin.r0.tolist()
+    bx, by, bz = (float(v) for v in geo.b0)
+    o1 = _mv(RB, (bx, by, bz))                       # section roots, inertial frame
+    o2 = _mv(RB, (bx + p1[0], by + p1[1], bz + p1[2]))
+    # the point at arc fraction f is p(f lw) = (l wy g, -l wx g, l f f2(f th)) with
+    # g = f^2 f1(f th). f1 = (sin(x/2) / (x/2))^2 / 2 avoids the cancellation of
+    # (1 - cos x) / x^2, and the offset _TINY makes sin(x)/x = 1 at x = 0 (it vanishes in
+    # x + _TINY for any x > 1e-284), so no Taylor branch is needed here
+    f, ff = _fractions(n)
+    th = np.array([[math.sqrt(wx1 * wx1 + wy1 * wy1)],
+                   [math.sqrt(wx2 * wx2 + wy2 * wy2)]]) * f + _TINY   # (section, point)
+    half = 0.5 * th
+    sinc_half = np.sin(half) / half
+    g = ff * (0.5 * sinc_half * sinc_half)
+    h = f * (np.sin(th) / th)
+    c = np.array([[l1 * wy1, l2 * wy2], [-l1 * wx1, -l2 * wx2], [l1, l2]])[:, :, None]
+    local = np.array([g, g, h]) * c                  # (xyz, section, point), section frames
+    rot = np.array([RB, _mm(RB, R1)]).reshape(2, 3, 3)
+    off = np.array([[r0[0] + o1[0], r0[1] + o1[1], r0[2] + o1[2]],
+                    [r0[0] + o2[0], r0[1] + o2[1], r0[2] + o2[2]]])[:, :, None]
+    pts = rot @ local.transpose(1, 0, 2) + off       # (section, xyz, point)
+    return pts.transpose(0, 2, 1).reshape(2 * n, 3)

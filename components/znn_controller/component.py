@@ -86,6 +86,19 @@ class ZnnController(Component):
         param("qdot_eps", "m/s", 1e-6, "Damping of qdot^+ near qdot = 0 (> 0)"),
     ))
 
+    def __init__(self) -> None:
+        # outputs() runs twice per step and advance() once with the same J and law inputs:
+        # keep the last J^+ (an SVD) and the last law result
+        self._pinv: tuple | None = None  # (key, J^+)
+        self._law: tuple | None = None   # (key, qdot)
+
+    def pinv(self, J: np.ndarray, params: Mapping[str, Any]) -> np.ndarray:
+        """``damped_pinv(J, sigma_min, damping)``, memoised on J and those parameters."""
+        key = (J.tobytes(), params["sigma_min"], params["damping"])
+        if self._pinv is None or self._pinv[0] != key:
+            self._pinv = (key, damped_pinv(J, params["sigma_min"], params["damping"]))
+        return self._pinv[1]
+
     def check(self, params: Mapping[str, Any]) -> list[str]:
         errs = self.check_choices(params)
         check_range(errs, "gamma", params["gamma"], params["gamma"] > 0, "gamma > 0")
@@ -101,11 +114,19 @@ class ZnnController(Component):
                 "qdot_prev": np.zeros(6), "h_prev": 0.0}
 
     def law(self, t, state, inputs, params) -> np.ndarray:
-        """Eq. 28: commanded bellow rates (m/s)."""
-        e = inputs["Pd"] - inputs["Pa"]
-        F = activation(params["activation"], e, params["p"], params["xi"])
-        v = inputs["Pd_dot"] + params["gamma"] * F + inputs["zeta"]
-        return damped_pinv(state["J"], params["sigma_min"], params["damping"]) @ v
+        """Eq. 28: commanded bellow rates (m/s). Memoised on J, the law's inputs and
+        parameters (it does not depend on t); returns a fresh array."""
+        J = state["J"]
+        key = (J.tobytes(), *(np.asarray(inputs[n], dtype=float).tobytes()
+                              for n in ("Pd", "Pa", "Pd_dot", "zeta")),
+               params["activation"], params["p"], params["xi"], params["gamma"],
+               params["sigma_min"], params["damping"])
+        if self._law is None or self._law[0] != key:
+            e = inputs["Pd"] - inputs["Pa"]
+            F = activation(params["activation"], e, params["p"], params["xi"])
+            v = inputs["Pd_dot"] + params["gamma"] * F + inputs["zeta"]
+            self._law = (key, self.pinv(J, params) @ v)
+        return self._law[1].copy()
 
     def outputs(self, t, state, inputs, params):
         qdot = self.law(t, state, inputs, params)
