@@ -38,68 +38,74 @@ _SCRIPT = '''\
 
 Imports the FMU's own copy of the components package (resources/{bundle}) with the host's
 ``components`` modules set aside and restored afterwards.
+
+pythonfmu 0.7.0 re-executes this file in the module's namespace (with separate locals) on
+every fmi2Instantiate to find the slave class, and then releases one reference to the
+module's globals dict that it never took. The first two statements balance that (one new
+reference per execution), and the bootstrap only runs on the first, real import.
 """
-import importlib
-import importlib.util
-import os
-import sys
+_g = globals()
+_g.setdefault("_PYTHONFMU_GLOBALS_REFS", []).append(_g)
 
-SOURCE_HASH = "{source_hash}"
-COMPONENT_MODULE = "{module}"
-COMPONENT_CLASS = "{qualname}"
-EXTRA_MODULE = {extra!r}
+if "_BOOTSTRAPPED" not in _g:
+    import importlib
+    import importlib.util
+    import os
+    import sys
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-_BUNDLE = os.path.join(_HERE, "{bundle}")
+    SOURCE_HASH = "{source_hash}"
+    COMPONENT_MODULE = "{module}"
+    COMPONENT_CLASS = "{qualname}"
+    EXTRA_MODULE = {extra!r}
 
+    _HERE = os.path.dirname(os.path.abspath(__file__))
+    _BUNDLE = os.path.join(_HERE, "{bundle}")
 
-def _import_pythonfmu():
-    """The host's pythonfmu when it has one, else the copy pythonfmu put in resources."""
-    path = list(sys.path)
-    try:
-        sys.path[:] = [p for p in path if os.path.abspath(p or ".") != _HERE]
-        import pythonfmu  # noqa: F401
-    except ImportError:
-        sys.path[:] = path
-        import pythonfmu  # noqa: F401
-    finally:
-        sys.path[:] = path
+    def _import_pythonfmu():
+        """The host's pythonfmu when it has one, else the copy pythonfmu put in resources."""
+        path = list(sys.path)
+        try:
+            sys.path[:] = [p for p in path if os.path.abspath(p or ".") != _HERE]
+            import pythonfmu  # noqa: F401
+        except ImportError:
+            sys.path[:] = path
+            import pythonfmu  # noqa: F401
+        finally:
+            sys.path[:] = path
 
+    def _ours(name):
+        return name == "components" or name.startswith("components.")
 
-def _ours(name):
-    return name == "components" or name.startswith("components.")
+    def _load():
+        saved = {{k: sys.modules.pop(k) for k in list(sys.modules) if _ours(k)}}
+        sys.path.insert(0, _BUNDLE)
+        try:
+            importlib.invalidate_caches()
+            if EXTRA_MODULE:
+                name = "_znnfmu_" + SOURCE_HASH[:12] + "_" + EXTRA_MODULE
+                spec = importlib.util.spec_from_file_location(
+                    name, os.path.join(_BUNDLE, EXTRA_MODULE + ".py"))
+                module = importlib.util.module_from_spec(spec)
+                sys.modules[name] = module
+                spec.loader.exec_module(module)
+            else:
+                module = importlib.import_module(COMPONENT_MODULE)
+            adapter = importlib.import_module("components.fmu.adapter")
+            cls = module
+            for part in COMPONENT_CLASS.split("."):
+                cls = getattr(cls, part)
+            loaded = {{k: m for k, m in sys.modules.items() if _ours(k)}}
+        finally:
+            sys.path.remove(_BUNDLE)
+            for k in [k for k in sys.modules if _ours(k)]:
+                del sys.modules[k]
+            sys.modules.update(saved)
+        return adapter, cls, loaded
 
-
-def _load():
-    saved = {{k: sys.modules.pop(k) for k in list(sys.modules) if _ours(k)}}
-    sys.path.insert(0, _BUNDLE)
-    try:
-        importlib.invalidate_caches()
-        if EXTRA_MODULE:
-            name = "_znnfmu_" + SOURCE_HASH[:12] + "_" + EXTRA_MODULE
-            spec = importlib.util.spec_from_file_location(
-                name, os.path.join(_BUNDLE, EXTRA_MODULE + ".py"))
-            module = importlib.util.module_from_spec(spec)
-            sys.modules[name] = module
-            spec.loader.exec_module(module)
-        else:
-            module = importlib.import_module(COMPONENT_MODULE)
-        adapter = importlib.import_module("components.fmu.adapter")
-        cls = module
-        for part in COMPONENT_CLASS.split("."):
-            cls = getattr(cls, part)
-        loaded = {{k: m for k, m in sys.modules.items() if _ours(k)}}
-    finally:
-        sys.path.remove(_BUNDLE)
-        for k in [k for k in sys.modules if _ours(k)]:
-            del sys.modules[k]
-        sys.modules.update(saved)
-    return adapter, cls, loaded
-
-
-_import_pythonfmu()
-_adapter, _component, _BUNDLED_MODULES = _load()
-Fmi2Slave = _adapter.slave_class(_component, SOURCE_HASH)
+    _import_pythonfmu()
+    _adapter, _component, _BUNDLED_MODULES = _load()
+    Fmi2Slave = _adapter.slave_class(_component, SOURCE_HASH)
+    _BOOTSTRAPPED = True
 
 
 class {fmu_name}(Fmi2Slave):

@@ -1,0 +1,16 @@
+"""Shared fixtures: the FMUs, built once per session (kept between sessions while unchanged)."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(request, tmp_path_factory):
+    """Folder with every REGISTRY FMU; rebuilt only when the components' sources change."""
+    from components.fmu.build import ensure_built
+
+    cache = getattr(request.config, "cache", None)
+    out = cache.mkdir("znn_fmus") if cache is not None else tmp_path_factory.mktemp("fmus")
+    ensure_built(out_dir=out)
+    return out
