@@ -59,10 +59,6 @@ def cmd_run(args) -> int:
     mcap = logging["mcap"] and not args.no_mcap
     every = args.every or logging["every"]
 
-    def on_term(signum, frame):
-        raise Interrupted("SIGTERM")
-
-    signal.signal(signal.SIGTERM, on_term)
     try:
         sim = Simulation(scenario)
     except UnitError as exc:
@@ -71,12 +67,11 @@ def cmd_run(args) -> int:
     folder = run_folder(scenario.path, Path(args.out) if args.out else None)
     try:
         result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
-    except Interrupted:
-        print(f"terminated: logs kept in {folder}", file=sys.stderr)
-        return EXIT_TERMINATED
-    except KeyboardInterrupt:
-        print(f"interrupted: logs kept in {folder}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except Interrupted as exc:
+        terminated = exc.signum == signal.SIGTERM
+        print(f"{'terminated' if terminated else 'interrupted'}: logs kept in {folder}",
+              file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     finally:
         sim.close()
     print(f"run folder: {folder}")
@@ -89,8 +84,10 @@ def cmd_run(args) -> int:
 
 def cmd_validate(args) -> int:
     scenario = load_scenario(args.scenario, _parse_sets(args.set))
-    print(f"{scenario.path}: valid ({len(scenario.components)} components, "
-          f"{len(scenario.connections)} connections, {scenario.n_steps} steps)")
+    ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
+             for c in scenario.connections}
+    print(f"{scenario.path}: valid ({len(scenario.components)} components, {len(ports)} "
+          f"connections of {len(scenario.connections)} values, {scenario.n_steps} steps)")
     for w in scenario.warnings:
         print(f"  note: {w}")
     return 0
@@ -185,7 +182,8 @@ def _add_optional_command(sub, name: str) -> None:
         module = importlib.import_module(f"orchestrator.{name}")
     except ImportError:
         return
-    module.add_command(sub)
+    if hasattr(module, "add_command"):
+        module.add_command(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib import metadata
@@ -26,7 +29,29 @@ LOG_DIR = PROJECT_ROOT / "logs"
 
 
 class Interrupted(KeyboardInterrupt):
-    """Raised by the SIGTERM handler so that the same clean-up path as Ctrl-C runs."""
+    """Ctrl-C or SIGTERM, raised between steps (never inside an FMU: pythonfmu slaves run
+    in this interpreter, and an exception raised inside one turns into fmi2Fatal)."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(signal.Signals(signum).name)
+
+
+@contextmanager
+def deferred_signals():
+    """Turn SIGINT/SIGTERM into a flag that the run loop checks after each step."""
+    pending: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield pending
+        return
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in previous:
+        signal.signal(s, lambda signum, frame: pending.append(signum))
+    try:
+        yield pending
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 @dataclass
@@ -107,17 +132,16 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
             sink.open(info)
             opened.append(sink)
         master.sinks = opened
-        on_tick = None
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=master.n_steps, unit="step", delay=1.0, mininterval=0.25,
                        desc=sc.path.stem if sc.path else "run", leave=False)
-            on_tick = _progress(bar)
-        sim.run(on_tick=on_tick)
+        with deferred_signals() as pending:
+            sim.run(on_tick=_on_tick(pending, bar))
     except UnitError as exc:
         error = str(exc)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Interrupted, or a Ctrl-C outside the run loop
         error = "interrupted"
         raise
     finally:
@@ -141,11 +165,13 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     return RunResult(summary, folder, error)
 
 
-def _progress(bar):
-    every = 100
+def _on_tick(pending: list[int], bar):
+    """Per-step hook: act on deferred signals; advance the progress bar every 100 steps."""
 
     def on_tick(tick: int) -> None:
-        if tick % every == 0:
-            bar.update(every)
+        if pending:
+            raise Interrupted(pending[0])
+        if bar is not None and tick % 100 == 0:
+            bar.update(100)
 
     return on_tick
