@@ -7,6 +7,9 @@ model Jacobian) and short closed-loop runs on the paper's circle.
 
 from __future__ import annotations
 
+import re
+from pathlib import Path as FsPath
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -19,6 +22,7 @@ from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.contract import Kind, copy_state
 from components.model_based_controller import ModelBasedController
 from components.pneumatic_robot import PneumaticCabinRobot
+from components.port_table import render
 from components.znn_controller import ZnnController
 from components.znn_controller.component import damped_pinv
 from orchestrator.master import Connection, Master
@@ -42,6 +46,14 @@ def test_registered_named_and_united(cls):
         assert all(u for u in p.units()), p.name
         assert p.description, p.name
     assert cls().check(cls.default_params()) == []
+
+
+@pytest.mark.parametrize("cls", NEW)
+def test_readme_port_table_is_current(cls):
+    folder = FsPath(__file__).resolve().parents[2] / "components" / cls.__module__.split(".")[1]
+    text = (folder / "README.md").read_text()
+    assert render(text, cls) == text, "stale: regenerate with components.port_table.render"
+    assert re.search(r"Eqs?\. \d", text)
 
 
 def test_pneumatic_ports_extend_cabin_robot():
