@@ -139,7 +139,11 @@ class InProcessUnit(Unit):
             else:
                 self._other[port.name] = port.coerce(port.start)
         self._inputs = {p.name: self._view(p) for p in component.ports_of(Kind.INPUT)}
+        self._scalar_inputs = [(n, self._slices[n].start) for n, v in self._inputs.items()
+                               if v is None]
         self._outputs = component.ports_of(Kind.OUTPUT)
+        # (name, slice) per output port: _refresh runs several times per step
+        self._output_slices = [(p.name, self._slices[p.name]) for p in self._outputs]
         self.params: dict[str, Any] = {}
         self.state: dict[str, Any] = {}
         self.time = 0.0
@@ -149,10 +153,10 @@ class InProcessUnit(Unit):
         return self._values[self._slices[port.name]] if port.is_vector else None
 
     def _input_values(self) -> dict[str, Any]:
+        """Vector inputs as views into the value table, scalar ones as floats."""
         ins = dict(self._inputs)
-        for name, v in ins.items():
-            if v is None:  # scalar input
-                ins[name] = float(self._values[self._slices[name]][0])
+        for name, vr in self._scalar_inputs:
+            ins[name] = float(self._values[vr])
         return ins
 
     def setup(self, start_time, parameters):
@@ -178,8 +182,9 @@ class InProcessUnit(Unit):
 
     def _refresh(self):
         outs = self.component.outputs(self.time, self.state, self._input_values(), self.params)
-        for port in self._outputs:
-            self._values[self._slices[port.name]] = outs[port.name]
+        values = self._values
+        for name, sl in self._output_slices:
+            values[sl] = outs[name]
         self._dirty = False
 
     def get_real(self, vrs):

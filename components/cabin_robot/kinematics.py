@@ -304,33 +304,35 @@ def _jacobian(lw1, lw2, h1, h2, fs, R1, R2, p2, p2h, RB, RB1, m1, m2, mass, n, r
     dp1, dp2 = _arc_dp(*lw1, F1), _arc_dp(*lw2, F2)
     dp1h, dp2h = _arc_dp(*h1, H1), _arc_dp(*h2, H2)
     dR1, dR2 = _arc_dR(lw1[1], lw1[2], F1), _arc_dR(lw2[1], lw2[2], F2)
+    # u = tip - cm_arm (base frame) with cm_arm = c1 a1 + c2 a2, c_i = m_i / mass, moves by
+    #   (1 - c2) dp1 - c1 dp1h / 2 + dR1 (p2 - c2 p2h)   for section 1,
+    #   R1 (dp2 - c2 dp2h / 2)                           for section 2
+    # (d/dlw of a half arc's p(lw / 2) is p'(lw / 2) / 2); n = R_B R1 R2 e_z
+    c1, c2 = m1 / mass, m2 / mass
+    k1, k2, k3 = 1 - c2, 0.5 * c1, 0.5 * c2
+    v = (p2[0] - c2 * p2h[0], p2[1] - c2 * p2h[1], p2[2] - c2 * p2h[2])
     r2z = (R2[2], R2[5], R2[8])
     zero = (0.0, 0.0, 0.0)
-    dpos, dn = [], []  # per column: d(pos) and d(n), inertial frame
-    for k in range(3):  # section 1: tip, both CMs and everything distal move
-        dp, dph = dp1[k], dp1h[k]
+    dpos, dn = [], []  # per (l, wx, wy) column: d(pos) and d(n), inertial frame
+    for k in range(3):
+        a, b = dp1[k], dp1h[k]
+        du = (k1 * a[0] - k2 * b[0], k1 * a[1] - k2 * b[1], k1 * a[2] - k2 * b[2])
         if k == 0:  # dR/dl = 0
-            dtip, da2, dnk = dp, dp, zero
+            dn.append(zero)
         else:
             dR = dR1[k - 1]
-            Rp2, Rp2h = _mv(dR, p2), _mv(dR, p2h)
-            dtip = (dp[0] + Rp2[0], dp[1] + Rp2[1], dp[2] + Rp2[2])
-            da2 = (dp[0] + Rp2h[0], dp[1] + Rp2h[1], dp[2] + Rp2h[2])
-            dnk = _mv(RB, _mv(dR, r2z))
-        # half arc: d/dlw of p(lw / 2) is 0.5 p'(lw / 2)
-        du = (dtip[0] - (m1 * (0.5 * dph[0]) + m2 * da2[0]) / mass,
-              dtip[1] - (m1 * (0.5 * dph[1]) + m2 * da2[1]) / mass,
-              dtip[2] - (m1 * (0.5 * dph[2]) + m2 * da2[2]) / mass)
+            w = _mv(dR, v)
+            du = (du[0] + w[0], du[1] + w[1], du[2] + w[2])
+            dn.append(_mv(RB, _mv(dR, r2z)))
         dpos.append(_mv(RB, du))
-        dn.append(dnk)
-    for k in range(3):  # section 2: its tip and CM, rotated by R1
-        dtip = _mv(R1, dp2[k])
-        dph = dp2h[k]
-        da2 = _mv(R1, (0.5 * dph[0], 0.5 * dph[1], 0.5 * dph[2]))
-        du = (dtip[0] - m2 * da2[0] / mass, dtip[1] - m2 * da2[1] / mass,
-              dtip[2] - m2 * da2[2] / mass)
-        dpos.append(_mv(RB, du))
-        dn.append(zero if k == 0 else _mv(RB1, (dR2[k - 1][2], dR2[k - 1][5], dR2[k - 1][8])))
+    for k in range(3):
+        a, b = dp2[k], dp2h[k]
+        dpos.append(_mv(RB1, (a[0] - k3 * b[0], a[1] - k3 * b[1], a[2] - k3 * b[2])))
+        if k == 0:
+            dn.append(zero)
+        else:
+            dR = dR2[k - 1]
+            dn.append(_mv(RB1, (dR[2], dR[5], dR[8])))
     M = _section_map(d)
     n0, n1, n2 = n
     if rho > _VERTICAL_RHO:

@@ -116,15 +116,14 @@ class ZnnController(Component):
     def law(self, t, state, inputs, params) -> np.ndarray:
         """Eq. 28: commanded bellow rates (m/s). Memoised on J, the law's inputs and
         parameters (it does not depend on t); returns a fresh array."""
-        J = state["J"]
-        key = (J.tobytes(), *(np.asarray(inputs[n], dtype=float).tobytes()
-                              for n in ("Pd", "Pa", "Pd_dot", "zeta")),
+        J, Pd, Pa, Pd_dot, zeta = (np.asarray(x, dtype=float) for x in (
+            state["J"], inputs["Pd"], inputs["Pa"], inputs["Pd_dot"], inputs["zeta"]))
+        key = (J.tobytes(), Pd.tobytes(), Pa.tobytes(), Pd_dot.tobytes(), zeta.tobytes(),
                params["activation"], params["p"], params["xi"], params["gamma"],
                params["sigma_min"], params["damping"])
         if self._law is None or self._law[0] != key:
-            e = inputs["Pd"] - inputs["Pa"]
-            F = activation(params["activation"], e, params["p"], params["xi"])
-            v = inputs["Pd_dot"] + params["gamma"] * F + inputs["zeta"]
+            F = activation(params["activation"], Pd - Pa, params["p"], params["xi"])
+            v = Pd_dot + params["gamma"] * F + zeta
             self._law = (key, self.pinv(J, params) @ v)
         return self._law[1].copy()
 
