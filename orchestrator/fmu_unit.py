@@ -6,7 +6,11 @@ status. fmi2OK and fmi2Warning pass; anything else raises
 that call, and the instance is marked failed: from then on only ``fmi2FreeInstance`` may be
 called on it (with pythonfmu a second call crashes the host process), which :meth:`close`
 respects. Log messages arrive through our logger callback (fmpy's native proxy formats the
-printf-style arguments) and the last ones are kept per instance in ``log_messages``.
+printf-style arguments cannot reach Python through ctypes, so a foreign FMU's message arrives
+as its format string) and the last ones are kept per instance in ``log_messages``. One
+module-level callback serves every instance and dispatches on ``componentEnvironment``
+(fmpy's logger proxy keeps a single global target, which misroutes messages between
+instances and dangles once that target is collected, so it is not used).
 
 The fast path (``get_real``/``set_real``/``do_step``) calls the shared library through
 ctypes prototypes on raw pointers: value references are converted once per distinct vr
@@ -16,12 +20,13 @@ array and cached with their value buffers, so a call does no list building.
 from __future__ import annotations
 
 import ctypes
+import itertools
 import re
 import shutil
 import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
-from ctypes import byref, c_char_p, c_double, c_int, c_size_t, c_void_p
+from ctypes import c_char_p, c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +77,22 @@ _PROTOTYPES: dict[str, tuple[Any, tuple]] = {
 }
 _OPTIONAL = {"fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
              "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
+
+
+_UNITS: dict[int, weakref.ref] = {}  # componentEnvironment key -> FmuUnit
+_KEYS = itertools.count(1)
+
+
+def _dispatch_log(env, instance, status, category, message) -> None:
+    ref = _UNITS.get(env or 0)
+    unit = ref() if ref is not None else None
+    if unit is not None:
+        unit._on_log(status, category, message)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)  # these live as long as the process
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(_calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(_free)
 
 
 class FmuState:
@@ -233,7 +254,7 @@ class FmuUnit(Unit):
             msgs = [self.log_messages[-1]]
         return " | ".join(m for _, _, m in msgs) if msgs else "(no log message)"
 
-    def _on_log(self, env, instance, status, category, message) -> None:
+    def _on_log(self, status, category, message) -> None:
         def text(b):
             return b.decode("utf-8", "replace") if b else ""
         entry = (int(status), text(category), text(message))
@@ -255,15 +276,13 @@ class FmuUnit(Unit):
         if self._c is not None or self._closed:
             raise RuntimeError(f"{self.name}: setup() may be called once")
         self.time = float(start_time)
+        self._log_key = next(_KEYS)
+        _UNITS[self._log_key] = weakref.ref(self)
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(self._on_log)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(cb))  # formats printf-style messages natively
-        except Exception:  # pragma: no cover - the proxy library is optional
-            pass
+        cb.logger = _LOGGER
+        cb.allocateMemory = _ALLOCATE
+        cb.freeMemory = _FREE
+        cb.componentEnvironment = self._log_key
         self._callbacks = cb  # keep alive as long as the instance
         resources = (self.unzip_dir / "resources").resolve().as_uri().encode()
         self._c = c_void_p(self._call(
@@ -430,6 +449,7 @@ class FmuUnit(Unit):
                     pass
                 self._fmu = None
             self._bufs.clear()
+            _UNITS.pop(getattr(self, "_log_key", 0), None)
             self._cleanup_dir()
 
     def _cleanup_dir(self) -> None:

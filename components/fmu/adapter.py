@@ -23,6 +23,7 @@ behaviour all come from the component's port declaration (``components.contract`
 
 from __future__ import annotations
 
+import functools
 import os
 import pickle
 import sys
@@ -46,6 +47,30 @@ _PYFMU_TYPE = {Type.REAL: Real, Type.INTEGER: Integer, Type.BOOLEAN: Boolean, Ty
 
 class ParameterError(ValueError):
     """Invalid parameters at exitInitializationMode (message names parameter and range)."""
+
+
+# pythonfmu 0.7.0: when a Python call raises, its C layer releases its references to the
+# slave instance, its class and its log queue (cleanPyObject), and fmi2FreeInstance releases
+# them a second time. Every raise that leaves an entry point therefore first takes one extra
+# reference to each here, so the double release leaves live (leaked) objects instead of
+# freed memory that later crashes the host.
+_HELD_FOR_PYTHONFMU: list[tuple[Any, Any, Any]] = []
+
+
+def _hold(slave: Fmi2Slave) -> None:
+    _HELD_FOR_PYTHONFMU.append((slave, type(slave), slave.log_queue))
+
+
+def _entry(method):
+    """Wrap an FMI entry point: hold the references pythonfmu will over-release on a raise."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except BaseException:
+            _hold(self)
+            raise
+    return wrapper
 
 
 # --- the declaration, flattened ---------------------------------------------------------
@@ -333,39 +358,74 @@ class ComponentSlave(Fmi2Slave):
         self._dirty = True
 
     def get_real(self, vrs):
-        return self._get(vrs, Type.REAL)
+        try:
+            return self._get(vrs, Type.REAL)
+        except BaseException:
+            _hold(self)
+            raise
 
     def get_integer(self, vrs):
-        return self._get(vrs, Type.INTEGER)
+        try:
+            return self._get(vrs, Type.INTEGER)
+        except BaseException:
+            _hold(self)
+            raise
 
     def get_boolean(self, vrs):
-        return self._get(vrs, Type.BOOLEAN)
+        try:
+            return self._get(vrs, Type.BOOLEAN)
+        except BaseException:
+            _hold(self)
+            raise
 
     def get_string(self, vrs):
-        return self._get(vrs, Type.STRING)
+        try:
+            return self._get(vrs, Type.STRING)
+        except BaseException:
+            _hold(self)
+            raise
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, Type.REAL)
+        try:
+            self._set(vrs, values, Type.REAL)
+        except BaseException:
+            _hold(self)
+            raise
 
     def set_integer(self, vrs, values):
-        self._set(vrs, values, Type.INTEGER)
+        try:
+            self._set(vrs, values, Type.INTEGER)
+        except BaseException:
+            _hold(self)
+            raise
 
     def set_boolean(self, vrs, values):
-        self._set(vrs, values, Type.BOOLEAN)
+        try:
+            self._set(vrs, values, Type.BOOLEAN)
+        except BaseException:
+            _hold(self)
+            raise
 
     def set_string(self, vrs, values):
-        self._set(vrs, values, Type.STRING)
+        try:
+            self._set(vrs, values, Type.STRING)
+        except BaseException:
+            _hold(self)
+            raise
 
     # --- life cycle ----------------------------------------------------------------------
+    @_entry
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self.time = float(start_time)
         self._dirty = True
 
+    @_entry
     def enter_initialization_mode(self):
         self._initialized = False
         self._settable = self._settable_init
         self._dirty = True
 
+    @_entry
     def exit_initialization_mode(self):
         try:
             self.params = self._checked_params()
@@ -380,6 +440,7 @@ class ComponentSlave(Fmi2Slave):
         self._settable = self._settable_run
         self._dirty = True
 
+    @_entry
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
             self.state = self.component.advance(current_time, step_size, self.state,
@@ -393,13 +454,21 @@ class ComponentSlave(Fmi2Slave):
         self._dirty = True
         return True
 
+    @_entry
+    def terminate(self):
+        pass
+
     # --- FMU state -----------------------------------------------------------------------
+    @_entry
     def _get_fmu_state(self) -> dict[str, Any]:
         return {"vals": list(self._vals), "state": copy_state(self.state),
                 "params": copy_state(self.params), "time": self.time,
                 "initialized": self._initialized, "dirty": self._dirty}
 
+    @_entry
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        if "error" in state:
+            raise ValueError(f"cannot restore the FMU state: {state['error']}")
         self._vals[:] = state["vals"]
         self.state = copy_state(state["state"])
         self.params = copy_state(state["params"])
@@ -408,13 +477,25 @@ class ComponentSlave(Fmi2Slave):
         self._settable = self._settable_run if self._initialized else self._settable_init
         self._dirty = True  # recompute outputs from the restored state and inputs
 
+    # called on the class: an exception here would be over-released too, and there is no
+    # instance to hold, so these report problems through the state instead of raising
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as e:
+            return pickle.dumps({"error": f"serialisation failed: {e!r}"})
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
-        return pickle.loads(data)  # noqa: S301 - the host's own serialised state
+        try:
+            state = pickle.loads(data)  # noqa: S301 - the host's own serialised state
+        except Exception as e:
+            return {"error": f"not a serialised {GENERATOR} state: {e!r}"}
+        if not isinstance(state, dict) or not ({"vals", "state"} <= state.keys()
+                                               or "error" in state):
+            return {"error": f"not a serialised {GENERATOR} state"}
+        return state
 
 
 def slave_class(component: type[Component], source_hash: str = "") -> type[ComponentSlave]:

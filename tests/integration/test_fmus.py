@@ -184,8 +184,9 @@ def test_fmu_stepped_by_fmpy_equals_in_process(fmu_dir, name, capfd):
 
 @pytest.mark.parametrize("name", PAPER)
 def test_fmpy_simulates_each_fmu_standalone(fmu_dir, name):
-    result = simulate_fmu(str(fmu_dir / f"{name}.fmu"), stop_time=0.05, output_interval=H,
-                          logger=lambda *args: None)
+    # no ``logger``: fmpy would route it through its global logger proxy, which dangles
+    # once the callback is collected; our FMUs log nothing with logging off
+    result = simulate_fmu(str(fmu_dir / f"{name}.fmu"), stop_time=0.05, output_interval=H)
     assert len(result) >= 50
     for field in result.dtype.names:
         assert np.all(np.isfinite(result[field])), field
