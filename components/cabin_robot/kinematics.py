@@ -74,13 +74,14 @@ def _section_map(d: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=32)
-def _fractions(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Read-only arc fractions f = 0..1 (n,) of the backbone points, and f^2."""
+def _fractions(n: int) -> tuple[np.ndarray, ...]:
+    """Read-only constants of the n backbone points per section: the arc fractions f = 0..1,
+    f^2 / 2, and (f, f / 2) stacked as (2, 1, n)."""
     f = np.linspace(0.0, 1.0, n)
-    ff = f * f
-    f.setflags(write=False)
-    ff.setflags(write=False)
-    return f, ff
+    out = (f, 0.5 * f * f, np.array([f, 0.5 * f])[:, None, :])
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def _floats(x) -> list[float]:
@@ -394,20 +395,18 @@ def backbone(q: np.ndarray, attitude: np.ndarray, geo: ArmGeometry,
     o1 = _mv(RB, (bx, by, bz))                       # section roots, inertial frame
     o2 = _mv(RB, (bx + p1[0], by + p1[1], bz + p1[2]))
     # the point at arc fraction f is p(f lw) = (l wy g, -l wx g, l f f2(f th)) with
-    # g = f^2 f1(f th). f1 = (sin(x/2) / (x/2))^2 / 2 avoids the cancellation of
+    # g = f^2 f1(f th). f1(x) = (sin(x/2) / (x/2))^2 / 2 avoids the cancellation of
     # (1 - cos x) / x^2, and the offset _TINY makes sin(x)/x = 1 at x = 0 (it vanishes in
     # x + _TINY for any x > 1e-284), so no Taylor branch is needed here
-    f, ff = _fractions(n)
-    th = np.array([[math.sqrt(wx1 * wx1 + wy1 * wy1)],
-                   [math.sqrt(wx2 * wx2 + wy2 * wy2)]]) * f + _TINY   # (section, point)
-    half = 0.5 * th
-    sinc_half = np.sin(half) / half
-    g = ff * (0.5 * sinc_half * sinc_half)
-    h = f * (np.sin(th) / th)
-    c = np.array([[l1 * wy1, l2 * wy2], [-l1 * wx1, -l2 * wx2], [l1, l2]])[:, :, None]
-    local = np.array([g, g, h]) * c                  # (xyz, section, point), section frames
-    rot = np.array([RB, _mm(RB, R1)]).reshape(2, 3, 3)
+    f, ff_half, f_and_half = _fractions(n)
+    x = np.array([[math.sqrt(wx1 * wx1 + wy1 * wy1)],
+                  [math.sqrt(wx2 * wx2 + wy2 * wy2)]]) * f_and_half + _TINY
+    sinc = np.sin(x) / x                 # (f th, f th / 2; section; point)
+    g = ff_half * (sinc[1] * sinc[1])
+    h = f * sinc[0]
+    c = np.array([[l1 * wy1, -l1 * wx1, l1], [l2 * wy2, -l2 * wx2, l2]])[:, None, :]
+    local = np.array([g, g, h]).transpose(1, 2, 0) * c   # (section, point, xyz)
+    rot_t = np.array([RB, _mm(RB, R1)]).reshape(2, 3, 3).transpose(0, 2, 1)
     off = np.array([[r0[0] + o1[0], r0[1] + o1[1], r0[2] + o1[2]],
-                    [r0[0] + o2[0], r0[1] + o2[1], r0[2] + o2[2]]])[:, :, None]
-    pts = rot @ local.transpose(1, 0, 2) + off       # (section, xyz, point)
-    return pts.transpose(0, 2, 1).reshape(2 * n, 3)
+                    [r0[0] + o2[0], r0[1] + o2[1], r0[2] + o2[2]]])[:, None, :]
+    return (local @ rot_t + off).reshape(2 * n, 3)
