@@ -11,8 +11,16 @@ import signal
 import sys
 from collections.abc import Callable
 
-from .mcap_sink import McapSink, read_mcap
-from .rerun_sink import RerunSink
+_LAZY = {"McapSink": "mcap_sink", "read_mcap": "mcap_sink", "RerunSink": "rerun_sink"}
+
+
+def __getattr__(name: str):
+    """Import a sink on first use (the MCAP writer process must not load rerun)."""
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(name)
+
 
 __all__ = ["McapSink", "RerunSink", "install_signal_handlers", "read_mcap",
            "EXIT_SIGTERM", "EXIT_INTERRUPT"]

@@ -25,10 +25,16 @@ messages is packed in one go.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
+import os
+import pickle
+import signal
 import struct
+import subprocess
+import sys
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
@@ -46,7 +52,6 @@ from mcap.records import (
     Footer,
     Header,
     Message,
-    MessageIndex,
     Metadata,
     MetadataIndex,
     Schema,
@@ -60,6 +65,14 @@ from orchestrator.recording import RunInfo, SignalGroup
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
 try:
+    import orjson
+except ImportError:  # pragma: no cover - a dependency; the fallback is ~3x slower
+    orjson = None
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not on Windows
+    fcntl = None
+try:
     import zstandard
 except ImportError:  # pragma: no cover - mcap depends on zstandard
     zstandard = None
@@ -67,7 +80,10 @@ import lz4.frame
 
 MAGIC = b"\x89MCAP0\r\n"
 LIBRARY = "znn-cosim orchestrator.sinks.mcap_sink"
-_MSG = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
+# message record header: opcode, record length, channel, sequence, log time, publish time
+_MSG_DTYPE = np.dtype([("op", "u1"), ("len", "<u8"), ("cid", "<u2"), ("seq", "<u4"),
+                       ("log", "<u8"), ("pub", "<u8")])
+assert _MSG_DTYPE.itemsize == 31
 
 
 class ChunkedMcapWriter:
@@ -82,7 +98,7 @@ class ChunkedMcapWriter:
             compression = "lz4"
         self.stream = stream
         self.compression = compression
-        self._zstd = zstandard.ZstdCompressor(level=3) if compression == "zstd" else None
+        self._zstd = zstandard.ZstdCompressor(level=1) if compression == "zstd" else None
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.chunk_indexes: list[ChunkIndex] = []
@@ -129,57 +145,66 @@ class ChunkedMcapWriter:
         self.metadata_indexes.append(MetadataIndex(offset=offset, length=len(raw), name=name))
         self.stream.flush()
 
-    def write_chunk(self, messages: list[tuple[int, int, int, bytes]]) -> None:
-        """One chunk of (channel_id, sequence, log_time ns, data), in time order."""
-        if not messages:
+    def write_chunk(self, cids: np.ndarray, seqs: np.ndarray, times: np.ndarray,
+                    datas: list[bytes]) -> None:
+        """One chunk of messages (channel ids, sequences, log times in ns, payloads), which
+        must be in time order; packed with numpy, not record by record."""
+        n = len(datas)
+        if n == 0:
             return
-        parts: list[bytes] = []
-        index: dict[int, list[tuple[int, int]]] = {}
-        offset = 0
-        pack = _MSG.pack
-        t_lo = t_hi = messages[0][2]
-        for cid, seq, t, data in messages:
-            parts.append(pack(Opcode.MESSAGE, 22 + len(data), cid, seq, t, t))
-            parts.append(data)
-            ix = index.get(cid)
-            if ix is None:
-                ix = index[cid] = []
-            ix.append((t, offset))
-            offset += 31 + len(data)
-            self.counts[cid] += 1
-            if t < t_lo:
-                t_lo = t
-            elif t > t_hi:
-                t_hi = t
+        lens = np.fromiter(map(len, datas), dtype=np.int64, count=n)
+        head = np.empty(n, dtype=_MSG_DTYPE)
+        head["op"] = int(Opcode.MESSAGE)
+        head["len"] = 22 + lens
+        head["cid"] = cids
+        head["seq"] = seqs
+        head["log"] = times
+        head["pub"] = times
+        hb = head.tobytes()
+        parts: list[bytes] = [b""] * (2 * n)
+        parts[1::2] = datas
+        parts[0::2] = [hb[i:i + 31] for i in range(0, 31 * n, 31)]
         raw = b"".join(parts)
+        offsets = np.zeros(n, dtype=np.uint64)
+        np.cumsum(31 + lens[:-1], out=offsets[1:])
+        t_lo, t_hi = int(times.min()), int(times.max())
         if self._zstd is not None:
             packed = self._zstd.compress(raw)
         elif self.compression == "lz4":
             packed = lz4.frame.compress(raw)
         else:
             packed = raw
-        chunk = Chunk(compression=self.compression if self.compression != "none" else "",
-                      data=packed, message_start_time=t_lo, message_end_time=t_hi,
-                      uncompressed_crc=zlib.crc32(raw), uncompressed_size=len(raw))
+        compression = self.compression if self.compression in ("zstd", "lz4") else ""
+        chunk = Chunk(compression=compression, data=packed, message_start_time=t_lo,
+                      message_end_time=t_hi, uncompressed_crc=zlib.crc32(raw),
+                      uncompressed_size=len(raw))
         rb = RecordBuilder()
         chunk.write(rb)
         chunk_bytes = rb.end()
         chunk_start = self.stream.tell()
-        rb = RecordBuilder()
-        offsets = {}
-        index_start = chunk_start + len(chunk_bytes)
-        for cid in sorted(index):
-            offsets[cid] = index_start + rb.count
-            MessageIndex(channel_id=cid, records=index[cid]).write(rb)
-        index_bytes = rb.end()
+        index_parts = []
+        index_offsets = {}
+        pos = chunk_start + len(chunk_bytes)
+        pairs = np.empty((n, 2), dtype="<u8")
+        pairs[:, 0] = times
+        pairs[:, 1] = offsets
+        for cid in np.unique(cids).tolist():
+            entries = pairs[cids == cid].tobytes()
+            rec = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(entries), cid,
+                              len(entries)) + entries
+            index_offsets[cid] = pos
+            pos += len(rec)
+            index_parts.append(rec)
+            self.counts[cid] += len(entries) // 16
+        index_bytes = b"".join(index_parts)
         self.stream.write(chunk_bytes + index_bytes)
         self.stream.flush()
         self.chunk_indexes.append(ChunkIndex(
             message_start_time=t_lo, message_end_time=t_hi, chunk_start_offset=chunk_start,
-            chunk_length=len(chunk_bytes), message_index_offsets=offsets,
-            message_index_length=len(index_bytes), compression=chunk.compression,
+            chunk_length=len(chunk_bytes), message_index_offsets=index_offsets,
+            message_index_length=len(index_bytes), compression=compression,
             compressed_size=len(packed), uncompressed_size=len(raw)))
-        self.n_messages += len(messages)
+        self.n_messages += n
         self.t_min = t_lo if self.t_min is None else min(self.t_min, t_lo)
         self.t_max = max(self.t_max, t_hi)
 
@@ -241,32 +266,39 @@ def group_schema(g: SignalGroup) -> dict:
             "additionalProperties": False}
 
 
-def _templates(g: SignalGroup) -> str:
-    # "%r" of a Python float is its shortest exact repr, which is valid JSON when finite
-    return "{" + ",".join(json.dumps(n).replace("%", "%%") + ":%r" for n in g.names) + "}"
+def _templates(g: SignalGroup) -> bytes:
+    """A per-row message template with one ``%b`` (orjson) or ``%r`` (fallback) per value."""
+    slot = b"%b" if orjson is not None else b"%r"
+    keys = [json.dumps(n).replace("%", "%%").encode() for n in g.names]
+    return b"{" + b",".join(k + b":" + slot for k in keys) + b"}"
 
 
-def _encode_rows(g: SignalGroup, template: str, vals: np.ndarray) -> list[bytes]:
+def _encode_rows(g: SignalGroup, template: bytes, vals: np.ndarray) -> list[bytes]:
+    """One JSON object per row. Floats are written exactly (shortest round-trip form);
+    non-finite values become ``null``."""
+    n = len(vals)
+    if n == 0:
+        return []
+    if orjson is not None:
+        # orjson formats the whole block in C (NaN/inf -> null); one %-format fills the keys
+        text = orjson.dumps(np.ascontiguousarray(vals, dtype=np.float64),
+                            option=orjson.OPT_SERIALIZE_NUMPY)
+        values = text[2:-2].replace(b"],[", b",").split(b",")
+        return (b"\n".join([template] * n) % tuple(values)).split(b"\n")
     if np.isfinite(vals).all():
-        return [(template % tuple(r)).encode() for r in vals.tolist()]
+        tmpl = template.decode()
+        return [(tmpl % tuple(r)).encode() for r in vals.tolist()]
     out = []
     for r in vals.tolist():
-        if all(math.isfinite(v) for v in r):
-            out.append((template % tuple(r)).encode())
-        else:
-            out.append(json.dumps({n: _json_number(v) for n, v in zip(g.names, r, strict=True)},
-                                  allow_nan=False, separators=(",", ":")).encode())
+        out.append(json.dumps({k: _json_number(v) for k, v in zip(g.names, r, strict=True)},
+                              allow_nan=False, separators=(",", ":")).encode())
     return out
 
 
-class McapSink:
-    """Writes a run to ``path`` (.mcap). ``every``: log every Nth tick (the last one too).
+class McapEncoder:
+    """Does the MCAP sink's work in the calling process (see :class:`McapSink`)."""
 
-    ``scene_every``: ticks between scene frames; ``trace_every``: ticks between points of the
-    accumulated paths; ``compression``: ``"zstd"``, ``"lz4"`` or ``"none"``.
-    """
-
-    def __init__(self, path: str | Path, every: int = 1, scene_every: int = 10,
+    def __init__(self, path: str | Path, every: int = 1, scene_every: int = 20,
                  trace_every: int = 20, compression: str = "zstd"):
         if every < 1 or scene_every < 1:
             raise ValueError("every and scene_every must be >= 1")
@@ -300,6 +332,7 @@ class McapSink:
             cid = w.add_channel(f"/{g.unit}/{g.port}", "json", sid,
                                 {"units": json.dumps(g.units), "names": json.dumps(g.names)})
             self._groups.append((g, cid, _templates(g)))
+        self._group_cids = np.array([cid for _, cid, _ in self._groups], dtype=np.uint16)
         self.layout = scene_layout(info)
         if self.layout is not None:
             from . import _foxglove
@@ -319,42 +352,49 @@ class McapSink:
         ticks = first_tick + np.arange(n)
         return np.flatnonzero((ticks % every == 0) | (ticks == self.info.n_ticks - 1))
 
+    def _tick_ns(self, ticks: np.ndarray) -> np.ndarray:
+        start = int(round(self.info.start * 1e9))
+        step = int(round(self.info.step * 1e9))
+        return start + ticks.astype(np.int64) * step
+
     def write(self, first_tick: int, block) -> None:
         if self.writer is None or self.closed:
             return
         block = np.asarray(block)
-        info = self.info
         sel = self._selected(first_tick, len(block), self.every)
-        ticks = (first_tick + sel).tolist()
-        times = [info.tick_ns(t) for t in ticks]
+        ticks = first_tick + sel
         rows = block[sel]
-        per_group = [(cid, _encode_rows(g, tmpl, rows[:, g.columns]))
-                     for g, cid, tmpl in self._groups]
-        messages: list[tuple[int, int, int, bytes]] = []
-        scene = self._scene_messages(first_tick, block) if self.layout is not None else {}
-        for i, (tick, t) in enumerate(zip(ticks, times, strict=True)):
-            for cid, datas in per_group:
-                messages.append((cid, tick, t, datas[i]))
-            extra = scene.pop(tick, None)
-            if extra:
-                messages.extend(extra)
-        for tick in sorted(scene):  # scene ticks not among the logged signal ticks
-            messages.extend(scene[tick])
-        messages.sort(key=lambda m: m[2])  # stable: keeps the per-tick order
-        self.writer.write_chunk(messages)
+        G, n = len(self._groups), len(sel)
+        per_group = [_encode_rows(g, tmpl, rows[:, g.columns]) for g, _, tmpl in self._groups]
+        datas = [None] * (G * n)
+        for j, enc in enumerate(per_group):  # tick-major order: all groups of a tick together
+            datas[j::G] = enc
+        cids = np.tile(self._group_cids, n)
+        seqs = np.repeat(ticks, G)
+        times = np.repeat(self._tick_ns(ticks), G)
+        if self.layout is not None:
+            scene = self._scene_messages(first_tick, block)
+            if scene:
+                sc, ss, st, sd = zip(*scene, strict=True)
+                cids = np.concatenate([cids, np.array(sc, dtype=np.uint16)])
+                seqs = np.concatenate([seqs, np.array(ss, dtype=np.int64)])
+                times = np.concatenate([times, np.array(st, dtype=np.int64)])
+                datas.extend(sd)
+                order = np.argsort(times, kind="stable")
+                cids, seqs, times = cids[order], seqs[order], times[order]
+                datas = [datas[i] for i in order.tolist()]
+        self.writer.write_chunk(cids, seqs, times, datas)
 
-    def _scene_messages(self, first_tick: int, block: np.ndarray) -> dict[int, list]:
+    def _scene_messages(self, first_tick: int, block: np.ndarray) -> list:
         fx, lay, info = self._fx, self.layout, self.info
-        out: dict[int, list] = {}
+        msgs: list[tuple[int, int, int, bytes]] = []
         if self._box is None and len(block):
             self._box = base_box(lay, block[0]) if lay.r0 else False
         sel = self._selected(first_tick, len(block), self.scene_every)
         if len(sel):
             fr = scene_frames(lay, block[sel])
             for j, s in enumerate(sel.tolist()):
-                tick = first_tick + s
-                t = info.tick_ns(tick)
-                msgs = []
+                t = info.tick_ns(first_tick + s)
                 ents = [fx.line_entity("arm", "world", t, fr.backbone[j], fx.ARM_COLOR, 0.012)]
                 if self._box:
                     ents.append(fx.cube_entity("base_box", "base", t, *self._box))
@@ -368,9 +408,7 @@ class McapSink:
                     msgs.append((self._tf_ch, self._tf_seq, t, fx.frame_transform(
                         "world", "end_effector", t, fr.ee_position[j], fr.ee_quaternion[j])))
                     self._tf_seq += 1
-                out[tick] = msgs
-        last = first_tick + len(block) - 1
-        t_last = info.tick_ns(last)
+        t_last = info.tick_ns(first_tick + len(block) - 1)
         ents = []
         for trace, cols, name, color in (
                 (self._desired, lay.pd, "desired_path", fx.DESIRED_COLOR),
@@ -379,10 +417,9 @@ class McapSink:
             if cols is not None and trace.add(first_tick, block[:, cols]):
                 ents.append(fx.line_entity(name, "world", t_last, trace.points, color, 0.003))
         if ents:
-            out.setdefault(last, []).append(
-                (self._scene_ch, self._scene_seq, t_last, fx.scene_update(ents)))
+            msgs.append((self._scene_ch, self._scene_seq, t_last, fx.scene_update(ents)))
             self._scene_seq += 1
-        return out
+        return msgs
 
     def close(self, error: str | None) -> None:
         if self.writer is None or self.closed:
@@ -395,6 +432,110 @@ class McapSink:
         finally:
             self._file.close()
             self.writer = None
+
+
+class McapSink:
+    """Writes a run to ``path`` (.mcap). ``every``: log every Nth tick (the last one too).
+
+    ``scene_every``: ticks between scene frames; ``trace_every``: ticks between points of the
+    accumulated paths; ``compression``: ``"zstd"``, ``"lz4"`` or ``"none"``.
+
+    ``process=True`` (default) encodes in a child Python process fed through a pipe, so the
+    JSON encoding (float formatting dominates) runs on another core. The child ignores
+    SIGINT/SIGTERM and finishes the file when told to close or when the pipe closes, so a
+    SIGKILLed master still leaves a complete file; if both die, every block the child had
+    written stays readable. ``process=False`` does the same work in this process.
+    """
+
+    def __init__(self, path: str | Path, every: int = 1, scene_every: int = 20,
+                 trace_every: int = 20, compression: str = "zstd", process: bool = True):
+        self.path = Path(path)
+        self.every = int(every)
+        self.kwargs = dict(every=every, scene_every=scene_every, trace_every=trace_every,
+                           compression=compression)
+        McapEncoder(path, **self.kwargs)  # validates the arguments
+        self.process = process
+        self._enc: McapEncoder | None = None
+        self._proc: subprocess.Popen | None = None
+        self.closed = False
+
+    def open(self, info: RunInfo) -> None:
+        if not self.process:
+            self._enc = McapEncoder(self.path, **self.kwargs)
+            self._enc.open(info)
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        root = str(Path(__file__).resolve().parents[2])
+        env = dict(os.environ)
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"]
+                                    if env.get("PYTHONPATH") else "")
+        self._proc = subprocess.Popen(
+            [sys.executable, "-c", "from orchestrator.sinks.mcap_sink import _worker_main; "
+             "_worker_main()"], stdin=subprocess.PIPE, env=env, close_fds=True)
+        with contextlib.suppress(OSError, AttributeError, TypeError):  # a bigger pipe: fewer stalls
+            fcntl.fcntl(self._proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, 1 << 20)
+        self._send(("open", str(self.path), self.kwargs, info))
+
+    def _send(self, msg) -> None:
+        try:
+            pickle.dump(msg, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._proc.stdin.flush()
+        except (BrokenPipeError, OSError) as exc:
+            code = self._proc.poll()
+            raise RuntimeError(f"MCAP writer process for {self.path} died "
+                               f"(exit code {code})") from exc
+
+    def write(self, first_tick: int, block) -> None:
+        if self.closed:
+            return
+        if self._enc is not None:
+            self._enc.write(first_tick, block)
+        elif self._proc is not None:
+            self._send(("write", first_tick, np.array(block, dtype=np.float64)))
+
+    def close(self, error: str | None) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        if self._enc is not None:
+            self._enc.close(error)
+            return
+        if self._proc is None:
+            return
+        try:
+            self._send(("close", error))
+        finally:
+            with contextlib.suppress(OSError):
+                self._proc.stdin.close()
+            code = self._proc.wait()
+        if code != 0:
+            raise RuntimeError(f"MCAP writer process for {self.path} failed (exit code {code})")
+
+
+def _worker_main() -> None:
+    """The child of :class:`McapSink`: pickled ``(op, ...)`` messages on stdin."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    src = sys.stdin.buffer
+    enc: McapEncoder | None = None
+    error: str | None = "the master process went away before closing the log"
+    while True:
+        try:
+            msg = pickle.load(src)
+        except (EOFError, pickle.UnpicklingError):
+            break
+        op = msg[0]
+        if op == "open":
+            _, path, kwargs, info = msg
+            enc = McapEncoder(path, **kwargs)
+            enc.open(info)
+        elif op == "write" and enc is not None:
+            enc.write(msg[1], msg[2])
+        elif op == "close":
+            error = msg[1]
+            break
+    if enc is not None:
+        enc.close(error)
 
 
 # --- reading (tests, tools) -----------------------------------------------------------------
@@ -463,4 +604,4 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     return out
 
 
-__all__ = ["ChunkedMcapWriter", "McapSink", "read_mcap", "read_metadata"]
+__all__ = ["ChunkedMcapWriter", "McapEncoder", "McapSink", "read_mcap", "read_metadata"]

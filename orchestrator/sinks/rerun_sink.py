@@ -24,6 +24,7 @@ import uuid
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -55,6 +56,26 @@ def _ns(info: RunInfo, ticks: np.ndarray) -> np.ndarray:
     start = int(round(info.start * 1e9))
     step = int(round(info.step * 1e9))
     return (start + ticks.astype(np.int64) * step).astype("timedelta64[ns]")
+
+
+class _ScalarColumn:
+    """A ``Scalars`` component column built straight from a (rows, k) float64 array: what
+    ``rr.Scalars.columns(scalars=v)`` gives (a list<double> array, one list per row), at a
+    quarter of its cost. ``send_columns`` only calls these two methods."""
+
+    _descriptor = rr.Scalars.descriptor_scalars()
+
+    def __init__(self, values: np.ndarray):
+        n, k = values.shape
+        self._array = pa.ListArray.from_arrays(
+            pa.array(np.arange(0, n * k + 1, k, dtype=np.int32)),
+            pa.array(np.ascontiguousarray(values, dtype=np.float64).reshape(-1)))
+
+    def component_descriptor(self):
+        return self._descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._array
 
 
 def _find_group(info: RunInfo, port: str) -> SignalGroup | None:
@@ -95,7 +116,7 @@ class RerunSink:
     the accumulated desired and travelled paths.
     """
 
-    def __init__(self, path: str | Path, every: int = 1, scene_every: int = 10,
+    def __init__(self, path: str | Path, every: int = 1, scene_every: int = 20,
                  trace_every: int = 20, blueprint: bool = True):
         if every < 1 or scene_every < 1:
             raise ValueError("every and scene_every must be >= 1")
@@ -171,12 +192,14 @@ class RerunSink:
                    rr.TimeColumn("sim_time", duration=_ns(info, ticks))]
             rows = block[sel]  # fancy indexing: a copy, the master reuses its buffer
             for g in info.groups:
-                vals = np.ascontiguousarray(rows[:, g.columns], dtype=np.float64)
+                # rows[:, cols] is a fresh copy (send_columns keeps references)
                 rec.send_columns(entity_path(g), indexes=idx,
-                                 columns=rr.Scalars.columns(scalars=vals))
+                                 columns=[_ScalarColumn(rows[:, g.columns])])
         if self.layout is not None:
             self._write_scene(first_tick, block)
-        rec.flush()
+        # start the flush without waiting: the data reaches the file within milliseconds
+        # while the master goes on (close() waits for everything)
+        rec.flush(timeout_sec=0.0)
 
     def _write_scene(self, first_tick: int, block: np.ndarray) -> None:
         rec, info, lay = self.rec, self.info, self.layout
