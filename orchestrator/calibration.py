@@ -5,13 +5,18 @@ driving each actuator independently" (paper, Simulation results). This works on 
 with ``qdot[1..6]`` inputs and ``Pa[1..5]`` outputs: for each bellow j it commands
 ``qdot_j = +-delta/h`` for one step, reads Pa, and restores the saved state (or drives back
 when the unit cannot save its state). The model's internals are never called.
+
+When the plant also reports its bellow lengths ``q[1..6]``, the difference quotient uses the
+*measured* change of bellow j rather than the commanded ``delta``: a plant whose bellows lag
+the command (a pneumatic time constant) moves less than commanded in one step, and dividing
+by the command would underestimate J by that factor.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.units import Unit
+from orchestrator.units import Unit, UnitError
 
 
 def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e-4) -> np.ndarray:
@@ -22,12 +27,14 @@ def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e
     """
     qdot_vr = plant.vrs(plant.port_names("qdot"))
     pa_vr = plant.vrs(plant.port_names("Pa"))
+    q_names = plant.port_names("q")
+    q_vr = plant.vrs(q_names) if len(q_names) == len(qdot_vr) else None
     n_in = len(qdot_vr)
     J = np.zeros((len(pa_vr), n_in))
     saved = plant.get_state() if plant.can_get_state else None
     clock = t
     for j in range(n_in):
-        readings = []
+        readings, moved = [], []
         for sign in (1.0, -1.0):
             rate = np.zeros(n_in)
             rate[j] = sign * delta / h
@@ -35,6 +42,7 @@ def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e
             plant.do_step(clock, h)
             clock += h
             readings.append(plant.get_real(pa_vr).copy())
+            moved.append(plant.get_real(q_vr)[j] if q_vr is not None else sign * delta)
             if saved is not None:
                 plant.set_state(saved)
                 clock = t
@@ -42,6 +50,11 @@ def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e
                 plant.set_real(qdot_vr, -rate)
                 plant.do_step(clock, h)
                 clock += h
-        J[:, j] = (readings[0] - readings[1]) / (2 * delta)
+        dq = moved[0] - moved[1]
+        if not abs(dq) > 1e-3 * delta:
+            raise UnitError(plant.name, "J(0) calibration", "failed", t,
+                            f"bellow {j + 1} did not move (dq = {dq:g} m for a command of "
+                            f"+-{delta:g} m)")
+        J[:, j] = (readings[0] - readings[1]) / dq
     plant.set_real(qdot_vr, np.zeros(n_in))
     return J
