@@ -101,8 +101,10 @@ def section_configuration(q_section: np.ndarray, d: float) -> tuple[float, float
     """
     q1, q2, q3 = _floats(q_section)
     phi = math.atan2(_SQRT3 * (q2 + q3 - 2 * q1), 3 * (q2 - q3))
-    sq = q1 * q1 + q2 * q2 + q3 * q3 - q1 * q2 - q2 * q3 - q1 * q3
-    kappa = 2 * math.sqrt(max(sq, 0.0)) / (d * (q1 + q2 + q3))
+    # = q1^2 + q2^2 + q3^2 - q1 q2 - q2 q3 - q1 q3, without its cancellation (exactly 0
+    # for equal bellows)
+    sq = 0.5 * ((q1 - q2) ** 2 + (q2 - q3) ** 2 + (q3 - q1) ** 2)
+    kappa = 2 * math.sqrt(sq) / (d * (q1 + q2 + q3))
     return phi, float(kappa), (q1 + q2 + q3) / 3
 
 

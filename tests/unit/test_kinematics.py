@@ -151,14 +151,11 @@ def test_jacobian_at_q0_matches_finite_differences():
 
 
 # --- the straight arm (kappa = 0, where Eqs. 4-5 divide by zero) -----------------------------
-# Eq. 2's q1^2 + q2^2 + q3^2 - q1 q2 - q2 q3 - q1 q3 cancels: its rounding error is about
-# eps q^2 ~ 1e-17 m^2, so kappa = 2 sqrt(.)/(d sum q) can read ~ 3e-9 / (0.05 * 0.5) ~ 2e-7 1/m
-# for equal bellows. The equivalent 0.5 ((q1-q2)^2 + (q2-q3)^2 + (q3-q1)^2) is exactly 0.
-KAPPA_ROUNDING = 1e-6  # 1/m
+# Eq. 2's q1^2 + q2^2 + q3^2 - q1 q2 - q2 q3 - q1 q3 would cancel (rounding ~ eps q^2, i.e.
+# kappa ~ 2e-7 1/m for equal bellows); the equivalent 0.5 ((q1-q2)^2 + (q2-q3)^2 + (q3-q1)^2)
+# used by section_configuration is exactly 0.
 
 
-@pytest.mark.xfail(strict=True, reason="section_configuration evaluates Eq. 2's radicand in a "
-                   "cancelling form; equal bellows give kappa ~ 2e-7 1/m, not 0")
 @pytest.mark.parametrize("length", [0.16, 0.24])
 def test_straight_arm_kappa_exactly_zero(length):
     _, kappa, _ = section_configuration(np.full(3, length), GEO.d)
@@ -170,9 +167,8 @@ def test_straight_arm(length):
     q = np.full(6, length)
     for sec in (q[0:3], q[3:6]):
         phi, kappa, l = section_configuration(sec, GEO.d)
-        # the FK never uses this kappa (it works on the linear (l, wx, wy)); the reported
-        # kappa carries the cancellation error of Eq. 2's sum (see the strict xfail below)
-        assert abs(kappa) < KAPPA_ROUNDING and np.isfinite(phi)
+        # the FK never uses this kappa (it works on the linear (l, wx, wy))
+        assert kappa == 0.0 and np.isfinite(phi)
         assert l == pytest.approx(length)
     att = np.array([0.3, -0.2, 0.7])
     kin = forward(q, att, GEO, jacobian=True)
@@ -239,14 +235,14 @@ def test_section_configuration_consistent_with_rotation_vector(q3):
     lw = lw_of(q3)
     assert l == pytest.approx(lw[0], rel=1e-14) and l == pytest.approx(q3.mean(), rel=1e-14)
     assert kappa * l == pytest.approx(np.hypot(lw[1], lw[2]), rel=1e-9,
-                                      abs=KAPPA_ROUNDING * 0.24)
+                                      abs=1e-15)
     np.testing.assert_allclose(kappa * l * np.array([-np.sin(phi), np.cos(phi)]), lw[1:],
-                               atol=KAPPA_ROUNDING * 0.24)
+                               atol=1e-15)
     # Eq. 2's kappa, with its radicand in the equivalent non-cancelling form
     q1, q2, q3_ = q3
     radicand = 0.5 * ((q1 - q2) ** 2 + (q2 - q3_) ** 2 + (q3_ - q1) ** 2)
     kappa_eq2 = 2 * np.sqrt(radicand) / (GEO.d * (q1 + q2 + q3_))
-    assert kappa == pytest.approx(kappa_eq2, rel=1e-9, abs=KAPPA_ROUNDING)
+    assert kappa == pytest.approx(kappa_eq2, rel=1e-12, abs=1e-15)
 
 
 def test_phi_argument_order():
