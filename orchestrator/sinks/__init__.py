@@ -11,6 +11,8 @@ import signal
 import sys
 from collections.abc import Callable
 
+from . import _guard
+
 _LAZY = {"McapSink": "mcap_sink", "read_mcap": "mcap_sink", "RerunSink": "rerun_sink"}
 
 
@@ -34,7 +36,8 @@ def install_signal_handlers(close_fn: Callable[[str], None],
     """Turn SIGTERM and Ctrl-C (SIGINT) into ``close_fn(reason)`` and a non-zero exit.
 
     ``close_fn`` gets a reason such as ``"interrupted by SIGTERM"`` and should close the sinks
-    (``sink.close(reason)``). It is called at most once; a second signal while closing is
+    (``sink.close(reason)``). A signal that arrives inside a sink's ``write`` is handled
+    right after that write. ``close_fn`` is called at most once; a second signal while closing is
     ignored so the files still get their footers. The exit codes are 143 (SIGTERM) and 130
     (SIGINT). Returns a function that restores the previous handlers. Main thread only.
     """
@@ -44,6 +47,9 @@ def install_signal_handlers(close_fn: Callable[[str], None],
     def handler(signum, _frame):
         nonlocal done
         if done:
+            return
+        if _guard.in_critical():  # inside a sink write: finish it first
+            _guard.defer(signum, handler)
             return
         done = True
         for s in previous:  # ignore repeats while the files are being finished

@@ -62,6 +62,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from orchestrator.recording import RunInfo, SignalGroup
 
+from ._guard import critical
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
 try:
@@ -328,7 +329,7 @@ class McapEncoder:
         self._groups = []
         for g in info.groups:
             sid = w.add_schema(f"{g.unit}.{g.port}", "jsonschema",
-                               json.dumps(group_schema(g), sort_keys=True).encode())
+                               json.dumps(group_schema(g)).encode())
             cid = w.add_channel(f"/{g.unit}/{g.port}", "json", sid,
                                 {"units": json.dumps(g.units), "names": json.dumps(g.names)})
             self._groups.append((g, cid, _templates(g)))
@@ -488,10 +489,11 @@ class McapSink:
     def write(self, first_tick: int, block) -> None:
         if self.closed:
             return
-        if self._enc is not None:
-            self._enc.write(first_tick, block)
-        elif self._proc is not None:
-            self._send(("write", first_tick, np.array(block, dtype=np.float64)))
+        with critical():
+            if self._enc is not None:
+                self._enc.write(first_tick, block)
+            elif self._proc is not None:
+                self._send(("write", first_tick, np.array(block, dtype=np.float64)))
 
     def close(self, error: str | None) -> None:
         if self.closed:

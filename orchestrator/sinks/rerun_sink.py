@@ -30,6 +30,7 @@ import rerun.blueprint as rrb
 
 from orchestrator.recording import RunInfo, SignalGroup
 
+from ._guard import critical
 from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layout
 
 APPLICATION_ID = "znn_cosim"
@@ -181,6 +182,10 @@ class RerunSink:
         return np.flatnonzero((ticks % every == 0) | (ticks == last))
 
     def write(self, first_tick: int, block) -> None:
+        with critical():
+            self._write(first_tick, block)
+
+    def _write(self, first_tick: int, block) -> None:
         if self.rec is None or self.closed:
             return
         block = np.asarray(block)
