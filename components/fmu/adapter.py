@@ -258,6 +258,13 @@ class ComponentSlave(Fmi2Slave):
         self._out_ports = [(p, f) for p, f in self._ports if p.kind is Kind.OUTPUT]
         self._par_ports = [(p, f) for p, f in self._ports if p.kind is Kind.PARAMETER]
         self._out_vr_set = frozenset(f + i for p, f in self._out_ports for i in range(p.width))
+        # input values are rebuilt per port, only for the ports set since the last build
+        self._in_index = {p.name: (f, p.width, p.is_vector) for p, f in self._in_ports}
+        self._port_of_vr: list[str | None] = [None] * len(vals)
+        for port, first in self._in_ports:
+            self._port_of_vr[first:first + port.width] = [port.name] * port.width
+        self._in_cache: dict[str, Any] = {}
+        self._stale: set[str | None] = set(self._in_index)
         for port, first in self._ports:
             var_cls = _PYFMU_TYPE[port.type]
             for i, name in enumerate(port.flat_names()):
@@ -286,6 +293,7 @@ class ComponentSlave(Fmi2Slave):
 
         def set_(value):
             self._vals[vr] = conv(value)
+            self._stale.add(self._port_of_vr[vr])
             self._dirty = True
         return set_
 
@@ -302,7 +310,17 @@ class ComponentSlave(Fmi2Slave):
         return np.array(self._vals[first:first + port.width], dtype=float)
 
     def _inputs(self) -> dict[str, Any]:
-        return {p.name: self._port_value(p, f) for p, f in self._in_ports}
+        cache = self._in_cache
+        if self._stale:
+            vals = self._vals
+            for name in self._stale:
+                spec = self._in_index.get(name)
+                if spec is not None:
+                    first, width, vector = spec
+                    cache[name] = (np.array(vals[first:first + width], dtype=float) if vector
+                                   else vals[first])
+            self._stale.clear()
+        return dict(cache)
 
     def _collect_params(self) -> dict[str, Any]:
         return {p.name: p.coerce(self._port_value(p, f)) for p, f in self._par_ports}
@@ -355,6 +373,7 @@ class ComponentSlave(Fmi2Slave):
             conv = _CONVERT[typ]
             for vr, v in zip(vrs, values, strict=True):
                 vals[vr] = conv(v)
+        self._stale.update(map(self._port_of_vr.__getitem__, vrs))
         self._dirty = True
 
     def get_real(self, vrs):
@@ -475,6 +494,7 @@ class ComponentSlave(Fmi2Slave):
         self.time = state["time"]
         self._initialized = state["initialized"]
         self._settable = self._settable_run if self._initialized else self._settable_init
+        self._stale.update(self._in_index)
         self._dirty = True  # recompute outputs from the restored state and inputs
 
     # called on the class: an exception here would be over-released too, and there is no
