@@ -389,3 +389,34 @@ def test_headless_screenshot(logged, tmp_path):
                        timeout=120)
     assert shot.exists(), r.stdout[-2000:] + r.stderr[-2000:]
     assert shot.stat().st_size > 10_000
+
+
+# --- replay -------------------------------------------------------------------------------
+def test_replay_headless_prints_instructions(logged, monkeypatch, capsys):
+    from orchestrator import replay as rp
+    out, _, _ = logged
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(rp.sys, "platform", "linux")
+    assert rp.replay(out) == 0
+    text = capsys.readouterr().out
+    assert f"rerun {out / 'run.rrd'}" in text and "--web-viewer" in text
+
+
+def test_replay_spawns_viewer(logged, monkeypatch):
+    from orchestrator import replay as rp
+    out, _, _ = logged
+    seen = []
+
+    class FakeProc:
+        def __init__(self, cmd):
+            seen.append(cmd)
+
+        def wait(self):
+            return 0
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(rp.subprocess, "Popen", FakeProc)
+    assert rp.replay(out) == 0
+    assert seen[0][-1] == str(out / "run.rrd") and "rerun" in " ".join(seen[0])
+    assert rp.replay(out / "nothing-here") == rp.EXIT_MISSING
