@@ -102,12 +102,18 @@ def default_blueprint(info: RunInfo) -> rrb.Blueprint:
         panels.append(rrb.TimeSeriesView(
             origin=path, name="Orientation error e[4..5] (rad)",
             overrides={path: rr.SeriesLines.from_fields(visible_series=ori).visualizer()}))
-    scene = rrb.Spatial3DView(origin="/world", name="Scene")
+    scene = rrb.Spatial3DView(
+        origin="/world", name="Scene",
+        eye_controls=rrb.EyeControls3D(position=[0.55, -0.62, 0.48],
+                                       look_target=[0.04, 0.0, 0.17], eye_up=[0.0, 0.0, 1.0]))
     if panels:
         layout = rrb.Horizontal(scene, rrb.Vertical(*panels), column_shares=[3, 2])
     else:
         layout = rrb.Horizontal(scene)
-    return rrb.Blueprint(layout, rrb.TimePanel(timeline="sim_time"), collapse_panels=True)
+    return rrb.Blueprint(layout, rrb.TimePanel(timeline="sim_time", state="collapsed",
+                                                 play_state="following"),
+                         rrb.BlueprintPanel(state="collapsed"),
+                         rrb.SelectionPanel(state="collapsed"))
 
 
 class RerunSink:
@@ -153,8 +159,9 @@ class RerunSink:
         if self.layout is not None:
             rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             rec.log("/world/end_effector", rr.TransformAxes3D(EE_AXIS_LENGTH), static=True)
-            rec.log("/world/arm", rr.LineStrips3D([], colors=[[230, 140, 40]], radii=[0.006]),
-                    static=True)
+            # only the style is static: static strips would hide the logged ones
+            rec.log("/world/arm", rr.LineStrips3D.from_fields(colors=[[230, 140, 40]],
+                                                              radii=[0.006]), static=True)
         rec.flush()
 
     def _log_metadata(self, info: RunInfo) -> None:
@@ -243,7 +250,7 @@ class RerunSink:
                 rec.set_time("step", sequence=last)
                 rec.set_time("sim_time", duration=np.timedelta64(info.tick_ns(last), "ns"))
                 block_idx = True
-            rec.log(ent, rr.LineStrips3D([trace.points], colors=[color], radii=[0.0015]))
+            rec.log(ent, rr.LineStrips3D([trace.points], colors=[color], radii=[0.002]))
 
     def close(self, error: str | None) -> None:
         if self.rec is None or self.closed:
@@ -253,7 +260,7 @@ class RerunSink:
             if self.layout is not None and self.layout.pd is not None \
                     and len(self._desired.points):
                 rec.log("/world/desired_path", rr.LineStrips3D(
-                    [self._desired.points], colors=[[60, 160, 255]], radii=[0.0015]),
+                    [self._desired.points], colors=[[60, 160, 255]], radii=[0.002]),
                     static=True)
             status = "ok" if error is None else f"error: {error}"
             rec.log("/metadata/status", rr.TextDocument(status), static=True)

@@ -316,6 +316,7 @@ def _reference(ticks: int) -> Master:
     return m
 
 
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")  # expected: the writer was killed
 def test_sigkill_leaves_readable_files(tmp_path):
     proc = _start_child(tmp_path, "plain")
     written = _wait_ticks(proc, 1500)
