@@ -441,15 +441,17 @@ class McapSink:
     ``scene_every``: ticks between scene frames; ``trace_every``: ticks between points of the
     accumulated paths; ``compression``: ``"zstd"``, ``"lz4"`` or ``"none"``.
 
-    ``process=True`` (default) encodes in a child Python process fed through a pipe, so the
-    JSON encoding (float formatting dominates) runs on another core. The child ignores
+    ``process=False`` (default) encodes in this process. ``process=True`` encodes in a child
+    Python process fed through a pipe, so the encoding runs on another core: it only pays
+    off with an idle core (it costs ~0.3 s of CPU to start and pickling), and on a loaded
+    2-core machine it was slower (benchmarks/bench_logging.py). The child ignores
     SIGINT/SIGTERM and finishes the file when told to close or when the pipe closes, so a
     SIGKILLed master still leaves a complete file; if both die, every block the child had
-    written stays readable. ``process=False`` does the same work in this process.
+    written stays readable.
     """
 
     def __init__(self, path: str | Path, every: int = 1, scene_every: int = 20,
-                 trace_every: int = 20, compression: str = "zstd", process: bool = True):
+                 trace_every: int = 20, compression: str = "zstd", process: bool = False):
         self.path = Path(path)
         self.every = int(every)
         self.kwargs = dict(every=every, scene_every=scene_every, trace_every=trace_every,
