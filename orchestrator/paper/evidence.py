@@ -24,7 +24,6 @@ from orchestrator.paper.cases import (
     GAMMAS,
     NOISE_OVERRIDES,
     PAPER_TABLE2,
-    TABLE3_GAMMA,
     case_name,
     circle_runs,
 )
@@ -104,14 +103,27 @@ def gamma_slope(values) -> float | None:
 
 
 def gamma_slopes(runs: Mapping[str, CaseResult]) -> list[dict[str, Any]]:
+    def rmse(variant, act):
+        return [ours(runs, case_name(variant, "circle", act, g, "none"), "position_rmse_mm")
+                for g in GAMMAS]
+
     rows = []
     for act in ACTIVATIONS:
-        mine = [ours(runs, case_name("main", "circle", act, g, "none"), "position_rmse_mm")
-                for g in GAMMAS]
         paper = PAPER_TABLE2[("position_rmse_mm", act)]
-        rows.append({"activation": act, "ours": gamma_slope(mine), "paper": gamma_slope(paper),
+        rows.append({"activation": act, "ours": gamma_slope(rmse("main", act)),
+                     "fixedJ": gamma_slope(rmse("fixedJ", act)), "paper": gamma_slope(paper),
                      "paper_gamma_3_to_10": gamma_slope_sub(paper[1:], GAMMAS[1:])})
     return rows
+
+
+def distance_to_paper(runs: Mapping[str, CaseResult], variant: str) -> float | None:
+    """Geometric mean of max(ours/paper, paper/ours) over the Table 2 cells (1 = equal)."""
+    from orchestrator.paper.tables import TABLE2, table_rows
+
+    ratios = [r["ratio"] for r in table_rows(TABLE2, runs, variant)]
+    if not ratios or any(r is None or r <= 0 for r in ratios):
+        return None
+    return float(np.exp(np.mean(np.abs(np.log(ratios)))))
 
 
 def gamma_slope_sub(values, gammas) -> float:
@@ -132,5 +144,3 @@ def ablation(runs: Mapping[str, CaseResult]) -> list[dict[str, Any]]:
     return rows
 
 
-__all__ = ["first_order", "step_change", "gamma_slopes", "ablation", "noise_parameters",
-           "linear_rate", "TABLE3_GAMMA"]

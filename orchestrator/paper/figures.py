@@ -31,7 +31,7 @@ def errors(run: CaseResult) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
 def _layout(title: str):
     """A 3D axis spanning the left column and a 2 x 2 block of plots on the right."""
-    fig = plt.figure(figsize=(13, 6.5))
+    fig = plt.figure(figsize=(12, 6))
     grid = fig.add_gridspec(2, 3, width_ratios=(1.2, 1, 1))
     ax3d = fig.add_subplot(grid[:, 0], projection="3d")
     panels = [fig.add_subplot(grid[r, c]) for r in (0, 1) for c in (1, 2)]
@@ -86,7 +86,7 @@ def single_run(run: CaseResult, title: str, path: Path) -> Path:
 
 def gamma_comparison(runs: Mapping[str, CaseResult], path: Path) -> Path:
     """Fig. 10: error norms for gamma = 1, 3, 5, 10, LAF (top) and PSAF (bottom)."""
-    fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
     for row, activation in zip(axes, ACTIVATIONS, strict=True):
         for gamma in GAMMAS:
             run = runs.get(case_name("main", "circle", activation, gamma, "none"))
@@ -121,8 +121,11 @@ def activation_comparison(runs: Mapping[str, CaseResult], noise: str, title: str
         ep_t.plot(t, ep, lw=1, color=COLORS[label.lower()], label=label)
         eo_t.plot(t, eo, lw=1, color=COLORS[label.lower()], label=label)
     labels = list(norms)
-    ep_box.boxplot([norms[k][2] for k in labels], tick_labels=labels)
-    eo_box.boxplot([norms[k][3] for k in labels], tick_labels=labels)
+    # whiskers over the full range and a log axis: the errors span several decades
+    ep_box.boxplot([norms[k][2] for k in labels], tick_labels=labels, whis=(0, 100))
+    eo_box.boxplot([norms[k][3] for k in labels], tick_labels=labels, whis=(0, 100))
+    for ax in (ep_box, eo_box):
+        ax.set_yscale("log")
     ep_t.set(xlabel="time (s)", ylabel="‖e_p‖ (mm)", title="(b) position error norm")
     ep_box.set(ylabel="‖e_p‖ (mm)", title="(c) position error, boxplot")
     eo_t.set(xlabel="time (s)", ylabel="‖e_o‖ (rad)", title="(d) orientation error norm")

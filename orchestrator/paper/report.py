@@ -196,6 +196,10 @@ def _paper_excess(runs) -> tuple[float, float] | None:
     return (min(ratios), max(ratios)) if ratios else None
 
 
+def _range(values) -> str:
+    return f"{min(values):.3f}-{max(values):.3f}" if values else "n/a"
+
+
 def _e0(runs) -> float | None:
     values = [r.summary.get("position_e0_mm") for r in runs.values() if r.ok]
     return values[0] if values else None
@@ -206,10 +210,12 @@ def _gamma_scaling(runs) -> str:
              "Log-log slope of the position RMSE against gamma (1, 3, 5, 10). An "
              "e(0)-dominated RMSE falls as gamma^-1/2; a lag proportional to 1/gamma would "
              "give -1.", "",
-             "| activation | ours | paper (gamma 1-10) | paper (gamma 3-10) |",
-             "|---|---|---|---|"]
-    lines += [f"| {r['activation'].upper()} | {_fmt(r['ours'], 3)} | {_fmt(r['paper'], 3)} | "
-              f"{_fmt(r['paper_gamma_3_to_10'], 3)} |" for r in evidence.gamma_slopes(runs)]
+             "| activation | ours | ours, J fixed (section 5) | paper (gamma 1-10) "
+             "| paper (gamma 3-10) |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {r['activation'].upper()} | {_fmt(r['ours'], 3)} | {_fmt(r['fixedJ'], 3)} | "
+              f"{_fmt(r['paper'], 3)} | {_fmt(r['paper_gamma_3_to_10'], 3)} |"
+              for r in evidence.gamma_slopes(runs)]
     return "\n".join(lines) + "\n"
 
 
@@ -228,7 +234,7 @@ def _noise(runs) -> str:
     paper_growth = PAPER_TABLE3[("orientation_rmse_rad", "laf")]
     return ("### 4. Noise\n\nThe noise acts on rows " + _rows(mask) + " only (the "
             "Disturbance default). Our orientation RMSE under noise is "
-            f"{_fmt(min(growth, default=None), 3)}-{_fmt(max(growth, default=None), 3)} times "
+            f"{_range(growth)} times "
             "the noise-free one (no noise, sinusoidal, abrupt: " + "; ".join(rows) + "). "
             "The published LAF orientation RMSE grows "
             f"{paper_growth[1] / paper_growth[0]:.3g}-fold under the sinusoidal noise "
@@ -246,6 +252,14 @@ def _ablation(runs, texts) -> str:
     summary = (f"After the transient, fixing J raises the position RMSE by a factor of "
                f"{_fmt(min(worst), 3)} to {_fmt(max(worst), 3)}." if worst else
                "The fixed-J runs did not complete.")
+    near = {v: evidence.distance_to_paper(runs, v) for v in ("main", "fixedJ")}
+    if None not in near.values():
+        closer = "closer to" if near["fixedJ"] < near["main"] else "farther from"
+        summary += (" Over the cells of Table 2 the published values are on average (geometric "
+                    f"mean of the factor between them) {near['main']:.3g} times off our Eq. 26 "
+                    f"runs and {near['fixedJ']:.3g} times off our fixed-J runs: the paper's "
+                    f"numbers lie {closer} a controller whose Jacobian estimate does not "
+                    "track the arm.")
     return ("### 5. What the Jacobian update (Eq. 26) contributes\n\n"
             "The circle runs of Table 2 again with `controller.update_jacobian = false` "
             f"(J stays J(0) from the calibration). {summary}\n\n"
