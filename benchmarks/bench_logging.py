@@ -49,14 +49,14 @@ def _cpu() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def run_once(stop: float, out: Path | None, mcap_process: bool = False) -> tuple[float, float]:
+def run_once(stop: float, out: Path | None) -> tuple[float, float]:
     """(wall, cpu) seconds of one run, sinks opened and closed included."""
     m = build(stop)
     sinks = []
     c0 = _cpu()
     t0 = time.perf_counter()
     if out is not None:
-        sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap", process=mcap_process)]
+        sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap")]
         info = make_run_info(m, scenario_text="bench", package_version="bench")
         for s in sinks:
             s.open(info)
@@ -72,8 +72,6 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=5.0, help="sim time, s (step 1 ms)")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--mcap-process", action="store_true",
-                    help="encode MCAP in a writer process (default: in the master's process)")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
@@ -81,15 +79,13 @@ def main(argv=None) -> int:
         bare, logged = [], []
         for _ in range(a.repeats):  # alternate, so drifting machine load hits both alike
             bare.append(run_once(a.stop, None))
-            logged.append(run_once(a.stop, out, a.mcap_process))
+            logged.append(run_once(a.stop, out))
         sizes = {p.name: p.stat().st_size for p in sorted(out.iterdir())}
     mb, ml = (statistics.median(w for w, _ in x) for x in (bare, logged))
     cb, cl = (statistics.median(c for _, c in x) for x in (bare, logged))
     ticks = int(round(a.stop / 1e-3)) + 1
     print(f"loop: {a.stop:g} s sim at 1 ms ({ticks} ticks), in-process units, "
-          f"{a.repeats} repeats, medians; MCAP encoded "
-          f"{'in a writer process' if a.mcap_process else 'in process'}; "
-          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+          f"{a.repeats} repeats, medians; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     print(f"{'':>10} {'no sinks':>10} {'both sinks':>11} {'ratio':>7}")
     print(f"{'wall':>10} {mb:9.3f}s {ml:10.3f}s {ml / mb:7.3f}")
     print(f"{'cpu':>10} {cb:9.3f}s {cl:10.3f}s {cl / cb:7.3f}   (all threads and children)")

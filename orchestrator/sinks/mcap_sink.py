@@ -25,16 +25,10 @@ messages is packed in one go.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import math
-import os
-import pickle
-import signal
 import struct
-import subprocess
-import sys
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
@@ -62,7 +56,6 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from orchestrator.recording import RunInfo, SignalGroup
 
-from ._guard import critical
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
 try:
@@ -296,8 +289,12 @@ def _encode_rows(g: SignalGroup, template: bytes, vals: np.ndarray) -> list[byte
     return out
 
 
-class McapEncoder:
-    """Does the MCAP sink's work in the calling process (see :class:`McapSink`)."""
+class McapSink:
+    """Writes a run to ``path`` (.mcap). ``every``: log every Nth tick (the last one too).
+
+    ``scene_every``: ticks between scene frames; ``trace_every``: ticks between points of the
+    accumulated paths; ``compression``: ``"zstd"``, ``"lz4"`` or ``"none"``.
+    """
 
     def __init__(self, path: str | Path, every: int = 1, scene_every: int = 20,
                  trace_every: int = 20, compression: str = "zstd"):
@@ -435,113 +432,6 @@ class McapEncoder:
             self.writer = None
 
 
-class McapSink:
-    """Writes a run to ``path`` (.mcap). ``every``: log every Nth tick (the last one too).
-
-    ``scene_every``: ticks between scene frames; ``trace_every``: ticks between points of the
-    accumulated paths; ``compression``: ``"zstd"``, ``"lz4"`` or ``"none"``.
-
-    ``process=False`` (default) encodes in this process. ``process=True`` encodes in a child
-    Python process fed through a pipe, so the encoding runs on another core: it only pays
-    off with an idle core (it costs ~0.3 s of CPU to start and pickling), and on a loaded
-    2-core machine it was slower (benchmarks/bench_logging.py). The child ignores
-    SIGINT/SIGTERM and finishes the file when told to close or when the pipe closes, so a
-    SIGKILLed master still leaves a complete file; if both die, every block the child had
-    written stays readable.
-    """
-
-    def __init__(self, path: str | Path, every: int = 1, scene_every: int = 20,
-                 trace_every: int = 20, compression: str = "zstd", process: bool = False):
-        self.path = Path(path)
-        self.every = int(every)
-        self.kwargs = dict(every=every, scene_every=scene_every, trace_every=trace_every,
-                           compression=compression)
-        McapEncoder(path, **self.kwargs)  # validates the arguments
-        self.process = process
-        self._enc: McapEncoder | None = None
-        self._proc: subprocess.Popen | None = None
-        self.closed = False
-
-    def open(self, info: RunInfo) -> None:
-        if not self.process:
-            self._enc = McapEncoder(self.path, **self.kwargs)
-            self._enc.open(info)
-            return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        root = str(Path(__file__).resolve().parents[2])
-        env = dict(os.environ)
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"]
-                                    if env.get("PYTHONPATH") else "")
-        self._proc = subprocess.Popen(
-            [sys.executable, "-c", "from orchestrator.sinks.mcap_sink import _worker_main; "
-             "_worker_main()"], stdin=subprocess.PIPE, env=env, close_fds=True)
-        with contextlib.suppress(OSError, AttributeError, TypeError):  # a bigger pipe: fewer stalls
-            fcntl.fcntl(self._proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, 1 << 20)
-        self._send(("open", str(self.path), self.kwargs, info))
-
-    def _send(self, msg) -> None:
-        try:
-            pickle.dump(msg, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            self._proc.stdin.flush()
-        except (BrokenPipeError, OSError) as exc:
-            code = self._proc.poll()
-            raise RuntimeError(f"MCAP writer process for {self.path} died "
-                               f"(exit code {code})") from exc
-
-    def write(self, first_tick: int, block) -> None:
-        if self.closed:
-            return
-        with critical():
-            if self._enc is not None:
-                self._enc.write(first_tick, block)
-            elif self._proc is not None:
-                self._send(("write", first_tick, np.array(block, dtype=np.float64)))
-
-    def close(self, error: str | None) -> None:
-        if self.closed:
-            return
-        self.closed = True
-        if self._enc is not None:
-            self._enc.close(error)
-            return
-        if self._proc is None:
-            return
-        try:
-            self._send(("close", error))
-        finally:
-            with contextlib.suppress(OSError):
-                self._proc.stdin.close()
-            code = self._proc.wait()
-        if code != 0:
-            raise RuntimeError(f"MCAP writer process for {self.path} failed (exit code {code})")
-
-
-def _worker_main() -> None:
-    """The child of :class:`McapSink`: pickled ``(op, ...)`` messages on stdin."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    src = sys.stdin.buffer
-    enc: McapEncoder | None = None
-    error: str | None = "the master process went away before closing the log"
-    while True:
-        try:
-            msg = pickle.load(src)
-        except (EOFError, pickle.UnpicklingError):
-            break
-        op = msg[0]
-        if op == "open":
-            _, path, kwargs, info = msg
-            enc = McapEncoder(path, **kwargs)
-            enc.open(info)
-        elif op == "write" and enc is not None:
-            enc.write(msg[1], msg[2])
-        elif op == "close":
-            error = msg[1]
-            break
-    if enc is not None:
-        enc.close(error)
-
-
 # --- reading (tests, tools) -----------------------------------------------------------------
 def read_mcap(path: str | Path) -> Iterator[tuple[Schema | None, Channel, Message]]:
     """All messages of an MCAP file in file order, also from a file whose writer was killed.
@@ -608,4 +498,4 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     return out
 
 
-__all__ = ["ChunkedMcapWriter", "McapEncoder", "McapSink", "read_mcap", "read_metadata"]
+__all__ = ["ChunkedMcapWriter", "McapSink", "read_mcap", "read_metadata"]

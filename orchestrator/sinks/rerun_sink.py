@@ -30,7 +30,6 @@ import rerun.blueprint as rrb
 
 from orchestrator.recording import RunInfo, SignalGroup
 
-from ._guard import critical
 from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layout
 
 APPLICATION_ID = "znn_cosim"
@@ -189,10 +188,6 @@ class RerunSink:
         return np.flatnonzero((ticks % every == 0) | (ticks == last))
 
     def write(self, first_tick: int, block) -> None:
-        with critical():
-            self._write(first_tick, block)
-
-    def _write(self, first_tick: int, block) -> None:
         if self.rec is None or self.closed:
             return
         block = np.asarray(block)

@@ -112,7 +112,9 @@ def test_info_shows_ports_with_units_and_order():
         < order.index("plant: Pa_dot")
 
 
-def test_sigterm_closes_the_logs_and_exits_143(tmp_path):
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGTERM, 143, "terminated"),
+                                             (signal.SIGINT, 130, "interrupted")])
+def test_signal_closes_the_logs_and_exits(tmp_path, sig, code, word):
     out = tmp_path / "term"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
                              "-q"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -121,10 +123,10 @@ def test_sigterm_closes_the_logs_and_exits_143(tmp_path):
     while not (out / "run.mcap").exists() or (out / "run.mcap").stat().st_size < 200_000:
         assert time.time() < deadline and proc.poll() is None, proc.stderr.read()
         time.sleep(0.1)
-    os.kill(proc.pid, signal.SIGTERM)
+    os.kill(proc.pid, sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
-    assert "terminated" in err
+    assert proc.returncode == code, err
+    assert word in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "error" and summary["error"] == "interrupted"
     assert 0 < summary["steps"] < 20000
@@ -132,3 +134,7 @@ def test_sigterm_closes_the_logs_and_exits_143(tmp_path):
 
     with open(out / "run.mcap", "rb") as f:  # closed properly: the summary section exists
         assert make_reader(f).get_summary() is not None
+    rerun = Path(sys.executable).parent / "rerun"
+    check = subprocess.run([str(rerun), "rrd", "verify", str(out / "run.rrd")],
+                           capture_output=True, text=True, timeout=60)
+    assert check.returncode == 0, check.stderr

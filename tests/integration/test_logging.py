@@ -21,8 +21,8 @@ rr = pytest.importorskip("rerun")
 from components import CabinRobot, Disturbance, Path as PathComponent, ZnnController  # noqa: E402, I001
 from orchestrator.master import Connection, Master  # noqa: E402
 from orchestrator.recording import make_run_info  # noqa: E402
-from orchestrator.sinks import McapSink, RerunSink, install_signal_handlers  # noqa: E402
-from orchestrator.sinks.mcap_sink import McapEncoder, read_mcap, read_metadata  # noqa: E402
+from orchestrator.sinks import McapSink, RerunSink  # noqa: E402
+from orchestrator.sinks.mcap_sink import read_mcap, read_metadata  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 RERUN = Path(sys.executable).parent / "rerun"
@@ -241,7 +241,7 @@ def test_deterministic(tmp_path):
 def test_nan_written_as_null(tmp_path):
     m = build_master(0.01)
     info = make_run_info(m)
-    enc = McapEncoder(tmp_path / "nan.mcap")
+    enc = McapSink(tmp_path / "nan.mcap")
     enc.open(info)
     block = np.zeros((3, len(info.signals)))
     block[1, 0] = np.nan
@@ -253,10 +253,8 @@ def test_nan_written_as_null(tmp_path):
     assert np.isnan(pd[1, 0]) and np.isnan(pd[2, 1]) and pd[0, 0] == 0.0
 
 
-@pytest.mark.parametrize("process", [True, False])
-def test_error_close_leaves_valid_files(tmp_path, process):
-    m, info = run_logged(tmp_path, stop=1.0, until_tick=250, error="plant: doStep failed",
-                         process=process)
+def test_error_close_leaves_valid_files(tmp_path):
+    m, info = run_logged(tmp_path, stop=1.0, until_tick=250, error="plant: doStep failed")
     assert m.ticks_done == 251
     assert run_cli("rrd", "verify", str(tmp_path / "run.rrd")).returncode == 0
     assert run_cli("mcap", "check", str(tmp_path / "run.mcap")).returncode == 0
@@ -271,13 +269,12 @@ CHILD = textwrap.dedent("""
     sys.path.insert(0, {tests!r})
     from test_logging import build_master, SCENARIO
     from orchestrator.recording import make_run_info
-    from orchestrator.sinks import McapSink, RerunSink, install_signal_handlers
+    from orchestrator.sinks import McapSink, RerunSink
     from pathlib import Path
     out = Path(sys.argv[1])
     m = build_master(30.0)
     info = make_run_info(m, scenario_text=SCENARIO)
-    sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap", process=False),
-             McapSink(out / "proc.mcap", process=True)]
+    sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap")]
 
     class Progress:
         def write(self, first, block):
@@ -285,8 +282,6 @@ CHILD = textwrap.dedent("""
 
     for s in sinks:
         s.open(info)
-    if sys.argv[2] == "handlers":
-        install_signal_handlers(lambda why: [s.close(why) for s in sinks])
     m.sinks = sinks + [Progress()]
     m.run()
 """)
@@ -323,17 +318,9 @@ def test_sigkill_leaves_readable_files(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
-    # the MCAP writer process sees the pipe close and finishes its file
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline:
-        data = (tmp_path / "proc.mcap").read_bytes()
-        if data.endswith(b"\x89MCAP0\r\n") and len(data) > 100:
-            break
-        time.sleep(0.1)
     sigs = {
         "rrd": rrd_signals(tmp_path / "run.rrd"),          # no footer: read as a stream
         "mcap": mcap_signals(tmp_path / "run.mcap"),       # no summary: streamed
-        "proc": mcap_signals(tmp_path / "proc.mcap"),      # finished by the writer process
     }
     got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
     for k, n in got.items():
@@ -344,39 +331,6 @@ def test_sigkill_leaves_readable_files(tmp_path):
     for s in sigs.values():
         trimmed = {key: tuple(x[:n] for x in v) for key, v in s.items()}
         assert_matches_master(trimmed, m, info, ticks=n)
-    assert read_metadata(tmp_path / "proc.mcap")["status"]["status"] == "error"
-    assert run_cli("mcap", "check", str(tmp_path / "proc.mcap")).returncode == 0
-
-
-@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_signal_handlers_close_cleanly(tmp_path, sig, code):
-    proc = _start_child(tmp_path, "handlers")
-    _wait_ticks(proc, 700)
-    proc.send_signal(sig)
-    proc.wait(timeout=30)
-    assert proc.returncode == code
-    for f in ("run.mcap", "proc.mcap"):
-        r = run_cli("mcap", "check", str(tmp_path / f))
-        assert r.returncode == 0, r.stdout + r.stderr
-        meta = read_metadata(tmp_path / f)["status"]
-        assert meta["error"] == f"interrupted by {signal.Signals(sig).name}"
-    assert run_cli("rrd", "verify", str(tmp_path / "run.rrd")).returncode == 0
-    n = len(mcap_signals(tmp_path / "run.mcap")["/plant/Pa"][0])
-    assert n >= 700
-    assert len(rrd_signals(tmp_path / "run.rrd")["/plant/Pa"][0]) == n
-
-
-def test_install_signal_handlers_defers_inside_write():
-    from orchestrator.sinks import _guard
-    calls = []
-    restore = install_signal_handlers(calls.append, exit_fn=lambda c: calls.append(c))
-    try:
-        with _guard.critical():
-            signal.raise_signal(signal.SIGTERM)
-            assert calls == []  # deferred until the write is done
-        assert calls == ["interrupted by SIGTERM", 143]
-    finally:
-        restore()
 
 
 # --- headless render ----------------------------------------------------------------------
