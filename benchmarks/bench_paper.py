@@ -10,22 +10,29 @@ and prints each wall time and the median.
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 TARGET_S = 30.0
 
 
-def time_paper(extra: list[str]) -> float:
-    """One ``znn-cosim paper`` into a fresh temporary folder; wall time in s."""
+def time_paper(extra: list[str]) -> tuple[float, dict[str, float]]:
+    """One ``znn-cosim paper`` into a fresh temporary folder: wall time (s), and the summed
+    wall time of the runs per variant (worker-seconds, from runs.json)."""
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "orchestrator.cli", "paper", "--out", out, "-q", *extra]
         start = time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        return time.perf_counter() - start
+        wall = time.perf_counter() - start
+        per_variant: dict[str, float] = {}
+        for row in json.loads((Path(out) / "runs.json").read_text()):
+            per_variant[row["variant"]] = per_variant.get(row["variant"], 0.0) + row["wall_time_s"]
+        return wall, per_variant
 
 
 def main() -> int:
@@ -40,8 +47,11 @@ def main() -> int:
     extra += ["--quick"] if args.quick else []
     times = []
     for i in range(args.repeats):
-        times.append(time_paper(extra))
-        print(f"run {i + 1}/{args.repeats}: {times[-1]:.1f} s", flush=True)
+        wall, per_variant = time_paper(extra)
+        times.append(wall)
+        parts = ", ".join(f"{k} {v:.1f}" for k, v in per_variant.items())
+        print(f"repeat {i + 1}/{args.repeats}: {wall:.1f} s wall; worker-seconds per variant: "
+              f"{parts} (main = Tables 2-3 + clover, the DESIGN §7 set)", flush=True)
     median = statistics.median(times)
     mode = "in-process" if args.inprocess else "FMUs"
     print(f"znn-cosim paper ({mode}{', quick' if args.quick else ''}, {args.workers} workers): "

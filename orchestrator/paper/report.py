@@ -251,7 +251,7 @@ def _ablation(runs, texts) -> str:
              if r["fixedJ_after_transient_mm"] and r["main_after_transient_mm"]]
     summary = (f"After the transient, fixing J raises the position RMSE by a factor of "
                f"{_fmt(min(worst), 3)} to {_fmt(max(worst), 3)}." if worst else
-               "The fixed-J runs did not complete.")
+               f"No pair of runs has data for t >= {TRANSIENT_S:g} s to compare.")
     near = {v: evidence.distance_to_paper(runs, v) for v in ("main", "fixedJ")}
     if None not in near.values():
         closer = "closer to" if near["fixedJ"] < near["main"] else "farther from"
