@@ -72,7 +72,7 @@ COLUMNS = ("case", "path", "disturbance", "plant", "controller", "status",
            "position_rmse_mm", "orientation_rmse_rad", "position_max_mm",
            "orientation_max_rad", "position_final_mm", "position_rmse_measured_mm",
            "bellow_min_mm", "bellow_max_mm", "saturated_steps", "base_displacement_max_mm",
-           "lost_at_s", "J0_rel_error", "J_end_rel_error", "samples", "t_end_s",
+           "lost_at_s", "position_e0_mm", "J0_rel_error", "J_end_rel_error", "samples", "t_end_s",
            "wall_time_s", "scenario", "set", "message")
 
 
@@ -165,7 +165,7 @@ def metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
     eo = np.linalg.norm(e[:, 3:5], axis=1)
     em = np.linalg.norm((pd - pa)[:, :3], axis=1) * 1e3
     lost = np.flatnonzero(~(ep <= LOST_MM))
-    out = {"position_rmse_mm": float(np.sqrt(np.mean(ep**2))),
+    out = {"position_e0_mm": float(ep[0]), "position_rmse_mm": float(np.sqrt(np.mean(ep**2))),
            "orientation_rmse_rad": float(np.sqrt(np.mean(eo**2))),
            "position_max_mm": float(ep.max()), "orientation_max_rad": float(eo.max()),
            "position_final_mm": float(ep[-1]),
@@ -404,6 +404,7 @@ def _findings(rows) -> list[str]:
         F.append(f"- **Ideal plant, {path}, no disturbance:** "
                  f"{len(tracks)}/{len(ideal)} controllers track; position RMSE (mm): {spread}. "
                  f"Best: {_label(tracks[0])}.")
+    F += _initial_offset_finding(nodist)
     # lag
     for path in PATHS:
         lag = _where(nodist, plant="lag", path=path)
@@ -467,6 +468,7 @@ def _findings(rows) -> list[str]:
         if parts:
             F.append(f"- **Pa sensor noise, {path}:** true-pose RMSE relative to the ideal "
                      "plant: " + "; ".join(parts) + ".")
+    F += _noise_finding(rows)
     # disturbance
     for path in PATHS:
         parts = []
@@ -480,6 +482,7 @@ def _findings(rows) -> list[str]:
         if parts:
             F.append(f"- **Sinusoidal disturbance, ideal plant, {path}:** " + "; ".join(parts)
                      + ".")
+    F += _disturbance_prediction(rows)
     psaf = _where(rows, controller="znn_psaf", status="tracks")
     pairs = [(p, _where(rows, controller="znn_laf", path=p["path"], plant=p["plant"],
                         disturbance=p["disturbance"])) for p in psaf]
@@ -505,6 +508,103 @@ def _findings(rows) -> list[str]:
                  f"counted) in {better} of {total} settings where it and at least one "
                  "model-free controller track.")
     return [f for f in F if f]
+
+
+def _scenario_controller_params() -> dict[str, Any]:
+    import tomllib
+
+    doc = tomllib.loads((SCENARIO_DIR / f"{PATHS['circle']}.toml").read_text())
+    return doc["components"]["controller"]["parameters"]
+
+
+def _initial_offset_finding(nodist) -> list[str]:
+    """On the ideal plant with an exact Jacobian the error obeys e_dot = -gamma F(e): from
+    the offset |e(0)| between FK(q(0)) and Pd(0) the RMSE follows with no path dependence."""
+    ideal = [r for r in nodist if r["plant"] == "ideal" and r["status"] == "tracks"
+             and r["position_e0_mm"] and r["samples"]]
+    if not ideal:
+        return []
+    params = _scenario_controller_params()
+    gamma, xi = float(params["gamma"]), float(params["xi"])
+    slope = {"psaf": xi / 2 / math.tanh(xi / 2), "linear": 1.0}
+
+    def predicted(r, k):
+        t = np.linspace(0.0, r["t_end_s"], r["samples"])
+        return r["position_e0_mm"] * math.sqrt(np.mean(np.exp(-2 * gamma * slope[k] * t)))
+
+    parts: dict[str, tuple[float, list[float]]] = {}
+    worst = 0.0
+    for r in ideal:
+        k = "psaf" if r["controller"] == "znn_psaf" else "linear"
+        pred = predicted(r, k)
+        worst = max(worst, abs(r["position_rmse_mm"] / pred - 1))
+        parts.setdefault(_label(r), (pred, []))[1].append(r["position_rmse_mm"])
+    e0 = sorted({round(r["position_e0_mm"], 2) for r in ideal})
+    text = ("- **Ideal plant, no disturbance: the RMSE is the decay of the initial offset.** "
+            f"FK(q(0)) starts |e(0)| = {', '.join(f'{v:g}' for v in e0)} mm from Pd(0). With "
+            "an exact Jacobian the error obeys e_dot = -gamma F(e), so the RMSE over the run "
+            "is |e(0)| sqrt(mean exp(-2 gamma F'(0) t)), whatever the path: "
+            f"F'(0) = 1 for LAF and the linear laws, (xi/2) coth(xi/2) = {slope['psaf']:.3g} "
+            f"for PSAF at xi = {xi:g} (gamma = {gamma:g}). Predicted vs measured on "
+            f"{' and '.join(sorted({r['path'] for r in ideal}))} (mm): "
+            + "; ".join(f"{lab} {pred:.3g} vs " + ", ".join(f"{g:.3g}" for g in got)
+                        for lab, (pred, got) in parts.items())
+            + f" (largest deviation {100 * worst:.1f} %).")
+    if worst < 0.05:
+        text += (" So on the ideal plant the ranking measures the slope of the activation "
+                 "at 0 (PSAF's higher effective gain), not the Jacobian estimate: every "
+                 "controller's J is good enough to behave like the exact one.")
+    return [text]
+
+
+def _disturbance_prediction(rows) -> list[str]:
+    """Steady state of e_dot = -gamma F'(0) e - zeta for zeta = A sin(w t) mask."""
+    from components import Disturbance
+
+    dist = {p.name: p.start for p in Disturbance.ports}
+    amp, w = float(dist["amplitude"]), 2 * math.pi * float(dist["frequency"])
+    n = float(np.sum(np.asarray(dist["mask"], float)[:3] ** 2))
+    params = _scenario_controller_params()
+    gamma, xi = float(params["gamma"]), float(params["xi"])
+    runs = [r for r in rows if r["plant"] == "ideal" and r["disturbance"] == "sinusoidal"
+            and r["status"] == "tracks" and r["t_end_s"] and r["t_end_s"] >= 10.0]
+    if not runs:
+        return []
+    out, worst = [], 0.0
+    for name, k in (("LAF and the linear laws", 1.0), ("PSAF", xi / 2 / math.tanh(xi / 2))):
+        pred = 1e3 * amp * math.sqrt(n / 2) / math.hypot(gamma * k, w)
+        got = [r["position_rmse_mm"] for r in runs
+               if (r["controller"] == "znn_psaf") == (name == "PSAF")]
+        if got:
+            worst = max(worst, *(abs(g / pred - 1) for g in got))
+            out.append(f"{name} {pred:.3g} mm (measured {min(got):.3g}..{max(got):.3g})")
+    head = ("The disturbance error matches the same first-order error dynamics"
+            if worst < 0.05 else "The disturbance error does NOT match first-order error "
+            f"dynamics (largest deviation {100 * worst:.0f} %)")
+    return [f"- **{head}:** zeta = A sin(w t) on "
+            f"the {n:g} position rows (A = {amp:g} m/s, w = {w:.3g} rad/s) leaves a steady "
+            "error of amplitude A / sqrt((gamma F'(0))^2 + w^2) per row, an RMSE of "
+            + "; ".join(out) + ". The orientation rows get no disturbance (mask)."]
+
+
+def _noise_finding(rows) -> list[str]:
+    noisy = [r for r in rows if r["plant"] == "noisy"]
+    secant = [r for r in noisy if r["controller"].startswith("broyden")]
+    others = [r for r in noisy if not r["controller"].startswith("broyden")]
+    if not secant or not others:
+        return []
+    if all(r["status"] != "tracks" for r in secant) and \
+            all(r["status"] == "tracks" for r in others):
+        return ["- **Why sensor noise breaks only Broyden here:** its secant is built from "
+                "differences of the measured (noisy) Pa over one 1 ms step, where the bellows "
+                "move about 1 um (its README) against sigma = "
+                f"{SIGMA_PA[0] * 1e3:g} mm; the ZNN's Jacobian update uses the plant's Pa_dot "
+                "and Pa_ddot outputs, which PneumaticCabinRobot leaves noise-free (its "
+                "README), and the model-based law uses q. So this noise model tests Broyden's "
+                "secant, not the ZNN's estimator (a noisy Pa_dot would be another "
+                "experiment). BroydenController's README suggests `dq_min` (e.g. 1e-4 m) for "
+                "noisy poses; it was left at its default 0 here."]
+    return []
 
 
 # --- the command ----------------------------------------------------------------------------

@@ -1,0 +1,142 @@
+"""End-to-end: ``znn-cosim compare --quick`` writes the table, plot and discussion, one row
+per case, with the README's verdicts following from compare.json."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from orchestrator import compare
+from orchestrator.scenario import load_scenario
+from orchestrator.sweep import Case, CaseResult
+
+ROOT = Path(__file__).resolve().parents[2]
+FILES = ("README.md", "compare.md", "compare.csv", "compare.json", "compare.png")
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("compare") / "out"
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "compare", "--quick",
+                           "--out", str(out), "-q"], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert "60 runs:" in proc.stdout
+    return out
+
+
+def grid():
+    return set(itertools.product(compare.PATHS, compare.DISTURBANCES, compare.PLANTS,
+                                 compare.CONTROLLERS))
+
+
+def test_compare_writes_every_file_with_one_row_per_case(quick):
+    for name in FILES:
+        assert (quick / name).stat().st_size > 0, name
+    png = (quick / "compare.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) < 200_000
+    rows = json.loads((quick / "compare.json").read_text())
+    keys = [(r["path"], r["disturbance"], r["plant"], r["controller"]) for r in rows]
+    assert len(keys) == len(set(keys)) == len(grid()) and set(keys) == grid()
+    assert len({r["case"] for r in rows}) == len(rows)
+    with (quick / "compare.csv").open() as f:
+        assert [r["case"] for r in csv.DictReader(f)] == [r["case"] for r in rows]
+    table = [ln for ln in (quick / "compare.md").read_text().splitlines()
+             if ln.startswith("| ") and not ln.startswith("| path")]
+    assert len(table) == len(rows)
+    n = int(round(compare.QUICK_STOP_S / 1e-3)) + 1
+    for r in rows:
+        assert r["status"] in ("tracks", "diverged", "failed"), r
+        if r["status"] == "failed":
+            assert r["message"], r
+            continue
+        assert r["samples"] == n and r["message"] is None, r
+        assert (r["status"] == "tracks") == (r["position_max_mm"] <= compare.LOST_MM), r
+        assert r["position_rmse_mm"] > 0 and r["orientation_rmse_rad"] > 0
+        assert 100 < r["bellow_min_mm"] <= r["bellow_max_mm"] < 300
+        assert (r["lost_at_s"] is None) == (r["status"] == "tracks")
+
+
+def test_swapped_scenarios_are_written_and_valid(quick):
+    files = sorted((quick / "scenarios").glob("*.toml"))
+    assert len(files) == 12
+    rows = json.loads((quick / "compare.json").read_text())
+    assert {(quick / r["scenario"]).resolve() for r in rows} == {f.resolve() for f in files}
+    sc = load_scenario(quick / "scenarios" / "clover-PneumaticCabinRobot-BroydenController.toml",
+                       {"plant.tau": 0.02, "controller.dq_source": "measured"})
+    assert sc.components["plant"].info.model_name == "PneumaticCabinRobot"
+    assert sc.components["controller"].info.model_name == "BroydenController"
+    assert sc.components["path"].parameters["shape"] == "clover"
+
+
+def _expected_verdicts(rows) -> list[str]:
+    """The verdict lines, derived here from compare.json independently of compare.py."""
+    lines = []
+    for path, dist, plant in itertools.product(compare.PATHS, compare.DISTURBANCES,
+                                               compare.PLANTS):
+        group = [r for r in rows if (r["path"], r["disturbance"], r["plant"]) ==
+                 (path, dist, plant)]
+        label = {r["case"]: compare.CONTROLLERS[r["controller"]][0] for r in group}
+        ok = [r for r in group if r["status"] == "tracks"]
+        best = min(ok, key=lambda r: r["position_rmse_mm"], default=None)
+        best_text = (f"best: {label[best['case']]}, {best['position_rmse_mm']:.3g} mm" if best
+                     else "best: none tracks")
+
+        def names(status, group=group, label=label):
+            return ", ".join(sorted(label[r["case"]] for r in group
+                                    if r["status"] == status)) or "none"
+
+        lines.append(f"- {path}, disturbance {dist}, plant {compare.PLANTS[plant][0]}: "
+                     f"{best_text}; diverged: {names('diverged')}; failed: {names('failed')}")
+    return lines
+
+
+def test_readme_verdicts_follow_from_the_json(quick):
+    rows = json.loads((quick / "compare.json").read_text())
+    text = (quick / "README.md").read_text()
+    assert "Quick run" in text and "smoke test" in text
+    got = [ln for ln in text.splitlines() if ln.startswith("- ") and ", disturbance " in ln
+           and ", plant " in ln]
+    assert got == _expected_verdicts(rows)
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("tracks", "diverged", "failed")}
+    assert (f"Counts: {counts['tracks']} tracks, {counts['diverged']} diverged, "
+            f"{counts['failed']} failed.") in text
+    assert "![position RMSE](compare.png)" in text
+
+
+def test_failed_and_diverged_runs_stay_in_the_table(tmp_path):
+    """A run that raised is a ``failed`` row with its message; the verdicts name it."""
+    case = Case("circle-none-lag-broyden", "x.toml", {"plant.tau": 0.02},
+                swept={"path": "circle", "disturbance": "none", "plant": "lag",
+                       "controller": "broyden"})
+    failed = CaseResult(case, "error", "UnitError: plant: fmi2DoStep returned fmi2Error\n"
+                        "traceback", {}, {}, 0.5)
+    diverged = CaseResult(
+        Case("circle-none-lag-znn_psaf", "x.toml", swept={
+            "path": "circle", "disturbance": "none", "plant": "lag",
+            "controller": "znn_psaf"}),
+        "ok", None, {"position_rmse_mm": 56.6, "position_max_mm": 94.9, "lost_at_s": 3.2,
+                     "samples": 20001}, {}, 9.0)
+    rows = compare.rows_of([failed, diverged], tmp_path)
+    assert [r["status"] for r in rows] == ["failed", "diverged"]
+    assert rows[0]["position_rmse_mm"] is None
+    assert rows[0]["message"] == "UnitError: plant: fmi2DoStep returned fmi2Error"
+    assert rows[0]["set"] == "plant.tau=0.02"
+    line = compare.verdict_line(rows, "circle", "none", "lag")
+    assert line == ("- circle, disturbance none, plant lag 20 ms: best: none tracks; "
+                    "diverged: ZNN PSAF; failed: Broyden")
+    assert "| failed | n/a |" in compare.markdown_table(rows)
+
+
+def test_compare_has_help():
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "compare", "--help"],
+                          capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    for option in ("--out", "--quick", "--workers", "--inprocess"):
+        assert option in proc.stdout
