@@ -31,7 +31,7 @@ from fmpy.fmi2 import free as _free
 from components import CabinRobot, Disturbance, Path, ZnnController
 from components.fmu.build import ensure_built
 from orchestrator.fmu_unit import FmuUnit
-from orchestrator.master import Connection, Master
+from orchestrator.loop import paper_loop
 from orchestrator.units import InProcessUnit
 
 MODELS = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
@@ -104,22 +104,9 @@ def fmpy_costs(fmu_path: FsPath, n: int, repeats: int) -> dict[str, float]:
     return res
 
 
-def conns(src, o, dst, i, n):
-    return [Connection(src, f"{o}[{j}]", dst, f"{i}[{j}]") for j in range(1, n + 1)]
-
-
-LOOP = (conns("path", "Pd", "ctrl", "Pd", 5) + conns("path", "Pd_dot", "ctrl", "Pd_dot", 5)
-        + conns("plant", "Pa", "ctrl", "Pa", 5) + conns("plant", "Pa_dot", "ctrl", "Pa_dot", 5)
-        + conns("plant", "Pa_ddot", "ctrl", "Pa_ddot", 5) + conns("plant", "q", "ctrl", "q", 6)
-        + conns("noise", "zeta", "ctrl", "zeta", 5) + conns("ctrl", "qdot", "plant", "qdot", 6))
-
-
 def loop_wall(make, stop: float) -> tuple[float, np.ndarray]:
-    units = [make("path", Path), make("plant", CabinRobot), make("noise", Disturbance),
-             make("ctrl", ZnnController)]
-    for u in units:
-        u.setup(0.0, {"activation": "psaf"} if u.name == "ctrl" else {})
-    m = Master(units, LOOP, 0.0, stop, H)
+    m = paper_loop(stop, H, params={"controller": {"activation": "psaf"}}, make=make)
+    units = m.units
     t = time.perf_counter()
     m.run()
     wall = time.perf_counter() - t

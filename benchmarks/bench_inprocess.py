@@ -17,10 +17,9 @@ import time
 
 import numpy as np
 
-from components import CabinRobot, Disturbance, Path, ZnnController
+from components import ZnnController
 from components.cabin_robot.kinematics import ArmGeometry, backbone, forward
-from orchestrator.master import Connection, Master
-from orchestrator.units import InProcessUnit
+from orchestrator.loop import paper_loop
 
 
 def per_call(fn, n: int, repeats: int) -> list[float]:
@@ -32,21 +31,6 @@ def per_call(fn, n: int, repeats: int) -> list[float]:
             fn()
         out.append((time.perf_counter() - t) / n * 1e6)
     return out
-
-
-def paper_loop(stop: float) -> Master:
-    def conns(src, o, dst, i, n):
-        return [Connection(src, f"{o}[{j}]", dst, f"{i}[{j}]") for j in range(1, n + 1)]
-
-    units = [InProcessUnit("path", Path), InProcessUnit("plant", CabinRobot),
-             InProcessUnit("noise", Disturbance), InProcessUnit("ctrl", ZnnController)]
-    c = (conns("path", "Pd", "ctrl", "Pd", 5) + conns("path", "Pd_dot", "ctrl", "Pd_dot", 5)
-         + conns("plant", "Pa", "ctrl", "Pa", 5) + conns("plant", "Pa_dot", "ctrl", "Pa_dot", 5)
-         + conns("plant", "Pa_ddot", "ctrl", "Pa_ddot", 5) + conns("plant", "q", "ctrl", "q", 6)
-         + conns("noise", "zeta", "ctrl", "zeta", 5) + conns("ctrl", "qdot", "plant", "qdot", 6))
-    for u in units:
-        u.setup(0.0, {"activation": "psaf"} if u.name == "ctrl" else {})
-    return Master(units, c, 0.0, stop, 1e-3)
 
 
 def report(name: str, values: list[float], unit: str) -> None:
@@ -83,7 +67,7 @@ def main() -> None:
 
     steps, walls = 0, []
     for _ in range(args.repeats):
-        m = paper_loop(args.stop)
+        m = paper_loop(args.stop, params={"controller": {"activation": "psaf"}})
         t = time.perf_counter()
         m.run()
         walls.append(time.perf_counter() - t)

@@ -18,28 +18,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from components import CabinRobot, Disturbance, ZnnController
-from components import Path as PathComponent
-from orchestrator.master import Connection, Master
+from orchestrator.loop import paper_loop
+from orchestrator.master import Master
 from orchestrator.recording import make_run_info
 from orchestrator.sinks import McapSink, RerunSink
-from orchestrator.units import InProcessUnit
-
-
-def _conns(src, out, dst, inp, n):
-    return [Connection(src, f"{out}[{i}]", dst, f"{inp}[{i}]") for i in range(1, n + 1)]
 
 
 def build(stop: float, step: float = 1e-3) -> Master:
-    units = [InProcessUnit("path", PathComponent), InProcessUnit("plant", CabinRobot),
-             InProcessUnit("noise", Disturbance), InProcessUnit("ctrl", ZnnController)]
-    c = (_conns("path", "Pd", "ctrl", "Pd", 5) + _conns("path", "Pd_dot", "ctrl", "Pd_dot", 5)
-         + _conns("plant", "Pa", "ctrl", "Pa", 5) + _conns("plant", "Pa_dot", "ctrl", "Pa_dot", 5)
-         + _conns("plant", "Pa_ddot", "ctrl", "Pa_ddot", 5) + _conns("plant", "q", "ctrl", "q", 6)
-         + _conns("noise", "zeta", "ctrl", "zeta", 5) + _conns("ctrl", "qdot", "plant", "qdot", 6))
-    for u in units:
-        u.setup(0.0, {})
-    return Master(units, c, 0.0, stop, step)
+    return paper_loop(stop, step)
 
 
 def _cpu() -> float:
@@ -85,7 +71,8 @@ def main(argv=None) -> int:
     cb, cl = (statistics.median(c for _, c in x) for x in (bare, logged))
     ticks = int(round(a.stop / 1e-3)) + 1
     print(f"loop: {a.stop:g} s sim at 1 ms ({ticks} ticks), in-process units, "
-          f"{a.repeats} repeats, medians; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+          f"{a.repeats} repeats, medians; load average {os.getloadavg()[0]:.2f} on "
+          f"{os.cpu_count()} CPUs")
     print(f"{'':>10} {'no sinks':>10} {'both sinks':>11} {'ratio':>7}")
     print(f"{'wall':>10} {mb:9.3f}s {ml:10.3f}s {ml / mb:7.3f}")
     print(f"{'cpu':>10} {cb:9.3f}s {cl:10.3f}s {cl / cb:7.3f}   (all threads and children)")

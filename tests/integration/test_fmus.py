@@ -27,7 +27,8 @@ from fmpy.validation import validate_fmu
 from components import CabinRobot, Disturbance, Path, ZnnController
 from components.contract import Kind
 from orchestrator.fmu_unit import FmuUnit
-from orchestrator.master import Connection, Master
+from orchestrator.loop import paper_loop
+from orchestrator.master import Master
 from orchestrator.units import InProcessUnit, flat_dependencies, flat_variables
 
 PAPER = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
@@ -43,24 +44,12 @@ PARAMS = {
 H = 1e-3
 
 
-def _conns(src, out, dst, inp, n):
-    return [Connection(src, f"{out}[{i}]", dst, f"{inp}[{i}]") for i in range(1, n + 1)]
-
-
-LOOP = (_conns("path", "Pd", "ctrl", "Pd", 5) + _conns("path", "Pd_dot", "ctrl", "Pd_dot", 5)
-        + _conns("plant", "Pa", "ctrl", "Pa", 5) + _conns("plant", "Pa_dot", "ctrl", "Pa_dot", 5)
-        + _conns("plant", "Pa_ddot", "ctrl", "Pa_ddot", 5) + _conns("plant", "q", "ctrl", "q", 6)
-        + _conns("noise", "zeta", "ctrl", "zeta", 5) + _conns("ctrl", "qdot", "plant", "qdot", 6))
-LOOP_PARAMS = {"path": {}, "plant": {}, "noise": {"kind": "sinusoidal", "amplitude": 0.005},
-               "ctrl": {"activation": "psaf", "gamma": 5.0}}
-LOOP_MODELS = {"path": Path, "plant": CabinRobot, "noise": Disturbance, "ctrl": ZnnController}
+LOOP_PARAMS = {"noise": {"kind": "sinusoidal", "amplitude": 0.005},
+               "controller": {"activation": "psaf", "gamma": 5.0}}
 
 
 def loop(make) -> Master:
-    units = [make(name, cls) for name, cls in LOOP_MODELS.items()]
-    for u in units:
-        u.setup(0.0, LOOP_PARAMS[u.name])
-    return Master(units, LOOP, 0.0, 1.0, H)
+    return paper_loop(1.0, H, params=LOOP_PARAMS, make=make)
 
 
 def close_all(master: Master) -> None:
@@ -205,7 +194,7 @@ def test_closed_loop_of_fmus_matches_in_process(fmu_dir, capfd):
         close_all(fmus)
     assert fmus.ticks_done == ref.ticks_done == 1001
     np.testing.assert_allclose(fmus.results, ref.results, rtol=0, atol=1e-9)
-    e = fmus.signal("ctrl", [f"e[{i}]" for i in range(1, 4)])
+    e = fmus.signal("controller", [f"e[{i}]" for i in range(1, 4)])
     assert np.linalg.norm(e[-1]) < np.linalg.norm(e[0]) + 1e-3  # it tracks
     assert capfd.readouterr().out == ""
 

@@ -18,8 +18,8 @@ import pytest
 
 rr = pytest.importorskip("rerun")
 
-from components import CabinRobot, Disturbance, Path as PathComponent, ZnnController  # noqa: E402, I001
-from orchestrator.master import Connection, Master  # noqa: E402
+from orchestrator.loop import paper_loop  # noqa: E402
+from orchestrator.master import Master  # noqa: E402
 from orchestrator.recording import make_run_info  # noqa: E402
 from orchestrator.sinks import McapSink, RerunSink  # noqa: E402
 from orchestrator.sinks.mcap_sink import read_mcap, read_metadata  # noqa: E402
@@ -30,21 +30,8 @@ SCENARIO = "# test scenario\n[simulation]\nstop = 0.5\nstep = 0.001\n"
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "RERUN_ANALYTICS": "0"}
 
 
-def _conns(src, out, dst, inp, n):
-    return [Connection(src, f"{out}[{i}]", dst, f"{inp}[{i}]") for i in range(1, n + 1)]
-
-
 def build_master(stop: float = 0.5, step: float = 1e-3) -> Master:
-    from orchestrator.units import InProcessUnit
-    units = [InProcessUnit("path", PathComponent), InProcessUnit("plant", CabinRobot),
-             InProcessUnit("noise", Disturbance), InProcessUnit("ctrl", ZnnController)]
-    c = (_conns("path", "Pd", "ctrl", "Pd", 5) + _conns("path", "Pd_dot", "ctrl", "Pd_dot", 5)
-         + _conns("plant", "Pa", "ctrl", "Pa", 5) + _conns("plant", "Pa_dot", "ctrl", "Pa_dot", 5)
-         + _conns("plant", "Pa_ddot", "ctrl", "Pa_ddot", 5) + _conns("plant", "q", "ctrl", "q", 6)
-         + _conns("noise", "zeta", "ctrl", "zeta", 5) + _conns("ctrl", "qdot", "plant", "qdot", 6))
-    for u in units:
-        u.setup(0.0, {})
-    return Master(units, c, 0.0, stop, step)
+    return paper_loop(stop, step)
 
 
 def run_logged(out: Path, stop: float = 0.5, until_tick: int | None = None,

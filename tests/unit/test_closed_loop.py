@@ -12,29 +12,16 @@ import functools
 import numpy as np
 import pytest
 
-from components import CabinRobot, Disturbance, Path, ZnnController
-from orchestrator.master import Connection, Master
-from orchestrator.units import InProcessUnit
+from components import CabinRobot, ZnnController
+from orchestrator.loop import paper_loop
+from orchestrator.master import Master
 
 GAMMA, H, T_END = 5.0, 1e-3, 4.0
 
 
-def _conns(src, out, dst, inp, n):
-    return [Connection(src, f"{out}[{i}]", dst, f"{inp}[{i}]") for i in range(1, n + 1)]
-
-
 def build(activation: str, stop: float, gamma: float = GAMMA, h: float = H) -> Master:
-    units = [InProcessUnit("path", Path), InProcessUnit("plant", CabinRobot),
-             InProcessUnit("noise", Disturbance), InProcessUnit("ctrl", ZnnController)]
-    conns = (_conns("path", "Pd", "ctrl", "Pd", 5) + _conns("path", "Pd_dot", "ctrl", "Pd_dot", 5)
-             + _conns("plant", "Pa", "ctrl", "Pa", 5)
-             + _conns("plant", "Pa_dot", "ctrl", "Pa_dot", 5)
-             + _conns("plant", "Pa_ddot", "ctrl", "Pa_ddot", 5)
-             + _conns("plant", "q", "ctrl", "q", 6) + _conns("noise", "zeta", "ctrl", "zeta", 5)
-             + _conns("ctrl", "qdot", "plant", "qdot", 6))
-    for u in units:
-        u.setup(0.0, {"activation": activation, "gamma": gamma} if u.name == "ctrl" else {})
-    return Master(units, conns, 0.0, stop, h)
+    return paper_loop(stop, h, params={"controller": {"activation": activation,
+                                                      "gamma": gamma}})
 
 
 @functools.cache
@@ -45,7 +32,7 @@ def run(activation: str, stop: float = T_END) -> Master:
 
 
 def errors(m: Master):
-    e = m.signal("ctrl", [f"e[{i}]" for i in range(1, 6)])
+    e = m.signal("controller", [f"e[{i}]" for i in range(1, 6)])
     return np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1)
 
 

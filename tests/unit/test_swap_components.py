@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from components import REGISTRY, CabinRobot, Disturbance, Path
+from components import REGISTRY, CabinRobot
 from components.broyden_controller import BroydenController
 from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.contract import Kind, copy_state
@@ -25,8 +25,7 @@ from components.pneumatic_robot import PneumaticCabinRobot
 from components.port_table import render
 from components.znn_controller import ZnnController
 from components.znn_controller.component import damped_pinv
-from orchestrator.master import Connection, Master
-from orchestrator.units import InProcessUnit
+from orchestrator.loop import paper_loop
 
 Q0 = np.array([0.200, 0.210, 0.190, 0.200, 0.210, 0.190])
 NEW = (PneumaticCabinRobot, BroydenController, ModelBasedController)
@@ -285,23 +284,11 @@ def test_model_based_jacobian_is_the_kinematics_jacobian(q, v, d):
 
 
 # --- closed loop on the circle -----------------------------------------------------------
-def _conns(src, out, dst, inp, n):
-    return [Connection(src, f"{out}[{i}]", dst, f"{inp}[{i}]") for i in range(1, n + 1)]
-
-
 def closed_loop(plant, ctrl, stop, plant_params=None, ctrl_params=None):
-    units = [InProcessUnit("path", Path), InProcessUnit("plant", plant),
-             InProcessUnit("noise", Disturbance), InProcessUnit("ctrl", ctrl)]
-    c = (_conns("path", "Pd", "ctrl", "Pd", 5) + _conns("path", "Pd_dot", "ctrl", "Pd_dot", 5)
-         + _conns("plant", "Pa", "ctrl", "Pa", 5) + _conns("plant", "Pa_dot", "ctrl", "Pa_dot", 5)
-         + _conns("plant", "Pa_ddot", "ctrl", "Pa_ddot", 5) + _conns("plant", "q", "ctrl", "q", 6)
-         + _conns("noise", "zeta", "ctrl", "zeta", 5) + _conns("ctrl", "qdot", "plant", "qdot", 6))
-    setup = {"plant": plant_params or {}, "ctrl": ctrl_params or {}}
-    for u in units:
-        u.setup(0.0, setup.get(u.name, {}))
-    m = Master(units, c, 0.0, stop, 1e-3)
+    m = paper_loop(stop, models={"plant": plant, "controller": ctrl},
+                   params={"plant": plant_params or {}, "controller": ctrl_params or {}})
     m.run()
-    e = m.signal("ctrl", [f"e[{i}]" for i in range(1, 6)])
+    e = m.signal("controller", [f"e[{i}]" for i in range(1, 6)])
     q = m.signal("plant", [f"q[{i}]" for i in range(1, 7)])
     sat = m.signal("plant", ["saturated"])
     return np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1), q, sat
