@@ -78,3 +78,16 @@ def test_overrides_are_checked_too():
     assert "gamma = 0.0 is out of range" in text
     assert "unknown component 'nobody'" in text
     assert "controller.nope: unknown parameter" in text
+
+
+def test_code_wiring_matches_the_bundled_scenarios():
+    """orchestrator.loop wires the paper loop in code for tests; it must not drift from the
+    scenario files."""
+    from orchestrator.loop import PAPER_WIRING
+
+    for name in ("paper_circle", "paper_clover"):
+        sc = load_scenario(name, inprocess=True)
+        ports = {(c.source, sc.components[c.source].info.variables[c.output].port, c.target,
+                  sc.components[c.target].info.variables[c.input].port)
+                 for c in sc.connections}
+        assert ports == set(PAPER_WIRING)
