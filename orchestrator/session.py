@@ -97,27 +97,35 @@ class Simulation:
                 return u
         raise KeyError(f"unknown component {comp!r}")
 
-    def get(self, ref: str) -> np.ndarray | float:
-        """Current value of ``component.port`` (a vector port returns an array)."""
-        comp, _, port = ref.partition(".")
-        unit = self._unit(comp)
-        names = unit.port_names(port)
-        if not names:
-            raise KeyError(f"{comp} has no port {port!r}")
-        if unit.variables[names[0]].type != "Real":
-            raise TypeError(f"{ref} is not Real; use the FMU directly for other types")
-        values = unit.get_real(unit.vrs(names)).copy()
-        return values if len(names) > 1 or names[0] != port else float(values[0])
+    def get(self, ref: str) -> Any:
+        """Current value of ``component.port`` or ``component.port[i]``, any type (a vector
+        port returns an array). Outputs are those of the last evaluated tick."""
+        unit, names, scalar = self._resolve(ref)
+        if unit.variables[names[0]].type == "Real":
+            values = unit.get_real(unit.vrs(names)).copy()
+        else:
+            values = list(unit.get_values(names).values())
+        return values[0] if scalar else np.asarray(values)
 
     def set(self, ref: str, value) -> None:
-        """Set an input (unconnected inputs keep it; connected ones are overwritten at the
-        next evaluation)."""
+        """Set an input or a tunable variable. Unconnected inputs keep the value; connected
+        ones are overwritten by the master at the next evaluation."""
+        unit, names, _ = self._resolve(ref)
+        if unit.variables[names[0]].type == "Real":
+            unit.set_real(unit.vrs(names), np.broadcast_to(np.asarray(value, float), len(names)))
+        else:
+            values = value if isinstance(value, list | tuple) else [value] * len(names)
+            unit.set_values(dict(zip(names, values, strict=True)))
+
+    def _resolve(self, ref: str):
         comp, _, port = ref.partition(".")
         unit = self._unit(comp)
+        if port in unit.variables:
+            return unit, [port], True
         names = unit.port_names(port)
         if not names:
             raise KeyError(f"{comp} has no port {port!r}")
-        unit.set_real(unit.vrs(names), np.broadcast_to(np.asarray(value, float), len(names)))
+        return unit, names, False
 
     # --- results ----------------------------------------------------------------------------
     def results(self) -> dict[str, np.ndarray]:

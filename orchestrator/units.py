@@ -65,6 +65,14 @@ class Unit(ABC):
     def do_step(self, t: float, h: float) -> None: ...
 
     @abstractmethod
+    def get_values(self, names: list[str]) -> dict[str, Any]:
+        """Variables of any type (Real, Integer, Boolean, String) by flat name."""
+
+    @abstractmethod
+    def set_values(self, values: Mapping[str, Any]) -> None:
+        """Set variables of any type by flat name."""
+
+    @abstractmethod
     def get_state(self) -> Any: ...
 
     @abstractmethod
@@ -195,6 +203,26 @@ class InProcessUnit(Unit):
     def set_real(self, vrs, values):
         self._values[vrs] = values
         self._dirty = True
+
+    def get_values(self, names):
+        out = {}
+        for name in names:
+            var = self.variables[name]
+            if var.type == "Real":
+                out[name] = float(self.get_real(np.array([var.vr]))[0])
+            else:
+                out[name] = self._other[var.port]
+        return out
+
+    def set_values(self, values):
+        for name, value in values.items():
+            var = self.variables[name]
+            if var.type == "Real":
+                self.set_real(np.array([var.vr]), np.array([float(value)]))
+            elif var.causality == "parameter" and self.params:
+                raise ValueError(f"{self.name}.{name} is a fixed parameter: set it before setup")
+            else:
+                self._other[var.port] = self.component_cls.port(var.port).coerce(value)
 
     def do_step(self, t, h):
         self.state = self.component.advance(t, h, self.state, self._input_values(), self.params)

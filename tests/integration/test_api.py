@@ -1,0 +1,82 @@
+"""The Python API on the bundled scenario, through the FMUs and in-process.
+
+Topology (scenarios/paper_circle.toml)::
+
+    path  --Pd, Pd_dot--> controller --qdot--> plant
+    noise --zeta--------> controller <--Pa, Pa_dot, Pa_ddot, q-- plant
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orchestrator.session import Simulation
+
+STOP = 1.0  # s
+
+
+@pytest.fixture(scope="module")
+def both():
+    runs = {}
+    for inprocess in (False, True):
+        with Simulation.load("paper_circle", stop_time=STOP, inprocess=inprocess) as sim:
+            sim.run()
+            runs[inprocess] = (sim.results(), sim.summary(), sim.calibrated_J0)
+    return runs
+
+
+def test_fmu_cosimulation_matches_in_process(both):
+    (fmu, s_fmu, j_fmu), (inp, s_inp, j_inp) = both[False], both[True]
+    assert fmu.keys() == inp.keys()
+    np.testing.assert_allclose(j_fmu, j_inp, rtol=0, atol=1e-12)  # same calibration
+    for key in fmu:
+        np.testing.assert_allclose(fmu[key], inp[key], rtol=0, atol=1e-9, err_msg=key)
+    assert s_fmu["position_rmse_mm"] == pytest.approx(s_inp["position_rmse_mm"], rel=1e-9)
+
+
+def test_results_are_keyed_by_component_port(both):
+    res = both[False][0]
+    n = int(round(STOP / 1e-3)) + 1
+    assert res["time"].shape == (n,) and res["time"][-1] == pytest.approx(STOP)
+    assert res["plant.Pa"].shape == (n, 5)
+    assert res["controller.J"].shape == (n, 30)
+    assert res["plant.saturated"].shape == (n,)
+    # e is Pd - Pa at every tick (the controller sees the values the master recorded)
+    np.testing.assert_allclose(res["controller.e"], res["path.Pd"] - res["plant.Pa"],
+                               rtol=0, atol=1e-15)
+
+
+def test_step_by_step_equals_a_whole_run(both):
+    whole = both[False][0]
+    with Simulation.load("paper_circle", stop_time=STOP) as sim:
+        for _ in range(10):
+            sim.step()
+        assert sim.time == pytest.approx(0.01)
+        sim.run_until(0.5)
+        assert sim.time == pytest.approx(0.5)
+        np.testing.assert_array_equal(sim.get("plant.Pa"), whole["plant.Pa"][500])
+        assert sim.get("plant.Pa[3]") == whole["plant.Pa"][500, 2]
+        assert sim.get("controller.activation") == "psaf"
+        assert sim.get("noise.seed") == 0
+        sim.run()
+        np.testing.assert_array_equal(sim.results()["plant.q"], whole["plant.q"])
+
+
+def test_set_an_unconnected_input_changes_the_run():
+    with Simulation.load("paper_circle", stop_time=0.2) as sim:
+        sim.set("plant.attitude", [0.0, 0.0, 0.05])  # rad, base yaw
+        sim.run()
+        np.testing.assert_array_equal(sim.get("plant.attitude"), [0.0, 0.0, 0.05])
+        tilted = sim.results()["plant.r0"]
+    with Simulation.load("paper_circle", stop_time=0.2) as sim:
+        sim.run()
+        straight = sim.results()["plant.r0"]
+    assert np.abs(tilted - straight).max() > 1e-5  # m
+
+
+def test_overrides_reach_the_components():
+    with Simulation.load("paper_circle", {"controller.activation": "laf",
+                                          "controller.gamma": 3}, stop_time=0.05) as sim:
+        assert sim.get("controller.activation") == "laf"
+        assert sim.get("controller.gamma") == 3.0
