@@ -45,6 +45,13 @@ class NullUnit(Unit):
     def do_step(self, t, h):
         pass
 
+    def get_values(self, names):
+        return {n: float(self._values[self.variables[n].vr]) for n in names}
+
+    def set_values(self, values):
+        for n, v in values.items():
+            self._values[self.variables[n].vr] = v
+
     def get_state(self):
         return self._values.copy()
 
