@@ -17,7 +17,7 @@ from orchestrator.scenario import FMU_DIR
 
 ROOT = Path(__file__).resolve().parents[2]
 BROKEN = ROOT / "tests" / "scenarios" / "broken"
-COMMANDS = ("run", "validate", "info", "build", "replay", "paper", "sweep")
+COMMANDS = ("run", "validate", "info", "build", "replay", "paper", "sweep", "compare")
 
 
 def cli(*args: str, timeout: float = 300, **kw) -> subprocess.CompletedProcess:

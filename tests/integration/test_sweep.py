@@ -84,3 +84,13 @@ set = {{ "noise.kind" = "sinusoidal" }}
         assert bad["position_rmse_mm"] is None
     assert (by_case["sine,controller.gamma=5.0"]["position_rmse_mm"]      # the case's [set]
             != by_case["quiet,controller.gamma=5.0"]["position_rmse_mm"])  # reached the run
+
+
+def test_bundled_sweep_spec_expands_to_table_2():
+    from orchestrator.scenario import SCENARIO_DIR
+    from orchestrator.sweep import load_spec
+
+    spec = load_spec(SCENARIO_DIR / "sweeps" / "gamma_activation.toml")
+    cases = spec.expand()
+    assert len(cases) == 8
+    assert {c.overrides["controller.gamma"] for c in cases} == {1.0, 3.0, 5.0, 10.0}
