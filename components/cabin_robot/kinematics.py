@@ -404,11 +404,16 @@ def backbone(q: np.ndarray, attitude: np.ndarray, geo: ArmGeometry,
     x = np.array([[math.sqrt(wx1 * wx1 + wy1 * wy1)],
                   [math.sqrt(wx2 * wx2 + wy2 * wy2)]]) * f_and_half + _TINY
     sinc = np.sin(x) / x                 # (f th, f th / 2; section; point)
-    g = ff_half * (sinc[1] * sinc[1])
-    h = f * sinc[0]
-    c = np.array([[l1 * wy1, -l1 * wx1, l1], [l2 * wy2, -l2 * wx2, l2]])[:, None, :]
-    local = np.array([g, g, h]).transpose(1, 2, 0) * c   # (section, point, xyz)
-    rot_t = np.array([RB, _mm(RB, R1)]).reshape(2, 3, 3).transpose(0, 2, 1)
-    off = np.array([[r0[0] + o1[0], r0[1] + o1[1], r0[2] + o1[2]],
-                    [r0[0] + o2[0], r0[1] + o2[1], r0[2] + o2[2]]])[:, None, :]
-    return (local @ rot_t + off).reshape(2 * n, 3)
+    # point = root + R (g a + h b) with a = l (wy, -wx, 0), b = (0, 0, l) in the section
+    # frame: one (point, [g, h, 1]) @ ([R a, R b, root]) product per section, with R a,
+    # R b and the roots in Python floats
+    w = np.empty((2, n, 3))
+    np.multiply(ff_half, sinc[1] * sinc[1], out=w[:, :, 0])
+    np.multiply(f, sinc[0], out=w[:, :, 1])
+    w[:, :, 2] = 1.0
+    R2 = _mm(RB, R1)
+    cols = np.array([[_mv(RB, (l1 * wy1, -l1 * wx1, 0.0)), (RB[2] * l1, RB[5] * l1, RB[8] * l1),
+                      (r0[0] + o1[0], r0[1] + o1[1], r0[2] + o1[2])],
+                     [_mv(R2, (l2 * wy2, -l2 * wx2, 0.0)), (R2[2] * l2, R2[5] * l2, R2[8] * l2),
+                      (r0[0] + o2[0], r0[1] + o2[1], r0[2] + o2[2])]])
+    return (w @ cols).reshape(2 * n, 3)
