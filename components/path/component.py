@@ -12,6 +12,8 @@ The orientation is held at ``orientation = (alpha1, alpha2)`` (rad). Lengths m, 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from components.cabin_robot.component import PA_DOT_UNITS, PA_UNITS
@@ -41,25 +43,34 @@ class Path(Component):
         return errs
 
     def outputs(self, t, state, inputs, params):
-        pos, vel = path_point(params["shape"], t, params["size"], params["duration"],
-                              params["tilt"])
-        pd = np.concatenate([pos + params["start"], params["orientation"]])
-        return {"Pd": pd, "Pd_dot": np.concatenate([vel, np.zeros(2)])}
+        (x, y, z), vel = _path_floats(params["shape"], t, params["size"], params["duration"],
+                                      params["tilt"])
+        (cx, cy, cz), (a1, a2) = params["start"].tolist(), params["orientation"].tolist()
+        return {"Pd": np.array((x + cx, y + cy, z + cz, a1, a2)),
+                "Pd_dot": np.array((*vel, 0.0, 0.0))}
 
 
 def path_point(shape: str, t: float, k: float, td: float, tilt: float):
     """Position relative to the offset (m) and its time derivative (m/s) at time t (s)."""
+    pos, vel = _path_floats(shape, t, k, td, tilt)
+    return np.array(pos), np.array(vel)
+
+
+def _path_floats(shape: str, t: float, k: float, td: float, tilt: float):
+    """``path_point`` as two 3-tuples of Python floats: it runs every step, where numpy
+    calls on scalars cost more than the arithmetic."""
+    t, k, td, tilt = float(t), float(k), float(td), float(tilt)
     if shape == "circle":
-        a = 0.5 * np.pi * t / td
-        s = np.sin(a) ** 2
-        ds = 2 * np.sin(a) * np.cos(a) * 0.5 * np.pi / td
-        u, du = 2 * np.pi * s, 2 * np.pi * ds
-        cu, su = np.cos(u), np.sin(u)
-        pos = np.array([k * cu - k, k * np.cos(tilt) * su, k * np.sin(tilt) * su])
-        vel = np.array([-k * su, k * np.cos(tilt) * cu, k * np.sin(tilt) * cu]) * du
-        return pos, vel
-    w3, w1 = 3 * np.pi / td, np.pi / td
-    s3, c3, s1, c1 = np.sin(w3 * t), np.cos(w3 * t), np.sin(w1 * t), np.cos(w1 * t)
-    pos = np.array([k * s3 * c1, k * s3 * s1, 0.0])
-    vel = np.array([k * (w3 * c3 * c1 - w1 * s3 * s1), k * (w3 * c3 * s1 + w1 * s3 * c1), 0.0])
-    return pos, vel
+        a = 0.5 * math.pi * t / td
+        sa = math.sin(a)
+        s = sa ** 2
+        ds = 2 * sa * math.cos(a) * 0.5 * math.pi / td
+        u, du = 2 * math.pi * s, 2 * math.pi * ds
+        cu, su = math.cos(u), math.sin(u)
+        ct, st = math.cos(tilt), math.sin(tilt)
+        return ((k * cu - k, k * ct * su, k * st * su),
+                (-k * su * du, k * ct * cu * du, k * st * cu * du))
+    w3, w1 = 3 * math.pi / td, math.pi / td
+    s3, c3, s1, c1 = math.sin(w3 * t), math.cos(w3 * t), math.sin(w1 * t), math.cos(w1 * t)
+    return ((k * s3 * c1, k * s3 * s1, 0.0),
+            (k * (w3 * c3 * c1 - w1 * s3 * s1), k * (w3 * c3 * s1 + w1 * s3 * c1), 0.0))
