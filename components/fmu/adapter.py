@@ -23,6 +23,7 @@ behaviour all come from the component's port declaration (``components.contract`
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import os
 import pickle
@@ -52,13 +53,12 @@ class ParameterError(ValueError):
 # pythonfmu 0.7.0: when a Python call raises, its C layer releases its references to the
 # slave instance, its class and its log queue (cleanPyObject), and fmi2FreeInstance releases
 # them a second time. Every raise that leaves an entry point therefore first takes one extra
-# reference to each here, so the double release leaves live (leaked) objects instead of
-# freed memory that later crashes the host.
-_HELD_FOR_PYTHONFMU: list[tuple[Any, Any, Any]] = []
-
-
+# reference to each, so the double release leaves live (leaked) objects instead of freed
+# memory that later crashes the host. The references are taken in C and owned by no Python
+# container: a list holding them would release them all at interpreter exit.
 def _hold(slave: Fmi2Slave) -> None:
-    _HELD_FOR_PYTHONFMU.append((slave, type(slave), slave.log_queue))
+    for obj in (slave, type(slave), slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
 
 
 def _entry(method):

@@ -41,11 +41,15 @@ Imports the FMU's own copy of the components package (resources/{bundle}) with t
 
 pythonfmu 0.7.0 re-executes this file in the module's namespace (with separate locals) on
 every fmi2Instantiate to find the slave class, and then releases one reference to the
-module's globals dict that it never took. The first two statements balance that (one new
-reference per execution), and the bootstrap only runs on the first, real import.
+module's globals dict that it never took. The first statements balance that with one new
+reference per execution, taken in C and owned by no Python object: a Python container
+holding them would drop them all at once at interpreter exit, freeing the dict while the
+module is being cleared (a segfault at exit). The bootstrap only runs on the first import.
 """
+import ctypes as _ctypes
+
 _g = globals()
-_g.setdefault("_PYTHONFMU_GLOBALS_REFS", []).append(_g)
+_ctypes.pythonapi.Py_IncRef(_ctypes.py_object(_g))
 
 if "_BOOTSTRAPPED" not in _g:
     import importlib
