@@ -3,8 +3,10 @@
 "The initial value of the Jacobian matrix J(0) can be computed as J_i(0) = dPa_i/dq by
 driving each actuator independently" (paper, Simulation results). This works on any unit
 with ``qdot[1..6]`` inputs and ``Pa[1..5]`` outputs: for each bellow j it commands
-``qdot_j = +-delta/h`` for one step, reads Pa, and restores the saved state (or drives back
-when the unit cannot save its state). The model's internals are never called.
+``qdot_j = +-delta/h`` for one step, reads Pa, and restores the saved state. A plant that
+cannot save and restore its state (``canGetAndSetFMUstate``) cannot be calibrated without
+being changed by it (its clock and any internal dynamics would move on): give ``J0`` as a
+controller parameter instead. The model's internals are never called.
 
 When the plant also reports its bellow lengths ``q[1..6]``, the difference quotient uses the
 *measured* change of bellow j rather than the commanded ``delta``: a plant whose bellows lag
@@ -31,25 +33,21 @@ def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e
     q_vr = plant.vrs(q_names) if len(q_names) == len(qdot_vr) else None
     n_in = len(qdot_vr)
     J = np.zeros((len(pa_vr), n_in))
-    saved = plant.get_state() if plant.can_get_state else None
-    clock = t
+    if not plant.can_get_state:
+        raise UnitError(plant.name, "J(0) calibration", "not possible", t,
+                        "the plant cannot save and restore its state "
+                        "(canGetAndSetFMUstate=false); give the controller's J0 instead")
+    saved = plant.get_state()
     for j in range(n_in):
         readings, moved = [], []
         for sign in (1.0, -1.0):
             rate = np.zeros(n_in)
             rate[j] = sign * delta / h
             plant.set_real(qdot_vr, rate)
-            plant.do_step(clock, h)
-            clock += h
+            plant.do_step(t, h)
             readings.append(plant.get_real(pa_vr).copy())
             moved.append(plant.get_real(q_vr)[j] if q_vr is not None else sign * delta)
-            if saved is not None:
-                plant.set_state(saved)
-                clock = t
-            else:  # drive back to where we were
-                plant.set_real(qdot_vr, -rate)
-                plant.do_step(clock, h)
-                clock += h
+            plant.set_state(saved)
         dq = moved[0] - moved[1]
         if not abs(dq) > 1e-3 * delta:
             raise UnitError(plant.name, "J(0) calibration", "failed", t,

@@ -57,7 +57,9 @@ def cmd_run(args) -> int:
     logging = scenario.logging
     rerun = logging["rerun"] and not args.no_rerun
     mcap = logging["mcap"] and not args.no_mcap
-    every = args.every or logging["every"]
+    every = logging["every"] if args.every is None else args.every
+    if every < 1:
+        raise ScenarioError([f"--every {every}: must be an integer >= 1"], "--every")
 
     try:
         sim = Simulation(scenario)

@@ -64,16 +64,20 @@ class Plan:
 
 
 def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Plan:
-    """Order every unit's outputs so each is read after the inputs it depends on are set."""
+    """Order every unit's outputs so each is read after the inputs it depends on are set.
+
+    Only Real outputs are evaluated and recorded (the scenario check rejects connections of
+    other types)."""
     by_name = {u.name: u for u in units}
-    signals = [(u.name, o) for u in units for o in u.outputs()]
+    signals = [(u.name, o) for u in units for o in u.outputs()
+               if u.variables[o].type == "Real"]
     slot = {s: i for i, s in enumerate(signals)}
     driver = {(c.target, c.input): c for c in connections}
     done: set[tuple[str, str]] = set()
     inputs_set: set[tuple[str, str]] = set()
     actions: list[_Get | _Set] = []
     order: list[tuple[str, list[str]]] = []
-    pending = {u.name: list(u.outputs()) for u in units}
+    pending = {u.name: [o for n, o in signals if n == u.name] for u in units}
 
     def source_ready(unit: str, inp: str) -> bool:
         c = driver.get((unit, inp))
@@ -117,10 +121,6 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     return Plan(actions, delayed, signals, order)
 
 
-class NonFiniteError(RuntimeError):
-    pass
-
-
 class Master:
     """Advances units in lockstep and keeps every signal at every tick.
 
@@ -162,21 +162,24 @@ class Master:
                 a.unit.set_real(a.vrs, prev[a.slots])
         for a in self.plan.actions:
             if isinstance(a, _Get):
-                row[a.slots] = a.unit.get_real(a.vrs)
+                values = a.unit.get_real(a.vrs)
+                if not np.isfinite(values).all():  # before it reaches another unit
+                    self._raise_non_finite(a, values)
+                row[a.slots] = values
             else:
                 a.unit.set_real(a.vrs, row[a.slots])
-        if not np.isfinite(row).all():
-            bad = [f"{u}.{o}" for (u, o), v in zip(self.plan.signals, row, strict=True)
-                   if not np.isfinite(v)]
-            unit = bad[0].split(".")[0]
-            raise UnitError(unit, "getReal", "non-finite output", self.time(),
-                            "non-finite values in " + ", ".join(bad[:8])
-                            + (" ..." if len(bad) > 8 else ""))
         self.ticks_done = self.tick + 1
         self._evaluated = True
         if self.ticks_done - self._flushed >= self.flush_every:
             self.flush()
         return row
+
+    def _raise_non_finite(self, action: _Get, values: np.ndarray) -> None:
+        names = [self.plan.signals[s][1] for s, v in zip(action.slots, values, strict=True)
+                 if not np.isfinite(v)]
+        raise UnitError(action.unit.name, "fmi2GetReal", "non-finite output", self.time(),
+                        "non-finite values in " + ", ".join(names[:8])
+                        + (" ..." if len(names) > 8 else ""))
 
     def flush(self) -> None:
         """Hand the rows recorded since the last flush to every sink."""

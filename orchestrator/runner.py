@@ -144,6 +144,9 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     except KeyboardInterrupt:  # Interrupted, or a Ctrl-C outside the run loop
         error = "interrupted"
         raise
+    except BaseException as exc:  # a sink or our own code failed: the run did not succeed
+        error = f"{type(exc).__name__}: {exc}"
+        raise
     finally:
         wall = time.perf_counter() - wall
         if bar is not None:

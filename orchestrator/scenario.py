@@ -159,7 +159,7 @@ def check_scenario(text: str, path: Path | None = None,
     warnings = _check_inputs_driven(components, connections, problems)
     order = _check_cycles(components, connections, problems)
     logging = _check_logging(doc.get("logging", {}), problems)
-    calibration = _check_calibration(doc.get("calibration"), components, problems)
+    calibration = _check_calibration(doc.get("calibration"), components, problems, warnings)
     if problems:
         raise ScenarioError(problems, src)
     return Scenario(path, text, start, stop, step, components, connections, logging,
@@ -267,9 +267,11 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
     ports = info.ports()
     flat: dict[str, Any] = {}
     for pname, value in params.items():
-        names = ports.get(pname)
-        if names is None or info.variables[names[0]].causality not in (
-                "parameter", "calculatedParameter"):
+        if pname in info.variables and info.variables[pname].port != pname:
+            names = [pname]  # one element of a vector parameter, e.g. "J0[3]"
+        else:
+            names = ports.get(pname)
+        if names is None or info.variables[names[0]].causality != "parameter":
             known = sorted(p for p, n in ports.items()
                            if info.variables[n[0]].causality == "parameter")
             problems.append(f"{comp}.{pname}: unknown parameter of {info.model_name} "
@@ -373,7 +375,15 @@ def _check_connections(table, components, problems) -> list[Connection]:
         for item in items:
             delayed = False
             if isinstance(item, dict):
-                delayed = bool(item.get("delayed", False))
+                extra = sorted(set(item) - {"to", "delayed"})
+                if extra:
+                    problems.append(f"connection {src_ref!r}: unknown key(s) {extra} "
+                                    "(known: to, delayed)")
+                delayed = item.get("delayed", False)
+                if not isinstance(delayed, bool):
+                    problems.append(f"connection {src_ref!r}: delayed = {delayed!r} must be "
+                                    "true or false")
+                    delayed = False
                 item = item.get("to")
             if not isinstance(item, str):
                 problems.append(f"connection {src_ref!r}: target must be \"component.input\"")
@@ -395,6 +405,9 @@ def _check_connections(table, components, problems) -> list[Connection]:
                 if sv.type != dv.type:
                     mismatches.append(f"type mismatch {sc}.{sn} is {sv.type}, "
                                       f"{dc}.{dn} is {dv.type}")
+                elif sv.type != "Real":
+                    mismatches.append(f"{sc}.{sn} is {sv.type}: the master connects Real "
+                                      "variables only")
                 elif sv.unit and dv.unit and sv.unit != dv.unit:
                     mismatches.append(f"unit mismatch {sc}.{sn} [{sv.unit}] -> "
                                       f"{dc}.{dn} [{dv.unit}]")
@@ -460,7 +473,7 @@ def _check_logging(table, problems):
     return result
 
 
-def _check_calibration(table, components, problems):
+def _check_calibration(table, components, problems, warnings):
     if table is None:
         return None
     if not isinstance(table, dict):
@@ -484,6 +497,14 @@ def _check_calibration(table, components, problems):
         problems.append(f"[calibration]: controller = {ctrl!r} is not a component")
     elif len(components[ctrl].info.ports().get("J0", [])) != 30:
         problems.append(f"[calibration]: controller {ctrl}.J0[1..30] parameter is required")
+    if plant in components and not components[plant].info.can_get_state:
+        problems.append(f"[calibration]: plant {plant} cannot save and restore its state "
+                        "(canGetAndSetFMUstate=false), so it cannot be calibrated without "
+                        f"being changed; give {ctrl}.J0 instead")
+    if ctrl in components and any(n.startswith("J0[") for n in components[ctrl].parameters):
+        warnings.append(f"[calibration] replaces the {ctrl}.J0 given in the scenario or by "
+                        "--set")
     if not isinstance(delta, int | float) or isinstance(delta, bool) or not delta > 0:
         problems.append(f"[calibration]: delta = {delta!r} must be > 0 m")
+        return None
     return {"plant": plant, "controller": ctrl, "delta": float(delta)} if not unknown else None

@@ -40,11 +40,11 @@ class Simulation:
         self.calibrated_J0: np.ndarray | None = None
         try:
             self._setup()
+            self.master = Master(self.units, scenario.connections, scenario.start,
+                                 scenario.stop, scenario.step)
         except BaseException:
             self.close()
             raise
-        self.master = Master(self.units, scenario.connections, scenario.start, scenario.stop,
-                             scenario.step)
 
     @classmethod
     def load(cls, source: str | Path | None = None, overrides: dict[str, Any] | None = None,
@@ -99,7 +99,9 @@ class Simulation:
 
     def get(self, ref: str) -> Any:
         """Current value of ``component.port`` or ``component.port[i]``, any type (a vector
-        port returns an array). Outputs are those of the last evaluated tick."""
+        port returns an array), read from the unit now: after ``run_until`` these are the
+        outputs of the tick just evaluated; after ``step`` the unit is at the next tick and
+        has not yet received that tick's inputs."""
         unit, names, scalar = self._resolve(ref)
         if unit.variables[names[0]].type == "Real":
             values = unit.get_real(unit.vrs(names)).copy()

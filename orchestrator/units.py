@@ -217,10 +217,10 @@ class InProcessUnit(Unit):
     def set_values(self, values):
         for name, value in values.items():
             var = self.variables[name]
+            if var.causality == "parameter" and self.params:  # as the FMU adapter does
+                raise ValueError(f"{self.name}.{name} is a fixed parameter: set it before setup")
             if var.type == "Real":
                 self.set_real(np.array([var.vr]), np.array([float(value)]))
-            elif var.causality == "parameter" and self.params:
-                raise ValueError(f"{self.name}.{name} is a fixed parameter: set it before setup")
             else:
                 self._other[var.port] = self.component_cls.port(var.port).coerce(value)
 

@@ -22,12 +22,13 @@ _HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 </ModelStructure>
 </fmiModelDescription>
 """
-COSIM = '<CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true"/>'
+COSIM = ('<CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true" '
+         'canGetAndSetFMUstate="{state}"/>')
 ME = '<ModelExchange modelIdentifier="{name}"/>'
 
 
 def write_fake_fmu(path: Path, name: str, variables: list[dict], *, version: str = "2.0",
-                   cosim: bool = True) -> Path:
+                   cosim: bool = True, can_get_state: bool = True) -> Path:
     """``variables``: dicts with name, causality, type (Real/Integer), unit, start, deps
     (list of 1-based indices of inputs an output depends on; None = attribute absent)."""
     rows, outs = [], []
@@ -49,7 +50,7 @@ def write_fake_fmu(path: Path, name: str, variables: list[dict], *, version: str
             deps = v.get("deps", [])
             dep_attr = "" if deps is None else f' dependencies="{" ".join(map(str, deps))}"'
             outs.append(f'<Unknown index="{i}"{dep_attr}/>')
-    kind = (COSIM if cosim else ME).format(name=name)
+    kind = (COSIM if cosim else ME).format(name=name, state=str(can_get_state).lower())
     text = _HEAD.format(version=version, name=name, kind=kind, variables="\n".join(rows),
                         outputs="\n".join(outs))
     with zipfile.ZipFile(path, "w") as z:

@@ -173,9 +173,15 @@ def build_fmu(component_cls: type[Component], out_dir: str | Path = "fmus",
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{name}.fmu"
     digest = source_hash(component_cls)
-    if not force and stored_hash(target) == digest:
+    stored = stored_hash(target)
+    if not force and stored == digest:
         if log:
             log(f"{target}: up to date")
+        return target
+    if not force and target.exists() and stored is None:
+        # not built by us (a user's own FMU under one of our names): never overwrite it
+        if log:
+            log(f"{target}: not ours, left as it is (use force to replace it)")
         return target
 
     module_name = f"{name.lower()}_slave_{digest[:10]}"

@@ -80,3 +80,41 @@ def test_overrides_reach_the_components():
                                           "controller.gamma": 3}, stop_time=0.05) as sim:
         assert sim.get("controller.activation") == "laf"
         assert sim.get("controller.gamma") == 3.0
+
+
+def test_a_failing_sink_marks_the_run_failed(tmp_path, monkeypatch):
+    """Not only FMU errors: any exception during the run gives status "error"."""
+    import json
+
+    from orchestrator import runner
+
+    class FullDisk:
+        def open(self, info):
+            pass
+
+        def write(self, first, block):
+            raise OSError("disk full")
+
+        def close(self, error):
+            self.closed_with = error
+
+    sink = FullDisk()
+    monkeypatch.setattr(runner, "make_sinks", lambda *a, **k: [sink])
+    with Simulation.load("paper_circle", stop_time=0.5, inprocess=True) as sim:
+        with pytest.raises(OSError, match="disk full"):
+            runner.execute(sim, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "error" and "disk full" in summary["error"]
+    assert "disk full" in sink.closed_with
+
+
+def test_a_users_fmu_under_one_of_our_names_is_never_overwritten(tmp_path):
+    from components import CabinRobot
+    from components.fmu.build import build_fmu
+    from tests.fake_fmus import vector, write_fake_fmu
+
+    theirs = write_fake_fmu(tmp_path / "CabinRobot.fmu", "CabinRobot",
+                            vector("Pa", 5, "output", "m"))
+    before = theirs.read_bytes()
+    assert build_fmu(CabinRobot, tmp_path) == theirs
+    assert theirs.read_bytes() == before

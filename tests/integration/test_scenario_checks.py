@@ -27,7 +27,8 @@ def make_fakes(folder: Path) -> None:
                    + [dict(name="mode", causality="output", type="Integer", start=None)])
     write_fake_fmu(folder / "FAKE_filter.fmu", "Filter",
                    [dict(name="u", causality="input", unit="m", start=None),
-                    dict(name="y", causality="output", unit="m", deps=[1])])
+                    dict(name="y", causality="output", unit="m", deps=[1]),
+                    dict(name="count", causality="input", type="Integer", start=0)])
 
 
 def broken_copy(tmp_path: Path, name: str) -> Path:
@@ -91,3 +92,34 @@ def test_code_wiring_matches_the_bundled_scenarios():
                   sc.components[c.target].info.variables[c.input].port)
                  for c in sc.connections}
         assert ports == set(PAPER_WIRING)
+
+
+def test_single_elements_of_vector_parameters_can_be_set():
+    sc = load_scenario("paper_circle", {"controller.J0[3]": 0.25}, inprocess=True)
+    assert sc.components["controller"].parameters["J0[3]"] == 0.25
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("paper_circle", {"controller.J0[31]": 0.25}, inprocess=True)
+    assert "controller.J0[31]: unknown parameter" in str(info.value)
+
+
+def test_calibration_over_a_given_J0_is_a_warning():
+    sc = load_scenario("paper_circle", {"controller.J0[3]": 0.25}, inprocess=True)
+    assert any("replaces the controller.J0" in w for w in sc.warnings)
+
+
+def test_calibration_of_a_plant_without_state_is_rejected(tmp_path):
+    from components import CabinRobot
+    from orchestrator.scenario import DEFAULT_SCENARIO, FMU_DIR
+    from orchestrator.units import flat_variables
+
+    variables = [dict(name=v.name, causality=v.causality, type=v.type, unit=v.unit,
+                      start=None if v.causality == "output" else v.start, deps=[])
+                 for v in flat_variables(CabinRobot).values()]
+    fake = write_fake_fmu(tmp_path / "Stateless.fmu", "Stateless", variables,
+                          can_get_state=False)
+    text = DEFAULT_SCENARIO.read_text().replace('"../fmus/', f'"{FMU_DIR}/').replace(
+        f'"{FMU_DIR}/CabinRobot.fmu"', f'"{fake}"')
+    with pytest.raises(ScenarioError) as info:
+        check_scenario(text)
+    assert any("plant plant cannot save and restore its state" in p and "controller.J0" in p
+               for p in info.value.problems), info.value.problems

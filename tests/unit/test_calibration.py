@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from components.cabin_robot.component import CabinRobot
 from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.znn_controller.component import J0_DEFAULT
 from orchestrator.calibration import calibrate_jacobian
-from orchestrator.units import InProcessUnit
+from orchestrator.units import InProcessUnit, UnitError
 
 Q0 = np.array(CabinRobot.default_params()["q0"])
 DELTA = 1e-4
@@ -75,12 +76,14 @@ class NoStateUnit(InProcessUnit):
     can_get_state = False
 
     def get_state(self):  # pragma: no cover - must not be called
-        raise AssertionError("calibration must drive back when the unit cannot save state")
+        raise AssertionError("calibration must not try to save the state")
 
 
-def test_calibration_by_driving_back():
+def test_calibration_refuses_a_plant_without_state_and_leaves_it_alone():
+    """Driving back would move the plant's clock and internal dynamics on."""
     u = plant(cls=NoStateUnit)
-    J = calibrate_jacobian(u, 0.0)
-    # each excursion is undone by the opposite step; q returns to q0 up to rounding
-    np.testing.assert_allclose(J, fk_central_difference(Q0), rtol=0, atol=1e-8)
-    np.testing.assert_allclose(u.state["q"], Q0, rtol=0, atol=1e-15)
+    before = u.get_real(np.arange(len(u.variables))).copy()
+    with pytest.raises(UnitError, match="cannot save and restore its state.*J0"):
+        calibrate_jacobian(u, 0.0)
+    np.testing.assert_array_equal(u.get_real(np.arange(len(u.variables))), before)
+    np.testing.assert_array_equal(u.state["q"], Q0)

@@ -1,0 +1,96 @@
+"""The master's semantics on tiny in-process units (no FMI), against hand-derived facts.
+
+Topologies are drawn in each test's docstring; ``->`` is a connection, ``(ft)`` marks an
+output with direct feedthrough from the unit's input.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from components.contract import Component, inp, out
+from orchestrator.master import Connection, CycleError, Master
+from orchestrator.units import InProcessUnit, UnitError
+
+
+class Source(Component):
+    """y(t) = t + 1 (no inputs); y is NaN from t >= nan_at (s)."""
+
+    fmu_name = "Source"
+    nan_at = np.inf
+    ports = (out("y", "1", "t + 1"),)
+
+    def outputs(self, t, state, inputs, params):
+        return {"y": np.nan if t >= self.nan_at else t + 1.0}
+
+
+class Gain(Component):
+    """y = 2 u (feedthrough); z = number of steps taken (state, no feedthrough)."""
+
+    fmu_name = "Gain"
+    ports = (inp("u", "1", 0.0, "input"), out("y", "1", "2 u", depends_on=("u",)),
+             out("z", "1", "steps taken"))
+
+    def initial_state(self, params):
+        return {"n": 0}
+
+    def outputs(self, t, state, inputs, params):
+        return {"y": 2.0 * inputs["u"], "z": float(state["n"])}
+
+    def advance(self, t, h, state, inputs, params):
+        return {"n": state["n"] + 1}
+
+
+def units(*specs):
+    result = [InProcessUnit(name, cls) for name, cls in specs]
+    for u in result:
+        u.setup(0.0, {})
+    return result
+
+
+def test_feedthrough_is_evaluated_in_order_at_each_tick():
+    """src -> g1 (ft) -> g2 (ft): g2.y(t_k) = 4 (t_k + 1) at every tick, no delay."""
+    us = units(("g2", Gain), ("g1", Gain), ("src", Source))  # declared out of order on purpose
+    m = Master(us, [Connection("src", "y", "g1", "u"), Connection("g1", "y", "g2", "u")],
+               0.0, 0.01, 0.001)
+    m.run()
+    t = m.times
+    assert len(t) == 11 and t[-1] == pytest.approx(0.01)
+    np.testing.assert_allclose(m.signal("g2", ["y"])[:, 0], 4 * (t + 1), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(m.signal("g2", ["z"])[:, 0], np.arange(11))
+    reads = [(u, o) for u, outs in m.plan.order for o in outs]
+    assert reads.index(("src", "y")) < reads.index(("g1", "y")) < reads.index(("g2", "y"))
+
+
+def test_integer_ticks_do_not_accumulate_rounding():
+    """t_k = t0 + k h exactly as computed, never by repeated addition."""
+    us = units(("src", Source))
+    m = Master(us, [], 0.0, 1.0, 0.1)
+    m.run()
+    np.testing.assert_array_equal(m.times, 0.0 + np.arange(11) * 0.1)
+
+
+def test_cycle_is_rejected_and_a_delayed_connection_breaks_it():
+    """g1 (ft) -> g2 (ft) -> g1: a loop of feedthrough; delayed g2 -> g1 reads g2 at t_(k-1)."""
+    conns = [Connection("g1", "y", "g2", "u"), Connection("g2", "y", "g1", "u")]
+    with pytest.raises(CycleError):
+        Master(units(("g1", Gain), ("g2", Gain)), conns, 0.0, 0.01, 0.001)
+    delayed = [conns[0], Connection("g2", "y", "g1", "u", delayed=True)]
+    m = Master(units(("g1", Gain), ("g2", Gain)), delayed, 0.0, 0.003, 0.001)
+    m.run()  # all zeros: the loop starts from u = 0 and doubles zero
+    np.testing.assert_array_equal(m.signal("g1", ["y"])[:, 0], 0.0)
+
+
+def test_non_finite_output_names_the_unit_that_produced_it(monkeypatch):
+    """src (NaN from t = 2 ms) -> g (ft): the error blames src, not g, and keeps ticks 0, 1."""
+    monkeypatch.setattr(Source, "nan_at", 0.002)
+    m = Master(units(("src", Source), ("g", Gain)), [Connection("src", "y", "g", "u")],
+               0.0, 0.01, 0.001)
+    with pytest.raises(UnitError) as info:
+        m.run()
+    err = info.value
+    assert (err.unit, err.status, err.time) == ("src", "non-finite output", 0.002)
+    assert "non-finite values in y" in str(err)
+    assert m.ticks_done == 2
+    assert np.isfinite(m.results[:2]).all()
