@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import ctypes
 import itertools
-import re
 import shutil
 import weakref
 from collections import deque
@@ -44,11 +43,11 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 
+from orchestrator.model_info import dependencies_from, variables_from
 from orchestrator.units import Unit, UnitError, Variable
 
 STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
 _WARNING = 1
-_VEC = re.compile(r"^(.*)\[(\d+)\]$")
 
 _P = c_void_p
 # (restype, argtypes) of the functions we call; pointers are passed raw (c_void_p)
@@ -124,19 +123,6 @@ class _Buffers:
         self.val_ptr = c_void_p(self.values.ctypes.data)
 
 
-def _convert_start(var) -> Any:
-    if var.start is None:
-        return None
-    s = var.start
-    if var.type == "Real":
-        return float(s)
-    if var.type in ("Integer", "Enumeration"):
-        return int(s)
-    if var.type == "Boolean":
-        return s in (True, 1, "true", "1")
-    return s
-
-
 class FmuUnit(Unit):
     """Drives one FMI 2.0 co-simulation FMU (a ``.fmu`` file or an unzipped folder)."""
 
@@ -170,8 +156,8 @@ class FmuUnit(Unit):
             cs = md.coSimulation
             self.can_get_state = bool(cs.canGetAndSetFMUstate)
             self.can_serialize_state = bool(cs.canSerializeFMUstate)
-            self.variables = self._read_variables(md)
-            self.dependencies = self._read_dependencies(md)
+            self.variables = variables_from(md)
+            self.dependencies = dependencies_from(md)
             self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip_dir),
                                   modelIdentifier=cs.modelIdentifier, instanceName=name)
             self._fn = self._bind(self._fmu.dll)
@@ -179,33 +165,7 @@ class FmuUnit(Unit):
             self._cleanup_dir()
             raise
 
-    # --- model description ---------------------------------------------------------------
-    @staticmethod
-    def _read_variables(md) -> dict[str, Variable]:
-        result = {}
-        for v in md.modelVariables:
-            m = _VEC.match(v.name)
-            port, index = (m.group(1), int(m.group(2)) - 1) if m else (v.name, 0)
-            unit = v.unit or (v.declaredType.unit if v.declaredType is not None else "") or ""
-            result[v.name] = Variable(v.name, v.valueReference, v.causality, v.type, unit,
-                                      _convert_start(v), v.description or "", port, index)
-        return result
-
-    @staticmethod
-    def _read_dependencies(md) -> dict[str, tuple[str, ...]]:
-        inputs = tuple(v.name for v in md.modelVariables if v.causality == "input")
-        listed = {u.variable.name: u for u in md.outputs}
-        deps = {}
-        for v in md.modelVariables:
-            if v.causality != "output":
-                continue
-            u = listed.get(v.name)
-            if u is None or u.dependencies is None:  # FMI 2: no info = all inputs
-                deps[v.name] = inputs
-            else:
-                deps[v.name] = tuple(d.name for d in u.dependencies if d.causality == "input")
-        return deps
-
+    # --- binding --------------------------------------------------------------------------
     def _bind(self, dll) -> dict[str, Any]:
         fns = {}
         for fname, (restype, argtypes) in _PROTOTYPES.items():

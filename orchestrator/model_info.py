@@ -11,6 +11,7 @@ import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from components.contract import Component
 from orchestrator.units import Variable, flat_dependencies, flat_variables
@@ -51,6 +52,48 @@ def from_component(cls: type[Component]) -> ModelInfo:
                      source=f"component:{cls.fmu_name}", description=cls.fmu_description)
 
 
+def start_value(sv) -> Any:
+    """A modelDescription start attribute in its Python type (None when absent)."""
+    if sv.start is None:
+        return None
+    if sv.type == "Real":
+        return float(sv.start)
+    if sv.type in ("Integer", "Enumeration"):
+        return int(sv.start)
+    if sv.type == "Boolean":
+        return sv.start in (True, 1, "true", "1")
+    return sv.start
+
+
+def variables_from(md) -> dict[str, Variable]:
+    """Flat variables of an fmpy ModelDescription; ``x[i]`` names give port ``x``."""
+    variables: dict[str, Variable] = {}
+    for sv in md.modelVariables:
+        m = _INDEXED.match(sv.name)
+        port, index = (m["port"], int(m["i"]) - 1) if m else (sv.name, 0)
+        unit = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
+        variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, unit,
+                                      start_value(sv), sv.description or "", port, index)
+    return variables
+
+
+def dependencies_from(md) -> dict[str, tuple[str, ...]]:
+    """Direct feedthrough per output from ModelStructure; an output without dependency
+    information depends on every input (FMI 2.0, section 2.2.8)."""
+    inputs = tuple(sv.name for sv in md.modelVariables if sv.causality == "input")
+    listed = {u.variable.name: u for u in md.outputs}
+    deps: dict[str, tuple[str, ...]] = {}
+    for sv in md.modelVariables:
+        if sv.causality != "output":
+            continue
+        u = listed.get(sv.name)
+        if u is None or u.dependencies is None:
+            deps[sv.name] = inputs
+        else:
+            deps[sv.name] = tuple(d.name for d in u.dependencies if d.causality == "input")
+    return deps
+
+
 def _fmi_version(path: Path) -> str | None:
     """The fmiVersion attribute, read before fmpy parses (it cannot parse every version)."""
     import xml.etree.ElementTree as ET
@@ -87,29 +130,14 @@ def from_fmu(path: str | Path) -> ModelInfo:
                              "co-simulation FMUs")
     if md.coSimulation is None:
         raise ModelInfoError(f"{path.name} is not a co-simulation FMU (model exchange only)")
-    variables: dict[str, Variable] = {}
+    variables = variables_from(md)
     ranges = {}
     for sv in md.modelVariables:
-        m = _INDEXED.match(sv.name)
-        port, index = (m["port"], int(m["i"]) - 1) if m else (sv.name, 0)
-        unit = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
-        variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, unit,
-                                      sv.start, sv.description or "", port, index)
         lo = getattr(sv, "min", None)
         hi = getattr(sv, "max", None)
         if lo is not None or hi is not None:
             ranges[sv.name] = (None if lo is None else float(lo), None if hi is None else float(hi))
-    inputs = [n for n, v in variables.items() if v.causality == "input"]
-    deps: dict[str, tuple[str, ...]] = {}
-    listed = {u.variable.name: u for u in md.outputs}
-    for name, v in variables.items():
-        if v.causality != "output":
-            continue
-        u = listed.get(name)
-        if u is None or u.dependencies is None:  # FMI: no information = depends on all inputs
-            deps[name] = tuple(inputs)
-        else:
-            deps[name] = tuple(d.name for d in u.dependencies if d.causality == "input")
+    deps = dependencies_from(md)
     return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
                      description=md.description or "",
                      can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges)
