@@ -153,6 +153,16 @@ class Component:
         return tuple(p for p in cls.ports if p.kind is kind)
 
     @classmethod
+    def layout(cls) -> list[tuple[Port, int]]:
+        """(port, first value reference) in declaration order, vectors flattened: the one
+        variable layout the FMU adapter and the in-process unit share."""
+        result, vr = [], 0
+        for port in cls.ports:
+            result.append((port, vr))
+            vr += port.width
+        return result
+
+    @classmethod
     def default_params(cls) -> dict[str, Any]:
         return {p.name: p.coerce(p.start) for p in cls.ports_of(Kind.PARAMETER)}
 

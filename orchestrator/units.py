@@ -101,18 +101,14 @@ class Unit(ABC):
 
 
 def flat_variables(component: type[Component]) -> dict[str, Variable]:
-    """The flat variable layout of a component: value references in declaration order.
-
-    The FMU adapter registers variables in this same order, so vrs agree in and out of FMI.
-    """
+    """The flat variables of a component, from ``Component.layout()`` (the FMU adapter
+    registers them from the same layout, so value references agree in and out of FMI)."""
     result: dict[str, Variable] = {}
-    vr = 0
-    for port in component.ports:
+    for port, first in component.layout():
         for i, (name, unit, start) in enumerate(
                 zip(port.flat_names(), port.units(), port.start_values(), strict=True)):
-            result[name] = Variable(name, vr, port.kind.value, port.type.value, unit, start,
-                                    port.description, port.name, i)
-            vr += 1
+            result[name] = Variable(name, first + i, port.kind.value, port.type.value, unit,
+                                    start, port.description, port.name, i)
     return result
 
 

@@ -73,16 +73,6 @@ def _entry(method):
     return wrapper
 
 
-# --- the declaration, flattened ---------------------------------------------------------
-def flat_ports(component: type[Component]) -> list[tuple[Port, int]]:
-    """(port, first value reference) in declaration order (= ``flat_variables`` order)."""
-    result, vr = [], 0
-    for port in component.ports:
-        result.append((port, vr))
-        vr += port.width
-    return result
-
-
 def _causality(port: Port) -> Fmi2Causality:
     return {Kind.INPUT: Fmi2Causality.input, Kind.OUTPUT: Fmi2Causality.output,
             Kind.PARAMETER: Fmi2Causality.parameter}[port.kind]
@@ -172,7 +162,7 @@ def model_description(component: type[Component], guid: str, model_identifier: s
         SubElement(cats, "Category", {"name": name, "description": text})
     variables = SubElement(root, "ModelVariables")
     index: dict[str, int] = {}
-    for port, first in flat_ports(component):
+    for port, first in component.layout():
         units_ = port.units()
         starts = _start_values(port)
         for i, name in enumerate(port.flat_names()):
@@ -236,7 +226,7 @@ class ComponentSlave(Fmi2Slave):
         if res and os.path.isfile(os.path.join(res, "slavemodule.txt")) and res in sys.path:
             sys.path.remove(res)
         self.component = cls()
-        self._ports = flat_ports(cls)
+        self._ports = cls.layout()
         vals: list[Any] = []
         kinds = {t: set() for t in Type}
         settable = {t: set() for t in Type}
