@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from orchestrator.model_info import ModelInfo, from_fmu
@@ -20,7 +21,8 @@ def _port_rows(info: ModelInfo) -> list[str]:
             units = sorted({info.variables[n].unit or "1" for n in names},
                            key=[info.variables[n].unit or "1" for n in names].index)
             size = f"[1..{len(names)}]" if len(names) > 1 or names[0] != port else ""
-            line = f"  {port}{size:<9} [{', '.join(units)}]  {v.description}"
+            description = re.sub(r"\s*\(element \d+ of \d+\)$", "", v.description)
+            line = f"  {port + size:<18} [{', '.join(units)}]  {description}"
             if causality == "output":
                 deps = sorted({info.variables[d].port for n in names
                                for d in info.dependencies.get(n, ())})

@@ -417,11 +417,14 @@ def _check_connections(table, components, problems) -> list[Connection]:
                 more = f" (and {len(mismatches) - 1} more)" if len(mismatches) > 1 else ""
                 problems.append(f"{where}: {mismatches[0]}{more}")
                 continue
+            twice = [(sn, dn) for sn, dn in pairs if (dc, dn) in driven]
+            if twice:
+                sn, dn = twice[0]
+                more = f" (and {len(twice) - 1} more)" if len(twice) > 1 else ""
+                problems.append(f"{dc}.{dn} is driven twice: by {driven[(dc, dn)]} and "
+                                f"by {sc}.{sn}{more}")
+                continue
             for sn, dn in pairs:
-                if (dc, dn) in driven:
-                    problems.append(f"{dc}.{dn} is driven twice: by {driven[(dc, dn)]} and "
-                                    f"by {sc}.{sn}")
-                    continue
                 driven[(dc, dn)] = f"{sc}.{sn}"
                 result.append(Connection(sc, sn, dc, dn, delayed))
     return result
