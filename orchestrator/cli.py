@@ -48,7 +48,7 @@ def _fmt(v, unit):
 
 
 def cmd_run(args) -> int:
-    from orchestrator.runner import Interrupted, execute, run_folder
+    from orchestrator.runner import FmuLog, Interrupted, execute, run_folder
     from orchestrator.session import Simulation
     from orchestrator.units import UnitError
 
@@ -61,21 +61,26 @@ def cmd_run(args) -> int:
     if every < 1:
         raise ScenarioError([f"--every {every}: must be an integer >= 1"], "--every")
 
-    try:
-        sim = Simulation(scenario)
-    except UnitError as exc:
-        print(f"error: setting up the run failed: {exc}", file=sys.stderr)
-        return EXIT_FAILED
     folder = run_folder(scenario.path, Path(args.out) if args.out else None)
+    fmu_log = FmuLog(folder)
     try:
-        result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
-    except Interrupted as exc:
-        terminated = exc.signum == signal.SIGTERM
-        print(f"{'terminated' if terminated else 'interrupted'}: logs kept in {folder}",
-              file=sys.stderr)
-        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+        try:
+            sim = Simulation(scenario, log_sink=fmu_log)
+        except UnitError as exc:
+            print(f"error: setting up the run failed: {exc} (FMU messages: "
+                  f"{folder / 'fmu.log'})", file=sys.stderr)
+            return EXIT_FAILED
+        try:
+            result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
+        except Interrupted as exc:
+            terminated = exc.signum == signal.SIGTERM
+            print(f"{'terminated' if terminated else 'interrupted'}: logs kept in {folder}",
+                  file=sys.stderr)
+            return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+        finally:
+            sim.close()
     finally:
-        sim.close()
+        fmu_log.close()
     print(f"run folder: {folder}")
     _print_summary(result.summary)
     if not result.ok:

@@ -87,6 +87,24 @@ def run_folder(scenario_path: Path | None, out: Path | None) -> Path:
     return folder
 
 
+class FmuLog:
+    """``fmu.log`` in the run folder: every message the FMUs send through the FMI logger,
+    one line each (unit, FMI status, category, message), flushed as it arrives."""
+
+    STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+    def __init__(self, folder: Path):
+        self._file = open(folder / "fmu.log", "a", encoding="utf-8")  # noqa: SIM115
+
+    def __call__(self, unit: str, status: int, category: str, message: str) -> None:
+        label = self.STATUS[status] if 0 <= status < len(self.STATUS) else str(status)
+        self._file.write(f"{unit}\t{label}\t{category}\t{message}\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
 def _finite(x):
     """JSON has no NaN or infinity: write them as null."""
     if isinstance(x, float) and not math.isfinite(x):

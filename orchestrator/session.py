@@ -23,19 +23,22 @@ from orchestrator.scenario import ComponentSpec, Scenario, load_scenario
 from orchestrator.units import InProcessUnit, Unit, UnitError
 
 
-def make_unit(spec: ComponentSpec) -> Unit:
+def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
+    """The unit of a checked component: an FmuUnit, or our component in-process.
+    ``log_sink(unit, status, category, message)`` receives the FMU's log messages."""
     if spec.fmu is None:
         return InProcessUnit(spec.name, REGISTRY[spec.component])
     from orchestrator.fmu_unit import FmuUnit
 
-    return FmuUnit(spec.name, spec.fmu)
+    return FmuUnit(spec.name, spec.fmu, log_sink=log_sink)
 
 
 class Simulation:
     """A checked scenario with its units set up and a master ready at the start time."""
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, log_sink=None):
         self.scenario = scenario
+        self._log_sink = log_sink
         self.units: list[Unit] = []
         self.calibrated_J0: np.ndarray | None = None
         try:
@@ -61,7 +64,7 @@ class Simulation:
             specs.sort(key=lambda s: s.name != cal["plant"])
         params = {s.name: dict(s.parameters) for s in specs}
         for spec in specs:
-            unit = make_unit(spec)
+            unit = make_unit(spec, self._log_sink)
             self.units.append(unit)
             if cal and spec.name == cal["controller"]:
                 for i, v in enumerate(self.calibrated_J0.reshape(-1), start=1):

@@ -84,3 +84,19 @@ def test_failing_foreign_fmu_stops_the_run_cleanly(c_path_fmu, tmp_path):
     # everything up to the failure was recorded: ticks 0..250
     assert summary["samples"] == 251
     assert summary["steps"] == 250
+    log = (out / "fmu.log").read_text()
+    assert "path\tError\terror\tplanted failure: fail_at = 0.25 s" in log, log
+
+
+def test_foreign_fmu_failing_at_setup_exits_1_with_its_message(c_path_fmu, tmp_path):
+    """CPath declares no range for duration, so only the FMU itself can reject it."""
+    scenario = tmp_path / "bad_duration.toml"
+    scenario.write_text(scenario_text(c_path_fmu))
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario),
+                           "--set", "path.duration=-1.0", "--out", str(out), "-q"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert "path: fmi2ExitInitializationMode returned fmi2Error" in proc.stderr
+    assert "duration must be > 0 s" in proc.stderr
+    assert "duration must be > 0 s" in (out / "fmu.log").read_text()
