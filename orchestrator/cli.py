@@ -7,6 +7,7 @@ input (scenario, FMU or option), 130 interrupted (Ctrl-C), 143 terminated (SIGTE
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -205,6 +206,19 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
+def entry_point() -> None:
+    """The console script: ``main`` then exit without interpreter teardown.
+
+    Every file is closed by then. Skipping teardown keeps native code that outlives its
+    Python objects (pythonfmu slaves in this interpreter, rerun's threads) from crashing an
+    otherwise finished run at exit, which would turn its exit status into a signal.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry_point()
 
