@@ -341,6 +341,7 @@ class ComponentSlave(Fmi2Slave):
             raise ParameterError(text)
         return params
 
+    @_entry
     def _get(self, vrs, typ: Type) -> list:
         if not self._type_vrs[typ].issuperset(vrs):
             bad = [vr for vr in vrs if vr not in self._type_vrs[typ]]
@@ -350,6 +351,7 @@ class ComponentSlave(Fmi2Slave):
         vals = self._vals
         return [vals[vr] for vr in vrs]
 
+    @_entry
     def _set(self, vrs, values, typ: Type) -> None:
         if not self._settable[typ].issuperset(vrs):
             bad = [vr for vr in vrs if vr not in self._settable[typ]]
@@ -367,60 +369,28 @@ class ComponentSlave(Fmi2Slave):
         self._dirty = True
 
     def get_real(self, vrs):
-        try:
-            return self._get(vrs, Type.REAL)
-        except BaseException:
-            _hold(self)
-            raise
+        return self._get(vrs, Type.REAL)
 
     def get_integer(self, vrs):
-        try:
-            return self._get(vrs, Type.INTEGER)
-        except BaseException:
-            _hold(self)
-            raise
+        return self._get(vrs, Type.INTEGER)
 
     def get_boolean(self, vrs):
-        try:
-            return self._get(vrs, Type.BOOLEAN)
-        except BaseException:
-            _hold(self)
-            raise
+        return self._get(vrs, Type.BOOLEAN)
 
     def get_string(self, vrs):
-        try:
-            return self._get(vrs, Type.STRING)
-        except BaseException:
-            _hold(self)
-            raise
+        return self._get(vrs, Type.STRING)
 
     def set_real(self, vrs, values):
-        try:
-            self._set(vrs, values, Type.REAL)
-        except BaseException:
-            _hold(self)
-            raise
+        self._set(vrs, values, Type.REAL)
 
     def set_integer(self, vrs, values):
-        try:
-            self._set(vrs, values, Type.INTEGER)
-        except BaseException:
-            _hold(self)
-            raise
+        self._set(vrs, values, Type.INTEGER)
 
     def set_boolean(self, vrs, values):
-        try:
-            self._set(vrs, values, Type.BOOLEAN)
-        except BaseException:
-            _hold(self)
-            raise
+        self._set(vrs, values, Type.BOOLEAN)
 
     def set_string(self, vrs, values):
-        try:
-            self._set(vrs, values, Type.STRING)
-        except BaseException:
-            _hold(self)
-            raise
+        self._set(vrs, values, Type.STRING)
 
     # --- life cycle ----------------------------------------------------------------------
     @_entry
