@@ -45,6 +45,7 @@ from typing import Any
 from components import REGISTRY
 from orchestrator.master import Connection, CycleError, compile_plan
 from orchestrator.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
+from orchestrator.units import VariableQueries
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = PROJECT_ROOT / "scenarios"
@@ -92,20 +93,11 @@ class Scenario:
         return int(round((self.stop - self.start) / self.step))
 
 
-class _StaticUnit:
+class _StaticUnit(VariableQueries):
     """Just enough of a unit for the evaluation-plan check."""
 
     def __init__(self, name: str, info: ModelInfo):
         self.name, self.variables, self.dependencies = name, info.variables, info.dependencies
-
-    def vrs(self, names):
-        return [self.variables[n].vr for n in names]
-
-    def outputs(self):
-        return [n for n, v in self.variables.items() if v.causality == "output"]
-
-    def inputs(self):
-        return [n for n, v in self.variables.items() if v.causality == "input"]
 
 
 def parse_value(text: str) -> Any:

@@ -42,7 +42,30 @@ class UnitError(RuntimeError):
         super().__init__(f"{unit}: {function} returned {status} at t = {time:.6g} s: {message}")
 
 
-class Unit(ABC):
+class VariableQueries:
+    """Read-only queries over ``variables`` (flat name -> Variable), shared by every unit
+    and by the scenario checks' static stand-ins."""
+
+    variables: dict[str, Variable]
+
+    def vrs(self, names: Sequence[str]) -> np.ndarray:
+        return np.array([self.variables[n].vr for n in names], dtype=np.uint32)
+
+    def port_names(self, port: str) -> list[str]:
+        """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``; a scalar -> itself)."""
+        if port in self.variables and self.variables[port].port in ("", port):
+            return [port]
+        names = [v.name for v in self.variables.values() if v.port == port]
+        return sorted(names, key=lambda n: self.variables[n].index)
+
+    def outputs(self) -> list[str]:
+        return [n for n, v in self.variables.items() if v.causality == "output"]
+
+    def inputs(self) -> list[str]:
+        return [n for n, v in self.variables.items() if v.causality == "input"]
+
+
+class Unit(VariableQueries, ABC):
     """The co-simulation slave interface the master uses (FMI 2 semantics, Real fast path)."""
 
     name: str
@@ -81,24 +104,6 @@ class Unit(ABC):
     @abstractmethod
     def close(self) -> None:
         """Terminate and free; after an error only free. Safe to call twice."""
-
-    # --- conveniences on top of the fast path ---------------------------------------------
-    def vrs(self, names: Sequence[str]) -> np.ndarray:
-        return np.array([self.variables[n].vr for n in names], dtype=np.uint32)
-
-    def port_names(self, port: str) -> list[str]:
-        """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``; a scalar -> itself)."""
-        if port in self.variables and self.variables[port].port in ("", port):
-            return [port]
-        names = [v.name for v in self.variables.values() if v.port == port]
-        return sorted(names, key=lambda n: self.variables[n].index)
-
-    def outputs(self) -> list[str]:
-        return [n for n, v in self.variables.items() if v.causality == "output"]
-
-    def inputs(self) -> list[str]:
-        return [n for n, v in self.variables.items() if v.causality == "input"]
-
 
 def flat_variables(component: type[Component]) -> dict[str, Variable]:
     """The flat variables of a component, from ``Component.layout()`` (the FMU adapter

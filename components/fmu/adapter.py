@@ -442,7 +442,7 @@ class ComponentSlave(Fmi2Slave):
     def _get_fmu_state(self) -> dict[str, Any]:
         return {"vals": list(self._vals), "state": copy_state(self.state),
                 "params": copy_state(self.params), "time": self.time,
-                "initialized": self._initialized, "dirty": self._dirty}
+                "initialized": self._initialized}
 
     @_entry
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
