@@ -30,9 +30,9 @@ from fmpy.fmi2 import free as _free
 
 from components import CabinRobot, Disturbance, Path, ZnnController
 from components.fmu.build import ensure_built
-from orchestrator.fmu_unit import FmuUnit
-from orchestrator.loop import paper_loop
-from orchestrator.units import InProcessUnit
+from orchestrator.cosim.fmu_unit import FmuUnit
+from orchestrator.cosim.units import InProcessUnit
+from tests.paper_loop import paper_loop
 
 MODELS = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
           "ZnnController": ZnnController}

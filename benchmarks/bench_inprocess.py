@@ -19,7 +19,7 @@ import numpy as np
 
 from components import ZnnController
 from components.cabin_robot.kinematics import ArmGeometry, backbone, forward
-from orchestrator.loop import paper_loop
+from tests.paper_loop import paper_loop
 
 
 def per_call(fn, n: int, repeats: int) -> list[float]:

@@ -18,10 +18,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestrator.loop import paper_loop
-from orchestrator.master import Master
-from orchestrator.recording import make_run_info
-from orchestrator.sinks import McapSink, RerunSink
+from orchestrator.cosim.master import Master
+from orchestrator.run.recording import make_run_info
+from orchestrator.run.sinks import McapSink, RerunSink
+from tests.paper_loop import paper_loop
 
 
 def build(stop: float, step: float = 1e-3) -> Master:

@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from orchestrator.master import Connection, Master
-from orchestrator.session import Simulation
-from orchestrator.units import Unit, Variable
+from orchestrator.cosim.master import Connection, Master
+from orchestrator.cosim.units import Unit, Variable
+from orchestrator.run.session import Simulation
 
 
 class NullUnit(Unit):

@@ -12,7 +12,7 @@ import signal
 import sys
 from pathlib import Path
 
-from orchestrator.scenario import ScenarioError, load_scenario, parse_value
+from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_value
 
 EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
@@ -49,9 +49,9 @@ def _fmt(v, unit):
 
 
 def cmd_run(args) -> int:
-    from orchestrator.runner import FmuLog, Interrupted, execute, run_folder
-    from orchestrator.session import Simulation
-    from orchestrator.units import UnitError
+    from orchestrator.cosim.units import UnitError
+    from orchestrator.run.runner import FmuLog, Interrupted, execute, run_folder
+    from orchestrator.run.session import Simulation
 
     scenario = load_scenario(args.scenario, _parse_sets(args.set), args.stop_time,
                              inprocess=args.inprocess)
@@ -102,7 +102,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from orchestrator import info
+    from orchestrator.run import info
 
     target = Path(args.target)
     if target.suffix == ".fmu":
@@ -121,7 +121,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from orchestrator.replay import replay
+    from orchestrator.run.replay import replay
 
     return replay(Path(args.run_dir))
 
@@ -177,21 +177,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir")
     p.set_defaults(func=cmd_replay)
 
-    for extra in ("paper", "compare", "sweep"):
-        _add_optional_command(sub, extra)
+    # the studies register their own subcommands; imported directly so a broken module
+    # fails loudly instead of its command vanishing
+    from orchestrator.studies import compare, paper, sweep
+
+    for study in (paper, compare, sweep):
+        study.add_command(sub)
     return parser
-
-
-def _add_optional_command(sub, name: str) -> None:
-    """Commands whose module registers itself (``orchestrator.<name>.add_command``)."""
-    import importlib
-
-    try:
-        module = importlib.import_module(f"orchestrator.{name}")
-    except ImportError:
-        return
-    if hasattr(module, "add_command"):
-        module.add_command(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

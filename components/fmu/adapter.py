@@ -3,7 +3,7 @@
 Nothing here is specific to a component: the variables, the modelDescription and the
 behaviour all come from the component's port declaration (``components.contract``).
 
-- Variables are registered in exactly the order of ``orchestrator.units.flat_variables``
+- Variables are registered in exactly the order of ``orchestrator.cosim.units.flat_variables``
   (declaration order, vectors flattened to ``name[1]..name[n]``), so value references agree
   with ``InProcessUnit``.
 - Outputs are computed lazily, as in ``InProcessUnit``: setting an input marks the outputs

@@ -27,7 +27,7 @@ from components.contract import Component, Kind, Type, check_range, inp, out, pa
 from .activation import activation
 
 # J(0) of CabinRobot at its default q0, from the model-free calibration
-# (orchestrator.calibration, central differences of +-0.1 mm, printed to 6 decimals);
+# (orchestrator.cosim.calibration, central differences of +-0.1 mm, printed to 6 decimals);
 # a test checks it is still what the calibration gives.
 J0_DEFAULT = (
     0.034325, 3.129953, -3.061303, 0.108971, 1.154682, -0.936739,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.scenario import FMU_DIR
+from orchestrator.cosim.scenario import FMU_DIR
 
 ROOT = Path(__file__).resolve().parents[2]
 BROKEN = ROOT / "tests" / "scenarios" / "broken"

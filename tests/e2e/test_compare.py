@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator import compare
-from orchestrator.scenario import load_scenario
-from orchestrator.sweep import Case, CaseResult
+from orchestrator.cosim.scenario import load_scenario
+from orchestrator.studies import compare
+from orchestrator.studies.sweep import Case, CaseResult
 
 ROOT = Path(__file__).resolve().parents[2]
 FILES = ("README.md", "compare.md", "compare.csv", "compare.json", "compare.png")

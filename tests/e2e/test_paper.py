@@ -9,7 +9,7 @@ import re
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.paper.cases import ACTIVATIONS, GAMMAS, PAPER_TABLE2
+from orchestrator.studies.paper.cases import ACTIVATIONS, GAMMAS, PAPER_TABLE2
 
 TABLES = ["table2", "table3", "table2-h0.5ms", "table3-h0.5ms", "table2-fixedJ"]
 FIGURES = ["fig08_circle_laf", "fig09_clover_laf", "fig10_gamma", "fig11_none",

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.session import Simulation
+from orchestrator.run.session import Simulation
 
 STOP = 1.0  # s
 
@@ -86,7 +86,7 @@ def test_a_failing_sink_marks_the_run_failed(tmp_path, monkeypatch):
     """Not only FMU errors: any exception during the run gives status "error"."""
     import json
 
-    from orchestrator import runner
+    from orchestrator.run import runner
 
     class FullDisk:
         def open(self, info):

@@ -15,9 +15,9 @@ import pytest
 
 SCRIPT = textwrap.dedent("""
     import numpy as np
-    from orchestrator.fmu_unit import FmuUnit
-    from orchestrator.scenario import FMU_DIR
-    from orchestrator.units import UnitError
+    from orchestrator.cosim.fmu_unit import FmuUnit
+    from orchestrator.cosim.scenario import FMU_DIR
+    from orchestrator.cosim.units import UnitError
     from components.fmu.build import ensure_built
     ensure_built(["Path", "ZnnController"], FMU_DIR)
     for k in range(3):

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from components.fmu.build import build_fmu
-from orchestrator.fmu_unit import FmuUnit
-from orchestrator.units import InProcessUnit, UnitError
+from orchestrator.cosim.fmu_unit import FmuUnit
+from orchestrator.cosim.units import InProcessUnit, UnitError
 from tests.integration.raising_component import Exploding
 
 # pythonfmu 0.7.0 reports every Python exception as fmi2Fatal (its C layer has no other

@@ -26,10 +26,10 @@ from fmpy.validation import validate_fmu
 
 from components import CabinRobot, Disturbance, Path, ZnnController
 from components.contract import Kind
-from orchestrator.fmu_unit import FmuUnit
-from orchestrator.loop import paper_loop
-from orchestrator.master import Master
-from orchestrator.units import InProcessUnit, flat_dependencies, flat_variables
+from orchestrator.cosim.fmu_unit import FmuUnit
+from orchestrator.cosim.master import Master
+from orchestrator.cosim.units import InProcessUnit, flat_dependencies, flat_variables
+from tests.paper_loop import paper_loop
 
 PAPER = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
          "ZnnController": ZnnController}

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.scenario import DEFAULT_SCENARIO, FMU_DIR, check_scenario
-from orchestrator.session import Simulation
+from orchestrator.cosim.scenario import DEFAULT_SCENARIO, FMU_DIR, check_scenario
+from orchestrator.run.session import Simulation
 from tests.foreign.build_c_fmu import build_c_path_fmu
 
 STOP = 0.5  # s

@@ -18,11 +18,11 @@ import pytest
 
 rr = pytest.importorskip("rerun")
 
-from orchestrator.loop import paper_loop  # noqa: E402
-from orchestrator.master import Master  # noqa: E402
-from orchestrator.recording import make_run_info  # noqa: E402
-from orchestrator.sinks import McapSink, RerunSink  # noqa: E402
-from orchestrator.sinks.mcap_sink import read_mcap, read_metadata  # noqa: E402
+from orchestrator.cosim.master import Master  # noqa: E402
+from orchestrator.run.recording import make_run_info  # noqa: E402
+from orchestrator.run.sinks import McapSink, RerunSink  # noqa: E402
+from orchestrator.run.sinks.mcap_sink import read_mcap, read_metadata  # noqa: E402
+from tests.paper_loop import paper_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 RERUN = Path(sys.executable).parent / "rerun"
@@ -255,8 +255,8 @@ CHILD = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
     from test_logging import build_master, SCENARIO
-    from orchestrator.recording import make_run_info
-    from orchestrator.sinks import McapSink, RerunSink
+    from orchestrator.run.recording import make_run_info
+    from orchestrator.run.sinks import McapSink, RerunSink
     from pathlib import Path
     out = Path(sys.argv[1])
     m = build_master(30.0)
@@ -335,7 +335,7 @@ def test_headless_screenshot(logged, tmp_path):
 
 # --- replay -------------------------------------------------------------------------------
 def test_replay_headless_prints_instructions(logged, monkeypatch, capsys):
-    from orchestrator import replay as rp
+    from orchestrator.run import replay as rp
     out, _, _ = logged
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -346,7 +346,7 @@ def test_replay_headless_prints_instructions(logged, monkeypatch, capsys):
 
 
 def test_replay_spawns_viewer(logged, monkeypatch):
-    from orchestrator import replay as rp
+    from orchestrator.run import replay as rp
     out, _, _ = logged
     seen = []
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.scenario import ScenarioError, check_scenario, load_scenario
+from orchestrator.cosim.scenario import ScenarioError, check_scenario, load_scenario
 from tests.fake_fmus import vector, write_fake_fmu
 
 BROKEN = Path(__file__).resolve().parent.parent / "scenarios" / "broken"
@@ -82,9 +82,9 @@ def test_overrides_are_checked_too():
 
 
 def test_code_wiring_matches_the_bundled_scenarios():
-    """orchestrator.loop wires the paper loop in code for tests; it must not drift from the
+    """tests.paper_loop wires the paper loop in code for tests; it must not drift from the
     scenario files."""
-    from orchestrator.loop import PAPER_WIRING
+    from tests.paper_loop import PAPER_WIRING
 
     for name in ("paper_circle", "paper_clover"):
         sc = load_scenario(name, inprocess=True)
@@ -109,8 +109,8 @@ def test_calibration_over_a_given_J0_is_a_warning():
 
 def test_calibration_of_a_plant_without_state_is_rejected(tmp_path):
     from components import CabinRobot
-    from orchestrator.scenario import DEFAULT_SCENARIO, FMU_DIR
-    from orchestrator.units import flat_variables
+    from orchestrator.cosim.scenario import DEFAULT_SCENARIO, FMU_DIR
+    from orchestrator.cosim.units import flat_variables
 
     variables = [dict(name=v.name, causality=v.causality, type=v.type, unit=v.unit,
                       start=None if v.causality == "output" else v.start, deps=[])

@@ -37,9 +37,9 @@ from components import (
     ZnnController,
 )
 from components import Path as PathGen
-from orchestrator.fmu_unit import FmuUnit
-from orchestrator.master import Connection, Master
-from orchestrator.scenario import (
+from orchestrator.cosim.fmu_unit import FmuUnit
+from orchestrator.cosim.master import Connection, Master
+from orchestrator.cosim.scenario import (
     DEFAULT_SCENARIO,
     FMU_DIR,
     SCENARIO_DIR,
@@ -47,8 +47,8 @@ from orchestrator.scenario import (
     check_scenario,
     load_scenario,
 )
-from orchestrator.session import Simulation
-from orchestrator.units import InProcessUnit, flat_variables
+from orchestrator.cosim.units import InProcessUnit, flat_variables
+from orchestrator.run.session import Simulation
 from tests.fake_fmus import write_fake_fmu
 
 ROOT = Path(__file__).resolve().parents[2]

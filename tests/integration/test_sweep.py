@@ -9,7 +9,7 @@ from concurrent.futures import ProcessPoolExecutor
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.sweep import SweepSpec, load_spec, run_cases, table
+from orchestrator.studies.sweep import SweepSpec, load_spec, run_cases, table
 
 STOP = 0.2  # s
 
@@ -87,8 +87,8 @@ set = {{ "noise.kind" = "sinusoidal" }}
 
 
 def test_bundled_sweep_spec_expands_to_table_2():
-    from orchestrator.scenario import SCENARIO_DIR
-    from orchestrator.sweep import load_spec
+    from orchestrator.cosim.scenario import SCENARIO_DIR
+    from orchestrator.studies.sweep import load_spec
 
     spec = load_spec(SCENARIO_DIR / "sweeps" / "gamma_activation.toml")
     cases = spec.expand()

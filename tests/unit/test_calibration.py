@@ -8,8 +8,8 @@ import pytest
 from components.cabin_robot.component import CabinRobot
 from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.znn_controller.component import J0_DEFAULT
-from orchestrator.calibration import calibrate_jacobian
-from orchestrator.units import InProcessUnit, UnitError
+from orchestrator.cosim.calibration import calibrate_jacobian
+from orchestrator.cosim.units import InProcessUnit, UnitError
 
 Q0 = np.array(CabinRobot.default_params()["q0"])
 DELTA = 1e-4

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from components import CabinRobot, ZnnController
-from orchestrator.loop import paper_loop
-from orchestrator.master import Master
+from orchestrator.cosim.master import Master
+from tests.paper_loop import paper_loop
 
 GAMMA, H, T_END = 5.0, 1e-3, 4.0
 

@@ -7,7 +7,7 @@ import pytest
 
 from components.contract import copy_state
 from components.disturbance.component import Disturbance
-from orchestrator.units import InProcessUnit
+from orchestrator.cosim.units import InProcessUnit
 
 MASK = np.array([1.0, 1.0, 1.0, 0.0, 0.0])
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from components.contract import Component, inp, out
-from orchestrator.master import Connection, CycleError, Master
-from orchestrator.units import InProcessUnit, UnitError
+from orchestrator.cosim.master import Connection, CycleError, Master
+from orchestrator.cosim.units import InProcessUnit, UnitError
 
 
 class Source(Component):

@@ -25,7 +25,7 @@ from components.pneumatic_robot import PneumaticCabinRobot
 from components.port_table import render
 from components.znn_controller import ZnnController
 from components.znn_controller.component import damped_pinv
-from orchestrator.loop import paper_loop
+from tests.paper_loop import paper_loop
 
 Q0 = np.array([0.200, 0.210, 0.190, 0.200, 0.210, 0.190])
 NEW = (PneumaticCabinRobot, BroydenController, ModelBasedController)

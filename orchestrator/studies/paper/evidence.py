@@ -19,7 +19,7 @@ import numpy as np
 
 from components import REGISTRY
 from components.znn_controller.activation import activation
-from orchestrator.paper.cases import (
+from orchestrator.studies.paper.cases import (
     ACTIVATIONS,
     GAMMAS,
     NOISE_OVERRIDES,
@@ -27,8 +27,8 @@ from orchestrator.paper.cases import (
     case_name,
     circle_runs,
 )
-from orchestrator.paper.tables import ours
-from orchestrator.sweep import CaseResult
+from orchestrator.studies.paper.tables import ours
+from orchestrator.studies.sweep import CaseResult
 
 
 def noise_parameters(noise: str) -> dict[str, Any]:
@@ -118,7 +118,7 @@ def gamma_slopes(runs: Mapping[str, CaseResult]) -> list[dict[str, Any]]:
 
 def distance_to_paper(runs: Mapping[str, CaseResult], variant: str) -> float | None:
     """Geometric mean of max(ours/paper, paper/ours) over the Table 2 cells (1 = equal)."""
-    from orchestrator.paper.tables import TABLE2, table_rows
+    from orchestrator.studies.paper.tables import TABLE2, table_rows
 
     ratios = [r["ratio"] for r in table_rows(TABLE2, runs, variant)]
     if not ratios or any(r is None or r <= 0 for r in ratios):

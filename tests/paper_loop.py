@@ -13,8 +13,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from components import CabinRobot, Disturbance, Path, ZnnController
-from orchestrator.master import Connection, Master
-from orchestrator.units import InProcessUnit, Unit
+from orchestrator.cosim.master import Connection, Master
+from orchestrator.cosim.units import InProcessUnit, Unit
 
 PAPER_MODELS = {"path": Path, "plant": CabinRobot, "noise": Disturbance,
                 "controller": ZnnController}

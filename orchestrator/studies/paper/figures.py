@@ -14,8 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from orchestrator.paper.cases import ACTIVATIONS, GAMMAS, TABLE3_GAMMA, case_name  # noqa: E402
-from orchestrator.sweep import CaseResult  # noqa: E402
+from orchestrator.studies.paper.cases import ACTIVATIONS, GAMMAS, TABLE3_GAMMA, case_name  # noqa: E402
+from orchestrator.studies.sweep import CaseResult  # noqa: E402
 
 DPI = 100
 COLORS = {"laf": "tab:blue", "psaf": "tab:red"}

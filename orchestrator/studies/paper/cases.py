@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.session import find_port
-from orchestrator.sweep import Case
+from orchestrator.run.session import find_port
+from orchestrator.studies.sweep import Case
 
 GAMMAS = (1.0, 3.0, 5.0, 10.0)
 ACTIVATIONS = ("laf", "psaf")
@@ -45,7 +45,7 @@ NOISE_OVERRIDES = {
     "abrupt": {"noise.kind": "abrupt", "noise.amplitude": 0.04},
 }
 FIGURE_SERIES = ("path.Pd", "plant.Pa", "plant.q", "plant.r0")
-METRICS = "orchestrator.paper.cases:transient_metrics"
+METRICS = "orchestrator.studies.paper.cases:transient_metrics"
 
 
 def case_name(variant: str, path: str, activation: str, gamma: float, noise: str) -> str:

@@ -1,6 +1,6 @@
 """Python API: load a scenario, run it (whole or step by step), read results, summarise.
 
-    from orchestrator import Simulation
+    from orchestrator.run.session import Simulation
     with Simulation.load("paper_circle", overrides={"controller.gamma": 3.0}) as sim:
         sim.run_until(5.0)
         print(sim.get("plant.Pa"))
@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 
 from components import REGISTRY
-from orchestrator.calibration import calibrate_jacobian
-from orchestrator.master import Master
-from orchestrator.scenario import ComponentSpec, Scenario, load_scenario
-from orchestrator.units import InProcessUnit, Unit, UnitError
+from orchestrator.cosim.calibration import calibrate_jacobian
+from orchestrator.cosim.master import Master
+from orchestrator.cosim.scenario import ComponentSpec, Scenario, load_scenario
+from orchestrator.cosim.units import InProcessUnit, Unit, UnitError
 
 
 def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
@@ -28,7 +28,7 @@ def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
     ``log_sink(unit, status, category, message)`` receives the FMU's log messages."""
     if spec.fmu is None:
         return InProcessUnit(spec.name, REGISTRY[spec.component])
-    from orchestrator.fmu_unit import FmuUnit
+    from orchestrator.cosim.fmu_unit import FmuUnit
 
     return FmuUnit(spec.name, spec.fmu, log_sink=log_sink)
 

@@ -20,10 +20,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from orchestrator.recording import make_run_info
-from orchestrator.scenario import PROJECT_ROOT
-from orchestrator.session import Simulation
-from orchestrator.units import UnitError
+from orchestrator.cosim.scenario import PROJECT_ROOT
+from orchestrator.cosim.units import UnitError
+from orchestrator.run.recording import make_run_info
+from orchestrator.run.session import Simulation
 
 LOG_DIR = PROJECT_ROOT / "logs"
 
@@ -119,11 +119,11 @@ def _finite(x):
 def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
     sinks = []
     if rerun:
-        from orchestrator.sinks.rerun_sink import RerunSink
+        from orchestrator.run.sinks.rerun_sink import RerunSink
 
         sinks.append(RerunSink(folder / "run.rrd", every=every))
     if mcap:
-        from orchestrator.sinks.mcap_sink import McapSink
+        from orchestrator.run.sinks.mcap_sink import McapSink
 
         sinks.append(McapSink(folder / "run.mcap", every=every))
     return sinks

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from components.contract import Component
-from orchestrator.units import Variable, flat_dependencies, flat_variables
+from orchestrator.cosim.units import Variable, flat_dependencies, flat_variables
 
 _INDEXED = re.compile(r"^(?P<port>.+)\[(?P<i>\d+)\]$")
 

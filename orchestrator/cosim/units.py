@@ -2,7 +2,7 @@
 
 A unit exposes flat FMI-style variables (``Pa[1]``..), addressed by value reference, and
 the FMI co-simulation life cycle. :class:`InProcessUnit` steps a component of the contract
-directly (tests and the speed baseline); ``orchestrator.fmu_unit.FmuUnit`` drives an FMU
+directly (tests and the speed baseline); ``orchestrator.cosim.fmu_unit.FmuUnit`` drives an FMU
 through fmpy. The master, the calibration and the Python API only see this interface.
 """
 

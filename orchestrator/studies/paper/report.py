@@ -8,8 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from components import REGISTRY
-from orchestrator.paper import evidence
-from orchestrator.paper.cases import (
+from orchestrator.cosim.scenario import load_scenario
+from orchestrator.studies.paper import evidence
+from orchestrator.studies.paper.cases import (
     FINE_STEP,
     PAPER_TABLE3,
     QUICK_STOP_S,
@@ -17,9 +18,8 @@ from orchestrator.paper.cases import (
     TABLE3_GAMMA,
     TRANSIENT_S,
 )
-from orchestrator.paper.claims import Claim
-from orchestrator.scenario import load_scenario
-from orchestrator.sweep import CaseResult
+from orchestrator.studies.paper.claims import Claim
+from orchestrator.studies.sweep import CaseResult
 
 
 @dataclass
@@ -190,7 +190,7 @@ def _initial_error(runs) -> str:
 
 def _paper_excess(runs) -> tuple[float, float] | None:
     """(min, max) of paper / ours over the Table 2 cells."""
-    from orchestrator.paper.tables import TABLE2, table_rows
+    from orchestrator.studies.paper.tables import TABLE2, table_rows
 
     ratios = [1 / r["ratio"] for r in table_rows(TABLE2, runs) if r["ratio"]]
     return (min(ratios), max(ratios)) if ratios else None
@@ -221,8 +221,8 @@ def _gamma_scaling(runs) -> str:
 
 def _noise(runs) -> str:
     def rmse(act, noise, metric):
-        from orchestrator.paper.cases import case_name
-        from orchestrator.paper.tables import ours
+        from orchestrator.studies.paper.cases import case_name
+        from orchestrator.studies.paper.tables import ours
         return ours(runs, case_name("main", "circle", act, TABLE3_GAMMA, noise), metric)
 
     rows, growth = [], []

@@ -16,7 +16,7 @@ disturbance. The grid:
 Output (``--out DIR``): ``compare.md`` / ``compare.csv`` / ``compare.json`` (one row per
 run, failures and divergences included), ``compare.png`` (position RMSE, grouped bars,
 log scale), ``README.md`` (a discussion generated from the numbers) and ``scenarios/`` (the
-swapped scenario files that ran). The runs go through :func:`orchestrator.sweep.run_cases`
+swapped scenario files that ran). The runs go through :func:`orchestrator.studies.sweep.run_cases`
 on any ``concurrent.futures.Executor`` (default: a pool of ``--workers`` processes).
 
 Errors are measured against the **true** pose FK(q) of the plant's bellow lengths: with
@@ -40,14 +40,14 @@ from typing import Any
 import numpy as np
 
 from components import REGISTRY
-from orchestrator.scenario import FMU_DIR, SCENARIO_DIR
-from orchestrator.sweep import DEFAULT_WORKERS, Case, CaseResult, run_cases, write_table
+from orchestrator.cosim.scenario import FMU_DIR, SCENARIO_DIR
+from orchestrator.studies.sweep import DEFAULT_WORKERS, Case, CaseResult, run_cases, write_table
 
 LOST_MM = 10.0            # a run whose true position error ever exceeds this has diverged
 QUICK_STOP_S = 0.5        # s, stop time of every run with --quick
 SIGMA_PA = [1e-4] * 5     # m, m, m, rad, rad: the sensor-noise plant
 TAU_S = 0.02              # s, the lagged plant
-METRICS = "orchestrator.compare:metrics"
+METRICS = "orchestrator.studies.compare:metrics"
 TIE = 1.01                # RMSEs within 1 % count as a tie in the discussion
 
 PATHS = {"circle": "paper_circle", "clover": "paper_clover"}
@@ -150,7 +150,7 @@ def metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
     base attitude 0 (unconnected, as in the scenarios).
     """
     from components.cabin_robot.kinematics import ArmGeometry, forward
-    from orchestrator.session import find_port
+    from orchestrator.run.session import find_port
 
     t, q, pd = results["time"], find_port(results, "q"), find_port(results, "Pd")
     pa, jrec = find_port(results, "Pa"), find_port(results, "J")
@@ -289,7 +289,7 @@ def one_step_move_ratio(tau: float = TAU_S, h: float = 1e-3, delta: float = 1e-4
     """Measured / commanded bellow change over one step of ``h`` on the lagged plant: what
     a J(0) calibration that divides by the commanded change underestimates J by."""
     from components import PneumaticCabinRobot
-    from orchestrator.units import InProcessUnit
+    from orchestrator.cosim.units import InProcessUnit
 
     unit = InProcessUnit("plant", PneumaticCabinRobot)
     unit.setup(0.0, {"tau": tau})
@@ -341,7 +341,7 @@ def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick
           "`compare.json`; nothing was tuned per case.", "",
           "## Setup", "",
           "- Paths: the paper's circle and clover (20 s, h = 1 ms), gamma = 5, J(0) from the "
-          "scenarios' model-free calibration (`orchestrator/calibration.py`: each bellow "
+          "scenarios' model-free calibration (`orchestrator/cosim/calibration.py`: each bellow "
           "driven one step, divided by the *measured* bellow change).",
           "- Disturbance: none, or `Disturbance kind = sinusoidal` (defaults: the paper's "
           "0.005 sin(5 pi t / Td) in the control law).",
@@ -634,7 +634,7 @@ def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
 
 
 def cmd_compare(args) -> int:
-    from orchestrator.runner import LOG_DIR
+    from orchestrator.run.runner import LOG_DIR
 
     out = Path(args.out) if args.out else LOG_DIR / "compare"
     command = "znn-cosim compare" + (f" --out {args.out}" if args.out else "") \

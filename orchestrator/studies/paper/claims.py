@@ -10,7 +10,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from orchestrator.paper.cases import (
+from orchestrator.studies.paper.cases import (
     ACTIVATIONS,
     GAMMAS,
     NOISES,
@@ -20,8 +20,8 @@ from orchestrator.paper.cases import (
     TRANSIENT_S,
     case_name,
 )
-from orchestrator.paper.tables import ours
-from orchestrator.sweep import CaseResult
+from orchestrator.studies.paper.tables import ours
+from orchestrator.studies.sweep import CaseResult
 
 BELLOW_RANGE_MM = (160.0, 240.0)
 BELLOW_TOLERANCE_MM = 5.0        # "about": half the 10 mm grid spacing of the paper's Fig. 8b

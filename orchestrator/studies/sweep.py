@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.scenario import ScenarioError, load_scenario
+from orchestrator.cosim.scenario import ScenarioError, load_scenario
 
 DEFAULT_WORKERS = 2  # the target machine has 2 cores (DESIGN.md §7)
 _SPEC_KEYS = {"scenario", "stop_time", "step", "inprocess", "series", "every", "run_folders",
@@ -181,8 +181,8 @@ def load_spec(path: str | Path) -> SweepSpec:
 # --- one run (in a worker) ------------------------------------------------------------------
 def run_case(case: Case) -> CaseResult:
     """Load, run and summarise one case. Never raises: failures come back as a row."""
-    from orchestrator.runner import execute
-    from orchestrator.session import Simulation
+    from orchestrator.run.runner import execute
+    from orchestrator.run.session import Simulation
 
     wall = time.perf_counter()
     try:
@@ -334,7 +334,7 @@ def cmd_sweep(args) -> int:
 
 
 def _default_out(stem: str) -> Path:
-    from orchestrator.runner import LOG_DIR
+    from orchestrator.run.runner import LOG_DIR
 
     return LOG_DIR / f"sweep-{stem}-{datetime.now(UTC).strftime('%Y%m%d-%H%M%S')}"
 

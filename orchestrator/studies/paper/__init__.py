@@ -1,7 +1,7 @@
 """``znn-cosim paper``: every run of Wang et al. (2023) through the co-simulation, then
 Tables 2-3 beside the published values, Figs. 8-13, the claims and REPORT.md.
 
-    from orchestrator.paper import reproduce
+    from orchestrator.studies.paper import reproduce
     reproduce(Path("logs/paper"), quick=True, inprocess=True)
 
 Modules: ``cases`` (the runs, the published numbers), ``tables``, ``figures``, ``claims``,
@@ -17,18 +17,18 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from orchestrator.sweep import DEFAULT_WORKERS, run_cases, table, write_table
+from orchestrator.studies.sweep import DEFAULT_WORKERS, run_cases, table, write_table
 
 
 def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
               workers: int = DEFAULT_WORKERS, progress: bool = True,
               command: str = "znn-cosim paper") -> dict:
     """Run everything, write every file into ``out``; returns {"failed": [...], "wall_time_s"}."""
-    from orchestrator.paper.cases import all_cases
-    from orchestrator.paper.claims import claims_json, evaluate_claims
-    from orchestrator.paper.figures import write_figures
-    from orchestrator.paper.report import RunInfo, write_report
-    from orchestrator.paper.tables import by_name, write_tables
+    from orchestrator.studies.paper.cases import all_cases
+    from orchestrator.studies.paper.claims import claims_json, evaluate_claims
+    from orchestrator.studies.paper.figures import write_figures
+    from orchestrator.studies.paper.report import RunInfo, write_report
+    from orchestrator.studies.paper.tables import by_name, write_tables
 
     wall = time.perf_counter()
     results = run_cases(all_cases(quick, inprocess), workers=workers, progress=progress)
@@ -49,7 +49,7 @@ def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
 
 
 def cmd_paper(args) -> int:
-    from orchestrator.runner import LOG_DIR
+    from orchestrator.run.runner import LOG_DIR
 
     out = Path(args.out) if args.out else (
         LOG_DIR / f"paper-{datetime.now(UTC).strftime('%Y%m%d-%H%M%S')}")

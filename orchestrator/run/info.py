@@ -5,8 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from orchestrator.model_info import ModelInfo, from_fmu
-from orchestrator.scenario import Scenario
+from orchestrator.cosim.model_info import ModelInfo, from_fmu
+from orchestrator.cosim.scenario import Scenario
 
 
 def _port_rows(info: ModelInfo) -> list[str]:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orchestrator.paper.cases import (
+from orchestrator.studies.paper.cases import (
     ACTIVATIONS,
     GAMMAS,
     NOISES,
@@ -16,7 +16,7 @@ from orchestrator.paper.cases import (
     TABLE3_GAMMA,
     case_name,
 )
-from orchestrator.sweep import CaseResult, write_table
+from orchestrator.studies.sweep import CaseResult, write_table
 
 METRICS = {"position_rmse_mm": "Position RMSE (mm)",
            "orientation_rmse_rad": "Orientation RMSE (rad)"}

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orchestrator.recording import RunInfo, SignalGroup
+from orchestrator.run.recording import RunInfo, SignalGroup
 
 BASE_HALF_XY = 0.1  # m, drawn half width of the base box (the paper gives no size)
 EE_AXIS_LENGTH = 0.04  # m

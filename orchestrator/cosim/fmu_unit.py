@@ -43,8 +43,8 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 
-from orchestrator.model_info import dependencies_from, variables_from
-from orchestrator.units import Unit, UnitError, Variable
+from orchestrator.cosim.model_info import dependencies_from, variables_from
+from orchestrator.cosim.units import Unit, UnitError, Variable
 
 STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
 _WARNING = 1

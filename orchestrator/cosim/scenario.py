@@ -43,11 +43,11 @@ from pathlib import Path
 from typing import Any
 
 from components import REGISTRY
-from orchestrator.master import Connection, CycleError, compile_plan
-from orchestrator.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
-from orchestrator.units import VariableQueries
+from orchestrator.cosim.master import Connection, CycleError, compile_plan
+from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
+from orchestrator.cosim.units import VariableQueries
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
 SCENARIO_DIR = PROJECT_ROOT / "scenarios"
 FMU_DIR = PROJECT_ROOT / "fmus"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_circle.toml"

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.units import Unit, UnitError
+from orchestrator.cosim.units import Unit, UnitError
 
 
 def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e-4) -> np.ndarray:

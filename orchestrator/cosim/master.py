@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from orchestrator.units import Unit, UnitError
+from orchestrator.cosim.units import Unit, UnitError
 
 
 @dataclass(frozen=True)
@@ -125,7 +125,7 @@ class Master:
     """Advances units in lockstep and keeps every signal at every tick.
 
     ``results`` is a (ticks, signals) float64 array filled up to ``ticks_done``.
-    ``sinks`` (see ``orchestrator.recording``) get the recorded rows in blocks of
+    ``sinks`` (see ``orchestrator.run.recording``) get the recorded rows in blocks of
     ``flush_every`` ticks, so a killed run loses at most that many; they must copy.
     """
 

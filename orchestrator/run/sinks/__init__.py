@@ -1,9 +1,9 @@
 """Logging sinks (DESIGN.md §6): Rerun (.rrd) and MCAP.
 
-Both sinks follow :class:`orchestrator.recording.Sink`: ``open(info)``, ``write(first_tick,
+Both sinks follow :class:`orchestrator.run.recording.Sink`: ``open(info)``, ``write(first_tick,
 block)`` for each block the master flushes, ``close(error)``. Each ``write`` leaves a file
 that the readers accept up to that block, so a killed run keeps all but the last block.
-Signals are handled by the runner between steps (``orchestrator.runner.deferred_signals``),
+Signals are handled by the runner between steps (``orchestrator.run.runner.deferred_signals``),
 so a close never interleaves with a write.
 """
 

@@ -3,7 +3,7 @@
 Layout (DESIGN.md §6):
 - ``/<unit>/<port>``: batched ``Scalars`` (one column per flat name) sent with
   ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``;
-- ``/world``: the 3D scene (see :mod:`orchestrator.sinks.scene`): ``/world/base``
+- ``/world``: the 3D scene (see :mod:`orchestrator.run.sinks.scene`): ``/world/base``
   (Transform3D + static Boxes3D), ``/world/arm`` (LineStrips3D backbone),
   ``/world/end_effector`` (Transform3D + TransformAxes3D), ``/world/desired_path`` and
   ``/world/travelled_path`` (LineStrips3D, accumulated; the desired path is also logged
@@ -28,7 +28,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
-from orchestrator.recording import RunInfo, SignalGroup
+from orchestrator.run.recording import RunInfo, SignalGroup
 
 from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layout
 

@@ -54,7 +54,7 @@ from mcap.records import (
 )
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from orchestrator.recording import RunInfo, SignalGroup
+from orchestrator.run.recording import RunInfo, SignalGroup
 
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
@@ -73,7 +73,7 @@ except ImportError:  # pragma: no cover - mcap depends on zstandard
 import lz4.frame
 
 MAGIC = b"\x89MCAP0\r\n"
-LIBRARY = "znn-cosim orchestrator.sinks.mcap_sink"
+LIBRARY = "znn-cosim orchestrator.run.sinks.mcap_sink"
 # message record header: opcode, record length, channel, sequence, log time, publish time
 _MSG_DTYPE = np.dtype([("op", "u1"), ("len", "<u8"), ("cid", "<u2"), ("seq", "<u4"),
                        ("log", "<u8"), ("pub", "<u8")])
