@@ -1,10 +1,10 @@
-"""Logging overhead (DESIGN.md §7: at most 25 %): the paper loop, in-process units.
+"""Logging overhead (docs/design.md §9: at most 25 %): the paper loop, in-process units.
 
 Runs the closed loop (path, plant, disturbance, ZNN controller via the Master) without sinks
 and with both sinks (Rerun + MCAP, every tick), several times each, alternating, and prints
 the medians side by side with the ratio and the file sizes.
 
-    /work/venv/bin/python benchmarks/bench_logging.py [--stop 5] [--repeats 5]
+    python benchmarks/bench_logging.py [--stop 5] [--repeats 5]
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Runs the paper circle (4 components, no logging) through the same master loop, alternately
 through the four FMUs and in-process, and prints medians side by side with their ratio
-(DESIGN.md §7 target: FMU / in-process <= 1.3), plus the master's own cost per
+(docs/design.md §9 target: FMU / in-process <= 1.3), plus the master's own cost per
 communication point with do-nothing units, and one full paper run's wall time.
 
     python benchmarks/bench_master.py [--stop 2.0] [--repeats 5] [--full]

@@ -1,10 +1,10 @@
-"""Wall time of the whole paper reproduction (DESIGN.md §7: 30 s or less on 2 cores).
+"""Wall time of the whole paper reproduction (docs/design.md §9: 30 s or less on 2 cores).
 
 Runs ``znn-cosim paper`` (every run: Tables 2-3, clover, the h = 0.5 ms check and the
 fixed-J ablation, then tables, figures and the report) as a subprocess, ``--repeats`` times,
 and prints each wall time and the median.
 
-    /work/venv/bin/python benchmarks/bench_paper.py [--repeats 3] [--inprocess] [--quick]
+    python benchmarks/bench_paper.py [--repeats 3] [--inprocess] [--quick]
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def main() -> int:
         times.append(wall)
         parts = ", ".join(f"{k} {v:.1f}" for k, v in per_variant.items())
         print(f"repeat {i + 1}/{args.repeats}: {wall:.1f} s wall; worker-seconds per variant: "
-              f"{parts} (main = Tables 2-3 + clover, the DESIGN §7 set)", flush=True)
+              f"{parts} (main = Tables 2-3 + clover)", flush=True)
     median = statistics.median(times)
     mode = "in-process" if args.inprocess else "FMUs"
     print(f"znn-cosim paper ({mode}{', quick' if args.quick else ''}, {args.workers} workers): "

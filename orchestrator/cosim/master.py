@@ -1,4 +1,4 @@
-"""The lockstep master (DESIGN.md §4).
+"""The lockstep master (docs/design.md §4).
 
 At tick k (``t_k = t0 + k h``, integer ticks, never ``t += h``):
 1. evaluate outputs in direct-feedthrough order (a plan compiled once from each unit's

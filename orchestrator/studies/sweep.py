@@ -50,7 +50,7 @@ import numpy as np
 
 from orchestrator.cosim.scenario import ScenarioError, load_scenario
 
-DEFAULT_WORKERS = 2  # the target machine has 2 cores (DESIGN.md §7)
+DEFAULT_WORKERS = 2  # the target machine has 2 cores (docs/design.md §9)
 _SPEC_KEYS = {"scenario", "stop_time", "step", "inprocess", "series", "every", "run_folders",
               "metrics", "set", "axes", "cases"}
 _CASE_KEYS = {"name", "scenario", "stop_time", "step", "set"}

@@ -1,4 +1,4 @@
-"""Timeline logging to Rerun (.rrd) and MCAP (DESIGN.md §6): exact read-back, CLI checks,
+"""Timeline logging to Rerun (.rrd) and MCAP (docs/design.md §6): exact read-back, CLI checks,
 determinism, errors, SIGKILL, SIGTERM/SIGINT and a headless render."""
 
 from __future__ import annotations

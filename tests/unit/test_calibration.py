@@ -1,4 +1,4 @@
-"""Tier 1: model-free J(0) calibration through the plant's ports (DESIGN §8)."""
+"""Tier 1: model-free J(0) calibration through the plant's ports (docs/design.md §7.4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tier 1: the noise zeta of Eq. 27 (DESIGN §8)."""
+"""Tier 1: the noise zeta of Eq. 27 (docs/design.md §7.3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Tier 1: the plant's kinematics against analytic facts (paper Eqs. 2, 4-6, 10-15; DESIGN §8)."""
+"""Tier 1: the plant's kinematics against analytic facts (paper Eqs. 2, 4-6, 10-15;
+docs/design.md §7.1)."""
 
 from __future__ import annotations
 
@@ -64,7 +65,7 @@ def lw_of(q3: np.ndarray) -> np.ndarray:
 
 # --- FK at the paper's q(0) ----------------------------------------------------------------
 def test_fk_at_q0_matches_design():
-    """DESIGN §8: FK(q(0)) ~ (85.98, 0, 436.44) mm, alpha = (0, 1.1089) rad (quoted to
+    """docs/design.md §7.1: FK(q(0)) ~ (85.98, 0, 436.44) mm, alpha = (0, 1.1089) rad (quoted to
     0.01 mm / 1e-4 rad, so the tolerances are half a unit of the last printed digit)."""
     pa = forward(Q0, ZERO_ATT, GEO).Pa
     np.testing.assert_allclose(pa[:3] * 1e3, [85.98, 0.0, 436.44], atol=0.005)
@@ -72,7 +73,7 @@ def test_fk_at_q0_matches_design():
 
 
 def test_fk_at_q0_close_to_path_start():
-    """DESIGN §8: b0 = 0.1 m puts FK(q(0)) within 1.6 mm of the circle's start Pd(0)."""
+    """docs/design.md §7.1: b0 = 0.1 m puts FK(q(0)) within 1.6 mm of the circle's start Pd(0)."""
     pa = forward(Q0, ZERO_ATT, GEO).Pa
     assert np.linalg.norm(pa[:3] - [0.0875, 0.0, 0.4362]) < 1.6e-3
 
@@ -246,8 +247,8 @@ def test_section_configuration_consistent_with_rotation_vector(q3):
 
 
 def test_phi_argument_order():
-    """DESIGN §8: with atan2(sqrt3 (q2+q3-2q1), 3 (q2-q3)), q(0) gives phi = 0 (bend toward
-    +x) and hence alpha1 = 0; the printed order would give pi/2."""
+    """docs/design.md §7.1: with atan2(sqrt3 (q2+q3-2q1), 3 (q2-q3)), q(0) gives phi = 0
+    (bend toward +x) and hence alpha1 = 0; the printed order would give pi/2."""
     phi, kappa, _ = section_configuration(Q0[0:3], GEO.d)
     assert phi == pytest.approx(0.0, abs=1e-15) and kappa > 0
     # q2 = q3 < q1: atan2(negative, 0) = -pi/2

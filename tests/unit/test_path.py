@@ -1,4 +1,4 @@
-"""Tier 1: the desired paths (DESIGN §8) and their analytic derivatives."""
+"""Tier 1: the desired paths (docs/design.md §7.3) and their analytic derivatives."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Logging sinks (DESIGN.md §6): Rerun (.rrd) and MCAP.
+"""Logging sinks (docs/design.md §6): Rerun (.rrd) and MCAP.
 
 Both sinks follow :class:`orchestrator.run.recording.Sink`: ``open(info)``, ``write(first_tick,
 block)`` for each block the master flushes, ``close(error)``. Each ``write`` leaves a file

@@ -1,6 +1,6 @@
 """MCAP sink: one JSON channel per component output group, plus a Foxglove 3D scene.
 
-Layout (DESIGN.md §6):
+Layout (docs/design.md §6):
 - topic ``/<unit>/<port>`` (e.g. ``/plant/Pa``), message encoding ``json``, schema encoding
   ``jsonschema``: an object with one number property per flat name (``"Pa[1]"``), the unit
   in each property's description (and in ``"unit"``). Non-finite values are written as

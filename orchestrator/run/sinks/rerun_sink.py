@@ -1,6 +1,6 @@
 """Rerun (.rrd) sink: every output of every unit on the timelines ``step`` and ``sim_time``.
 
-Layout (DESIGN.md §6):
+Layout (docs/design.md §6):
 - ``/<unit>/<port>``: batched ``Scalars`` (one column per flat name) sent with
   ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``;
 - ``/world``: the 3D scene (see :mod:`orchestrator.run.sinks.scene`): ``/world/base``

@@ -1,4 +1,4 @@
-"""3D-scene geometry shared by the Rerun and MCAP sinks (DESIGN.md §6).
+"""3D-scene geometry shared by the Rerun and MCAP sinks (docs/design.md §6).
 
 Roles are found by port names, so foreign FMUs with the same ports work too:
 the unit with a ``backbone`` output is the plant (``Pa``, ``r0``, optional ``attitude``

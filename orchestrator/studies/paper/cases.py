@@ -1,4 +1,4 @@
-"""The runs of the paper (Wang et al. 2023) and the numbers it publishes (DESIGN.md §9).
+"""The runs of the paper (Wang et al. 2023) and the numbers it publishes (docs/design.md §8.1).
 
 Every run goes through the co-simulation (FMUs by default). Runs are described by four
 labels — path, activation, gamma, noise — plus a variant: ``main`` (h = 1 ms, as the

@@ -1,4 +1,5 @@
-"""The paper's claims (DESIGN.md §9), each evaluated from our numbers with a stated criterion.
+"""The paper's claims (docs/design.md §8.1), each evaluated from our numbers with a stated
+criterion.
 
 Claims about the tables are also evaluated on the published tables, to show whether the
 paper's own numbers satisfy the criterion as we read it.

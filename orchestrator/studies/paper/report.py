@@ -71,13 +71,13 @@ def settings() -> str:
         ("Step size h", f"{sc.step * 1e3:g} ms (scenario); the tables are repeated at "
                         f"{FINE_STEP * 1e3:g} ms", "not in the paper"),
         ("Base CM to arm root b0", f"{_vec(plant.port('b0').start, 1e3)} mm",
-         "not in the paper; puts FK(q(0)) within 1.6 mm of Pd(0) (DESIGN §8)"),
+         "not in the paper; puts FK(q(0)) within 1.6 mm of Pd(0) (docs/design.md §7.1)"),
         ("q(0)", f"{_vec(plant.port('q0').start, 1e3)} mm", "paper"),
         ("J(0)", f"model-free: drive each bellow by ±{_fmt(delta_mm)} mm for one step through "
                  "the plant's ports, central differences, state restored", "paper: 'by driving "
                  "each actuator independently'; method and delta are ours"),
         ("PSAF", f"p = {ctrl.port('p').start}, xi = {ctrl.port('xi').start:g}; errors in m "
-                 "and rad", "Table 1 / DESIGN §8"),
+                 "and rad", "Table 1 / docs/design.md §7.2"),
         ("Eq. 26 guards", f"qdot^+ damped by qdot_eps = {ctrl.port('qdot_eps').start:g} m/s; "
                           "J^+ damped below sigma_min", "not in the paper"),
         ("Sinusoidal noise", f"{sin['amplitude']:g} sin(2 pi {sin['frequency']:g} t) = "
