@@ -22,15 +22,16 @@ HERE = FsPath(__file__).resolve().parent
 
 
 def _readmes() -> dict[FsPath, type[Component]]:
-    from components.cabin_robot import CabinRobot
-    from components.disturbance import Disturbance
-    from components.path import Path
-    from components.znn_controller import ZnnController
+    """The README of every registered component: the one in the folder of its module."""
+    from components import REGISTRY
 
-    return {HERE / "cabin_robot" / "README.md": CabinRobot,
-            HERE / "znn_controller" / "README.md": ZnnController,
-            HERE / "path" / "README.md": Path,
-            HERE / "disturbance" / "README.md": Disturbance}
+    result: dict[FsPath, type[Component]] = {}
+    for cls in REGISTRY.values():
+        readme = FsPath(sys.modules[cls.__module__].__file__).resolve().parent / "README.md"
+        if readme in result:
+            raise ValueError(f"{cls.__name__} and {result[readme].__name__} share {readme}")
+        result[readme] = cls
+    return result
 
 
 def _fmt_number(v: Any) -> str:

@@ -6,10 +6,19 @@ import re
 
 import pytest
 
+from components import REGISTRY
 from components.contract import Component, Kind, inp, out, param
 from components.port_table import END, START, _readmes, port_table_markdown, render
 
 READMES = _readmes()
+
+
+def test_every_registered_component_has_a_readme():
+    assert sorted(c.__name__ for c in READMES.values()) == sorted(
+        c.__name__ for c in REGISTRY.values())
+    for path, cls in READMES.items():
+        assert path.is_file(), f"{cls.__name__}: no {path}"
+        assert path.parent.name == cls.__module__.split(".")[1]
 
 
 @pytest.mark.parametrize("path", list(READMES), ids=lambda p: p.parent.name)
