@@ -42,3 +42,17 @@ def test_no_tracked_file_cites_outside_the_repository():
             if OUTSIDE.search(line):
                 hits.append(f"{name}:{lineno}: {line.decode(errors='replace').strip()}")
     assert not hits, "cite docs/design.md §N instead:\n" + "\n".join(hits)
+
+
+def test_design_citations_name_existing_sections():
+    design = (ROOT / "docs" / "design.md").read_text()
+    sections = set(re.findall(r"^#{2,3} (\d+(?:\.\d+)?)\.? ", design, re.M))
+    assert {"1", "4", "6", "7.1", "9"} <= sections
+    cited = re.compile(rb"docs/design\.md`?\)? \xc2\xa7(\d+(?:\.\d+)?)")
+    bad = []
+    for name in tracked_files():
+        path = ROOT / name
+        if path.is_file():
+            bad += [f"{name}: §{n.decode()}" for n in cited.findall(path.read_bytes())
+                    if n.decode() not in sections]
+    assert not bad, "no such section in docs/design.md:\n" + "\n".join(bad)
