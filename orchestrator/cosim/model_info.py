@@ -7,16 +7,14 @@ is fully checked before any FMU is loaded.
 
 from __future__ import annotations
 
-import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from components.contract import Component
-from orchestrator.cosim.units import Variable, flat_dependencies, flat_variables
-
-_INDEXED = re.compile(r"^(?P<port>.+)\[(?P<i>\d+)\]$")
+from orchestrator.cosim.ports import split_index
+from orchestrator.cosim.units import Variable, VariableQueries, flat_dependencies, flat_variables
 
 
 class ModelInfoError(ValueError):
@@ -24,7 +22,7 @@ class ModelInfoError(ValueError):
 
 
 @dataclass
-class ModelInfo:
+class ModelInfo(VariableQueries):
     """What the checks need to know about a model. ``source``: FMU path or component name."""
 
     model_name: str
@@ -69,8 +67,7 @@ def variables_from(md) -> dict[str, Variable]:
     """Flat variables of an fmpy ModelDescription; ``x[i]`` names give port ``x``."""
     variables: dict[str, Variable] = {}
     for sv in md.modelVariables:
-        m = _INDEXED.match(sv.name)
-        port, index = (m["port"], int(m["i"]) - 1) if m else (sv.name, 0)
+        port, index = split_index(sv.name)
         unit = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
         variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, unit,
                                       start_value(sv), sv.description or "", port, index)

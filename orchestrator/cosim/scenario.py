@@ -45,6 +45,7 @@ from typing import Any
 from components import REGISTRY
 from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
+from orchestrator.cosim.ports import parse_port_ref
 from orchestrator.cosim.units import VariableQueries
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -228,10 +229,11 @@ def _check_components(comps, base, overrides, inprocess, build, problems):
         return result
     by_comp: dict[str, dict[str, Any]] = {}
     for key, value in overrides.items():
-        comp, _, pname = key.partition(".")
-        if not pname:
+        ref = parse_port_ref(key)
+        if ref is None:
             problems.append(f"--set {key}: expected component.parameter=value")
             continue
+        comp, pname = ref.component, ref.name
         if comp not in comps:
             problems.append(f"--set {key}: unknown component {comp!r}")
             continue
@@ -259,11 +261,8 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
     ports = info.ports()
     flat: dict[str, Any] = {}
     for pname, value in params.items():
-        if pname in info.variables and info.variables[pname].port != pname:
-            names = [pname]  # one element of a vector parameter, e.g. "J0[3]"
-        else:
-            names = ports.get(pname)
-        if names is None or info.variables[names[0]].causality != "parameter":
+        names = info.port_names(pname)  # a port, or one element such as "J0[3]"
+        if not names or info.variables[names[0]].causality != "parameter":
             known = sorted(p for p, n in ports.items()
                            if info.variables[n[0]].causality == "parameter")
             problems.append(f"{comp}.{pname}: unknown parameter of {info.model_name} "
@@ -326,26 +325,19 @@ def _type_problem(ftype: str, v: Any) -> str | None:
     return None
 
 
-def _split(ref: str):
-    comp, dot, port = ref.partition(".")
-    return (comp, port) if dot and comp and port else (None, None)
-
-
 def _resolve(ref, components, causality, problems, where):
     """Flat names of ``comp.port`` (or ``comp.port[i]``), with a problem if it fails."""
-    comp, port = _split(ref)
-    if comp is None:
+    parsed = parse_port_ref(ref)
+    if parsed is None:
         problems.append(f"{where}: {ref!r} is not of the form component.port")
         return None
+    comp, port = parsed.component, parsed.name
     spec = components.get(comp)
     if spec is None:
         problems.append(f"{where}: unknown component {comp!r}")
         return None
     info = spec.info
-    if port in info.variables and info.variables[port].port != port:
-        names = [port]      # one element of a vector, e.g. "Pa[3]"
-    else:
-        names = info.ports().get(port)
+    names = info.port_names(port)  # a port, or one element such as "Pa[3]"
     if not names:
         problems.append(f"{where}: {info.model_name} has no port {comp}.{port}")
         return None

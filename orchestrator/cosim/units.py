@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from components.contract import Component, Kind, Type, copy_state
+from orchestrator.cosim.ports import flat_names
 
 
 @dataclass(frozen=True)
@@ -51,12 +52,10 @@ class VariableQueries:
     def vrs(self, names: Sequence[str]) -> np.ndarray:
         return np.array([self.variables[n].vr for n in names], dtype=np.uint32)
 
-    def port_names(self, port: str) -> list[str]:
-        """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``; a scalar -> itself)."""
-        if port in self.variables and self.variables[port].port in ("", port):
-            return [port]
-        names = [v.name for v in self.variables.values() if v.port == port]
-        return sorted(names, key=lambda n: self.variables[n].index)
+    def port_names(self, name: str) -> list[str]:
+        """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``) or of one variable
+        (a scalar, or ``Pa[3]``) -> itself; [] if there is none."""
+        return flat_names(self.variables, name)
 
     def outputs(self) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == "output"]

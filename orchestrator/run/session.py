@@ -19,6 +19,7 @@ import numpy as np
 from components import REGISTRY
 from orchestrator.cosim.calibration import calibrate_jacobian
 from orchestrator.cosim.master import Master
+from orchestrator.cosim.ports import parse_port_ref
 from orchestrator.cosim.scenario import ComponentSpec, Scenario, load_scenario
 from orchestrator.cosim.units import InProcessUnit, Unit, UnitError
 
@@ -123,14 +124,14 @@ class Simulation:
             unit.set_values(dict(zip(names, values, strict=True)))
 
     def _resolve(self, ref: str):
-        comp, _, port = ref.partition(".")
-        unit = self._unit(comp)
-        if port in unit.variables:
-            return unit, [port], True
-        names = unit.port_names(port)
+        parsed = parse_port_ref(ref)
+        if parsed is None:
+            raise KeyError(f"{ref!r} is not of the form component.port")
+        unit = self._unit(parsed.component)
+        names = unit.port_names(parsed.name)
         if not names:
-            raise KeyError(f"{comp} has no port {port!r}")
-        return unit, names, False
+            raise KeyError(f"{parsed.component} has no port {parsed.name!r}")
+        return unit, names, parsed.name in unit.variables
 
     # --- results ----------------------------------------------------------------------------
     def results(self) -> dict[str, np.ndarray]:
