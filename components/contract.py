@@ -163,6 +163,17 @@ class Component:
         return result
 
     @classmethod
+    def feedthrough(cls) -> dict[str, tuple[str, ...]]:
+        """Flat output name -> the flat inputs it depends on directly (``depends_on``
+        flattened): what the FMU's ModelStructure declares and the master orders by."""
+        deps = {}
+        for port in cls.ports_of(Kind.OUTPUT):
+            ins = tuple(n for d in port.depends_on for n in cls.port(d).flat_names())
+            for name in port.flat_names():
+                deps[name] = ins
+        return deps
+
+    @classmethod
     def default_params(cls) -> dict[str, Any]:
         return {p.name: p.coerce(p.start) for p in cls.ports_of(Kind.PARAMETER)}
 

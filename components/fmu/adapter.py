@@ -184,20 +184,19 @@ def model_description(component: type[Component], guid: str, model_identifier: s
                 type_attrs["unit"] = units_[i]
             SubElement(sv, port.type.value, type_attrs)
     structure = SubElement(root, "ModelStructure")
-    outputs = [(p, n) for p in component.ports_of(Kind.OUTPUT) for n in p.flat_names()]
+    feedthrough = component.feedthrough()
     params = [n for p in component.ports_of(Kind.PARAMETER) for n in p.flat_names()]
-    if outputs:
+    if feedthrough:
         outs = SubElement(structure, "Outputs")
-        for port, name in outputs:
-            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
+        for name, ins in feedthrough.items():
+            deps = [index[n] for n in ins]
             SubElement(outs, "Unknown", {"index": str(index[name]),
                                          "dependencies": " ".join(map(str, sorted(deps)))})
         # Initial unknowns (outputs are initial="calculated"): the feedthrough inputs plus
         # every parameter (the initial state is computed from the parameters).
         init = SubElement(structure, "InitialUnknowns")
-        for port, name in outputs:
-            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
-            deps += [index[n] for n in params]
+        for name, ins in feedthrough.items():
+            deps = [index[n] for n in ins] + [index[n] for n in params]
             SubElement(init, "Unknown", {"index": str(index[name]),
                                          "dependencies": " ".join(map(str, sorted(deps)))})
     return root

@@ -14,7 +14,7 @@ from typing import Any
 
 from components.contract import Component
 from orchestrator.cosim.ports import split_index
-from orchestrator.cosim.units import Variable, VariableQueries, flat_dependencies, flat_variables
+from orchestrator.cosim.units import Variable, VariableQueries, flat_variables
 
 
 class ModelInfoError(ValueError):
@@ -46,7 +46,7 @@ class ModelInfo(VariableQueries):
 
 
 def from_component(cls: type[Component]) -> ModelInfo:
-    return ModelInfo(cls.fmu_name, flat_variables(cls), flat_dependencies(cls),
+    return ModelInfo(cls.fmu_name, flat_variables(cls), cls.feedthrough(),
                      source=f"component:{cls.fmu_name}", description=cls.fmu_description)
 
 

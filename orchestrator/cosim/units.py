@@ -116,15 +116,6 @@ def flat_variables(component: type[Component]) -> dict[str, Variable]:
     return result
 
 
-def flat_dependencies(component: type[Component]) -> dict[str, tuple[str, ...]]:
-    deps = {}
-    for port in component.ports_of(Kind.OUTPUT):
-        ins = tuple(n for d in port.depends_on for n in component.port(d).flat_names())
-        for name in port.flat_names():
-            deps[name] = ins
-    return deps
-
-
 class InProcessUnit(Unit):
     """Steps a component of the contract directly, with FMU-like lazy outputs."""
 
@@ -134,7 +125,7 @@ class InProcessUnit(Unit):
         self.component_cls = component
         self.component = component()
         self.variables = flat_variables(component)
-        self.dependencies = flat_dependencies(component)
+        self.dependencies = component.feedthrough()
         n = len(self.variables)
         self._values = np.zeros(n)       # every Real variable, indexed by vr
         self._other: dict[str, Any] = {}  # non-Real parameters, by port name

@@ -28,7 +28,7 @@ from components import CabinRobot, Disturbance, Path, ZnnController
 from components.contract import Kind
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.master import Master
-from orchestrator.cosim.units import InProcessUnit, flat_dependencies, flat_variables
+from orchestrator.cosim.units import InProcessUnit, flat_variables
 from tests.paper_loop import paper_loop
 
 PAPER = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
@@ -84,7 +84,7 @@ def test_model_description_matches_the_declaration(fmu_dir, name):
         assert initial[v.name] == expected
         assert (v.start is None) == (v.causality == "output")
     # ModelStructure/Outputs: exactly the declared feedthrough ("" when there is none)
-    deps = flat_dependencies(cls)
+    deps = cls.feedthrough()
     outs = raw.findall("ModelStructure/Outputs/Unknown")
     assert len(outs) == len(deps)
     for u in outs:

@@ -23,3 +23,11 @@ def test_flat_names_port_element_and_unknown():
     assert flat_names(variables, "Pa") == [f"Pa[{i}]" for i in range(1, 6)]
     assert flat_names(variables, "Pa[4]") == ["Pa[4]"]
     assert flat_names(variables, "nope") == []
+
+
+def test_feedthrough_flattens_depends_on():
+    deps = CabinRobot.feedthrough()
+    assert deps["Pa[2]"] == ("attitude[1]", "attitude[2]", "attitude[3]")
+    assert deps["Pa_dot[1]"] == tuple(f"qdot[{i}]" for i in range(1, 7)) + deps["Pa[2]"]
+    assert deps["q[1]"] == ()
+    assert "qdot[1]" not in deps  # inputs have no entry
