@@ -43,11 +43,15 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 
-from orchestrator.cosim.model_info import dependencies_from, variables_from
+from orchestrator.cosim.model_info import (
+    check_supported,
+    dependencies_from,
+    status_name,
+    variables_from,
+)
 from orchestrator.cosim.units import Unit, UnitError, Variable
 
-STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
-_WARNING = 1
+_WARNING = 1  # the last passing status, fmi2Warning
 
 _P = c_void_p
 # (restype, argtypes) of the functions we call; pointers are passed raw (c_void_p)
@@ -147,10 +151,7 @@ class FmuUnit(Unit):
         self._bufs: dict[bytes, _Buffers] = {}
         try:
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
-            if md.coSimulation is None:
-                raise ValueError(f"{self.fmu_path}: not a co-simulation FMU")
-            if md.fmiVersion != "2.0":
-                raise ValueError(f"{self.fmu_path}: FMI {md.fmiVersion}, expected 2.0")
+            check_supported(md, str(self.fmu_path))
             self.model_description = md
             self.model_name = md.modelName
             cs = md.coSimulation
@@ -203,7 +204,7 @@ class FmuUnit(Unit):
         status = fn(self._c, *args)
         if status > _WARNING:
             self._failed = fname
-            label = STATUS[status] if 0 <= status < len(STATUS) else f"status {status}"
+            label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
         return status
 
@@ -423,4 +424,4 @@ class FmuUnit(Unit):
             pass
 
 
-__all__ = ["FmuUnit", "FmuState", "STATUS"]
+__all__ = ["FmuUnit", "FmuState"]

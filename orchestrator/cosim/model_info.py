@@ -2,7 +2,8 @@
 
 Read from an FMU's modelDescription.xml (any FMI 2.0 co-simulation FMU) or from a component
 class of the contract. The scenario checks and the evaluation plan use this, so a scenario
-is fully checked before any FMU is loaded.
+is fully checked before any FMU is loaded. The FMI facts the master relies on (supported
+version and kind, status names) live here too, for ``fmu_unit`` to share.
 """
 
 from __future__ import annotations
@@ -16,9 +17,30 @@ from components.contract import Component
 from orchestrator.cosim.ports import split_index
 from orchestrator.cosim.units import Variable, VariableQueries, flat_variables
 
+FMI_STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+
+
+def status_name(status: int) -> str | None:
+    """``fmi2OK``..``fmi2Pending`` for an FMI 2 status code; None outside the standard."""
+    return FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else None
+
 
 class ModelInfoError(ValueError):
     pass
+
+
+def _check_version(version: str | None, name: str) -> None:
+    if version is not None and version != "2.0":
+        raise ModelInfoError(f"{name} is FMI {version}; this master runs FMI 2.0 "
+                             "co-simulation FMUs")
+
+
+def check_supported(md, name: str) -> None:
+    """Raise ModelInfoError unless fmpy ModelDescription ``md`` (of FMU ``name``) is an
+    FMI 2.0 co-simulation model: the only kind this master runs."""
+    _check_version(md.fmiVersion, name)
+    if md.coSimulation is None:
+        raise ModelInfoError(f"{name} is not a co-simulation FMU (model exchange only)")
 
 
 @dataclass
@@ -114,19 +136,12 @@ def from_fmu(path: str | Path) -> ModelInfo:
         raise ModelInfoError(f"FMU not found: {path}")
     if not zipfile.is_zipfile(path):
         raise ModelInfoError(f"not an FMU (not a zip archive): {path}")
-    version = _fmi_version(path)
-    if version is not None and version != "2.0":
-        raise ModelInfoError(f"{path.name} is FMI {version}; this master runs FMI 2.0 "
-                             "co-simulation FMUs")
+    _check_version(_fmi_version(path), path.name)
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises various types for broken archives
         raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
-    if md.fmiVersion != "2.0":
-        raise ModelInfoError(f"{path.name} is FMI {md.fmiVersion}; this master runs FMI 2.0 "
-                             "co-simulation FMUs")
-    if md.coSimulation is None:
-        raise ModelInfoError(f"{path.name} is not a co-simulation FMU (model exchange only)")
+    check_supported(md, path.name)
     variables = variables_from(md)
     ranges = {}
     for sv in md.modelVariables:

@@ -20,6 +20,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from orchestrator.cosim.model_info import status_name
 from orchestrator.cosim.scenario import PROJECT_ROOT
 from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import make_run_info
@@ -91,13 +92,12 @@ class FmuLog:
     """``fmu.log`` in the run folder: every message the FMUs send through the FMI logger,
     one line each (unit, FMI status, category, message), flushed as it arrives."""
 
-    STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-
     def __init__(self, folder: Path):
         self._file = open(folder / "fmu.log", "a", encoding="utf-8")  # noqa: SIM115
 
     def __call__(self, unit: str, status: int, category: str, message: str) -> None:
-        label = self.STATUS[status] if 0 <= status < len(self.STATUS) else str(status)
+        name = status_name(status)
+        label = name.removeprefix("fmi2") if name else str(status)
         self._file.write(f"{unit}\t{label}\t{category}\t{message}\n")
         self._file.flush()
 
