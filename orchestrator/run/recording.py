@@ -8,8 +8,11 @@ keep (the master reuses its buffers) and must leave a readable file after every 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -75,3 +78,17 @@ def make_run_info(master, **meta) -> RunInfo:
     return RunInfo(signals=signals, groups=signal_groups(master.units, signals),
                    start=master.start, step=master.step_size, n_ticks=master.n_steps + 1,
                    models={u.name: u.model_name for u in master.units}, **meta)
+
+
+def json_safe(x):
+    """JSON has no NaN or infinity: they become None (null), inside dicts, lists and tuples
+    too; numpy scalars become Python numbers."""
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [json_safe(v) for v in x]
+    return x

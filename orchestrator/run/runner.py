@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import signal
 import threading
 import time
@@ -23,7 +22,7 @@ from typing import Any
 from orchestrator.cosim.model_info import status_name
 from orchestrator.cosim.scenario import PROJECT_ROOT
 from orchestrator.cosim.units import UnitError
-from orchestrator.run.recording import make_run_info
+from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
 
 LOG_DIR = PROJECT_ROOT / "logs"
@@ -105,17 +104,6 @@ class FmuLog:
         self._file.close()
 
 
-def _finite(x):
-    """JSON has no NaN or infinity: write them as null."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    return x
-
-
 def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
     sinks = []
     if rerun:
@@ -182,7 +170,7 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
                            calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
                                           if sim.calibrated_J0 is not None else None))
             if folder is not None:
-                (folder / "summary.json").write_text(json.dumps(_finite(summary), indent=2))
+                (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     return RunResult(summary, folder, error)
 
 

@@ -35,7 +35,6 @@ import csv
 import importlib
 import itertools
 import json
-import math
 import time
 import tomllib
 import traceback
@@ -49,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from orchestrator.cosim.scenario import ScenarioError, load_scenario
+from orchestrator.run.recording import json_safe
 
 DEFAULT_WORKERS = 2  # the target machine has 2 cores (DESIGN.md §7)
 _SPEC_KEYS = {"scenario", "stop_time", "step", "inprocess", "series", "every", "run_folders",
@@ -288,7 +288,7 @@ def table(results: Sequence[CaseResult]) -> list[dict[str, Any]]:
 def write_table(rows: Sequence[dict[str, Any]], folder: Path, stem: str) -> list[Path]:
     """``stem.csv`` and ``stem.json`` in ``folder`` (NaN and infinity become empty/null)."""
     folder.mkdir(parents=True, exist_ok=True)
-    rows = [{k: _json_value(v) for k, v in row.items()} for row in rows]
+    rows = [json_safe(row) for row in rows]
     csv_path, json_path = folder / f"{stem}.csv", folder / f"{stem}.json"
     with csv_path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else [])
@@ -296,14 +296,6 @@ def write_table(rows: Sequence[dict[str, Any]], folder: Path, stem: str) -> list
         writer.writerows(rows)
     json_path.write_text(json.dumps(rows, indent=1) + "\n")
     return [csv_path, json_path]
-
-
-def _json_value(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
 
 
 def write_series(results: Sequence[CaseResult], path: Path) -> Path:

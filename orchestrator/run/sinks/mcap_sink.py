@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import struct
 import zlib
 from collections.abc import Iterator
@@ -54,7 +53,7 @@ from mcap.records import (
 )
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from orchestrator.run.recording import RunInfo, SignalGroup
+from orchestrator.run.recording import RunInfo, SignalGroup, json_safe
 
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
@@ -245,10 +244,6 @@ class ChunkedMcapWriter:
         self.stream.flush()
 
 
-def _json_number(v: float):
-    return v if math.isfinite(v) else None
-
-
 def group_schema(g: SignalGroup) -> dict:
     props = {}
     for name, unit in zip(g.names, g.units, strict=True):
@@ -284,7 +279,7 @@ def _encode_rows(g: SignalGroup, template: bytes, vals: np.ndarray) -> list[byte
         return [(tmpl % tuple(r)).encode() for r in vals.tolist()]
     out = []
     for r in vals.tolist():
-        out.append(json.dumps({k: _json_number(v) for k, v in zip(g.names, r, strict=True)},
+        out.append(json.dumps(json_safe(dict(zip(g.names, r, strict=True))),
                               allow_nan=False, separators=(",", ":")).encode())
     return out
 
