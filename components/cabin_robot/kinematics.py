@@ -26,7 +26,8 @@ Base attitude (Eq. 6): ``R_B = Rx(alpha) Ry(beta) Rz(theta)``. CM conservation
 Speed: :func:`forward` runs up to twice per simulated millisecond, on 2-4 element
 quantities where each numpy call costs more than the arithmetic. It is written with Python
 floats and :mod:`math` (3x3 matrices as row-major 9-tuples) and builds arrays only for its
-results; :func:`arc_poses` and :func:`backbone` stay vectorised over many arcs.
+results; :func:`arc_pose` wraps the same scalar code for callers that want arrays, and
+:func:`backbone` is vectorised over its many points.
 """
 
 from __future__ import annotations
@@ -119,9 +120,12 @@ def _rot_base(a: float, b: float, t: float) -> tuple[float, ...]:
             casb * ct + sa * st, casb * -st + sa * ct, ca * cb)
 
 
-def base_rotation(attitude: np.ndarray) -> np.ndarray:
-    """R_B = Rx(alpha) Ry(beta) Rz(theta) (Eq. 6); attitude = (alpha, beta, theta) rad."""
-    return np.array(_rot_base(*_floats(attitude))).reshape(3, 3)
+def base_rotation(attitude) -> np.ndarray:
+    """R_B = Rx(alpha) Ry(beta) Rz(theta) (Eq. 6) of attitudes (..., 3) = (alpha, beta,
+    theta) rad, shape (..., 3, 3): one attitude or a row per tick."""
+    a = np.asarray(attitude, dtype=float)
+    rows = [_rot_base(*r) for r in a.reshape(-1, 3).tolist()]
+    return np.array(rows).reshape(a.shape[:-1] + (3, 3))
 
 
 def _mv(A, v) -> tuple[float, float, float]:
@@ -142,24 +146,9 @@ def _mm(A, B) -> tuple[float, ...]:
             A[6] * b2 + A[7] * b5 + A[8] * b8)
 
 
-def _f12(s: np.ndarray, with_derivative: bool = True):
-    """f1, f2 and (if asked) their derivatives d/ds, elementwise, finite at s = 0."""
-    s = np.asarray(s, dtype=float)
-    small = s < _SMALL_S
-    th = np.sqrt(np.where(small, 1.0, s))
-    c, sn = np.cos(th), np.sin(th)
-    s_safe = np.where(small, 1.0, s)
-    f2 = np.where(small, 1 - s / 6 + s * s / 120, sn / th)
-    f1 = np.where(small, 0.5 - s / 24 + s * s / 720, (1 - c) / s_safe)
-    if not with_derivative:
-        return f1, f2
-    df2 = np.where(small, -1 / 6 + s / 60 - s * s / 2520, (c - f2) / (2 * s_safe))
-    df1 = np.where(small, -1 / 24 + s / 360 - s * s / 13440, (f2 / 2 - f1) / s_safe)
-    return f1, f2, df1, df2
-
-
-def _f12_scalar(s: float) -> tuple[float, float, float, float]:
-    """``_f12`` for one Python float s: (f1, f2, df1/ds, df2/ds)."""
+def _f12(s: float) -> tuple[float, float, float, float]:
+    """f1, f2 and their derivatives d/ds for one Python float s = theta^2: (f1, f2,
+    df1/ds, df2/ds), finite at s = 0."""
     if s < _SMALL_S:
         return (0.5 - s / 24 + s * s / 720, 1 - s / 6 + s * s / 120,
                 -1 / 24 + s / 360 - s * s / 13440, -1 / 6 + s / 60 - s * s / 2520)
@@ -170,50 +159,10 @@ def _f12_scalar(s: float) -> tuple[float, float, float, float]:
     return f1, f2, (f2 / 2 - f1) / s, (c - f2) / (2 * s)
 
 
-def arc_poses(lw: np.ndarray, with_derivative: bool = False):
-    """Pose (R, p) of constant-curvature arcs given (l, wx, wy) rows of shape (..., 3).
-
-    Returns R (..., 3, 3), p (..., 3) and, if asked, dR (..., 3, 3, 3) and dp (..., 3, 3),
-    the derivatives with respect to (l, wx, wy) on axis -3 resp. -2. With
-    ``w = (wx, wy, 0)`` and ``[w]x^2 = w w^T - s I`` Rodrigues' formula is written out
-    entry by entry (small numpy ops dominate the cost); :func:`_arc` is the scalar twin.
-    """
-    lw = np.asarray(lw, dtype=float)
-    lead = lw.shape[:-1]
-    lw = lw.reshape(-1, 3)
-    l, wx, wy = lw[:, 0], lw[:, 1], lw[:, 2]
-    s = wx * wx + wy * wy
-    f1, f2, df1, df2 = _f12(s)
-    a, b, c = f1 * wx * wy, f2 * wx, f2 * wy
-    R = np.array([[1 - f1 * wy * wy, a, c],
-                  [a, 1 - f1 * wx * wx, -b],
-                  [-c, b, 1 - f1 * s]]).transpose(2, 0, 1).reshape(lead + (3, 3))
-    p = np.array([l * wy * f1, -l * wx * f1, l * f2]).T.reshape(lead + (3,))
-    if not with_derivative:
-        return R, p
-    # d/dwk of f(s) is 2 wk f'(s)
-    gx1, gy1, gx2, gy2 = 2 * wx * df1, 2 * wy * df1, 2 * wx * df2, 2 * wy * df2
-    dR_dwx = np.array([
-        [-gx1 * wy * wy, f1 * wy + gx1 * wx * wy, gx2 * wy],
-        [f1 * wy + gx1 * wx * wy, -2 * f1 * wx - gx1 * wx * wx, -f2 - gx2 * wx],
-        [-gx2 * wy, f2 + gx2 * wx, -(gx1 * s + 2 * f1 * wx)]])
-    dR_dwy = np.array([
-        [-2 * f1 * wy - gy1 * wy * wy, f1 * wx + gy1 * wx * wy, f2 + gy2 * wy],
-        [f1 * wx + gy1 * wx * wy, -gy1 * wx * wx, -gy2 * wx],
-        [-f2 - gy2 * wy, gy2 * wx, -(gy1 * s + 2 * f1 * wy)]])
-    dR_dl = np.zeros_like(dR_dwx)
-    dR = np.array([dR_dl, dR_dwx, dR_dwy]).transpose(3, 0, 1, 2).reshape(lead + (3, 3, 3))
-    dp = np.array([
-        [wy * f1, -wx * f1, f2],
-        [l * wy * gx1, l * (-f1 - wx * gx1), l * gx2],
-        [l * (f1 + wy * gy1), -l * wx * gy1, l * gy2]]).transpose(2, 0, 1).reshape(lead + (3, 3))
-    return R, p, dR, dp
-
-
 def _arc(l: float, wx: float, wy: float, rotation: bool = True):
     """One arc in Python floats: (R as a 9-tuple or None, p, (f1, f2, df1, df2))."""
     s = wx * wx + wy * wy
-    f = _f12_scalar(s)
+    f = _f12(s)
     f1, f2 = f[0], f[1]
     p = (l * wy * f1, -l * wx * f1, l * f2)
     if not rotation:
@@ -223,7 +172,7 @@ def _arc(l: float, wx: float, wy: float, rotation: bool = True):
 
 
 def _arc_dp(l: float, wx: float, wy: float, f) -> tuple[tuple[float, float, float], ...]:
-    """dp/dl, dp/dwx, dp/dwy of one arc (the p part of ``arc_poses``' derivative)."""
+    """dp/dl, dp/dwx, dp/dwy of one arc."""
     f1, f2, df1, df2 = f
     gx1, gy1, gx2, gy2 = 2 * wx * df1, 2 * wy * df1, 2 * wx * df2, 2 * wy * df2
     return ((wy * f1, -wx * f1, f2),
@@ -244,6 +193,19 @@ def _arc_dR(wx: float, wy: float, f) -> tuple[tuple[float, ...], tuple[float, ..
             (-2 * f1 * wy - gy1 * wy * wy, y01, f2 + gy2 * wy,
              y01, -gy1 * wx * wx, -gy2 * wx,
              -f2 - gy2 * wy, gy2 * wx, -(gy1 * s + 2 * f1 * wy)))
+
+
+def arc_pose(l: float, wx: float, wy: float, with_derivative: bool = False):
+    """Pose (R (3, 3), p (3,)) of one constant-curvature arc of length ``l`` (m) and
+    rotation vector (wx, wy, 0) (rad), and, if asked, dR (3, 3, 3) and dp (3, 3): the
+    derivatives with respect to (l, wx, wy) on axis 0. The same code :func:`forward` runs."""
+    l, wx, wy = float(l), float(wx), float(wy)
+    R, p, f = _arc(l, wx, wy)
+    R, p = np.array(R).reshape(3, 3), np.array(p)
+    if not with_derivative:
+        return R, p
+    dR = np.array([(0.0,) * 9, *_arc_dR(wx, wy, f)]).reshape(3, 3, 3)
+    return R, p, dR, np.array(_arc_dp(l, wx, wy, f))
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from hypothesis.extra.numpy import arrays
 
 from components.cabin_robot.kinematics import (
     ArmGeometry,
-    arc_poses,
+    arc_pose,
     backbone,
     base_rotation,
     forward,
@@ -203,27 +203,27 @@ def test_nearly_straight_arm_is_continuous():
         assert np.linalg.norm(pa[:3] - pa0[:3]) < 1e-2 * 1e3 * eps + 1e-15
 
 
-# --- Eqs. 4 and 5 against arc_poses ----------------------------------------------------------
+# --- Eqs. 4 and 5 against arc_pose -----------------------------------------------------------
 @settings(max_examples=60, deadline=None)
 @given(q3=arrays(np.float64, 3, elements=st.floats(0.16, 0.24)))
 def test_arc_pose_equals_eq4_and_eq5(q3):
     phi, kappa, l = section_configuration(q3, GEO.d)
     assume(kappa > 1e-3)
-    R, p = arc_poses(lw_of(q3)[None, :])
-    np.testing.assert_allclose(R[0], eq4_rotation(phi, kappa, l), atol=1e-12)
-    np.testing.assert_allclose(p[0], eq5_translation(phi, kappa, l), atol=1e-12)
+    R, p = arc_pose(*lw_of(q3))
+    np.testing.assert_allclose(R, eq4_rotation(phi, kappa, l), atol=1e-12)
+    np.testing.assert_allclose(p, eq5_translation(phi, kappa, l), atol=1e-12)
 
 
 def test_arc_pose_derivative_matches_fd():
     lw = lw_of(np.array([0.2, 0.23, 0.17]))
-    R, p, dR, dp = arc_poses(lw[None, :], with_derivative=True)
+    R, p, dR, dp = arc_pose(*lw, with_derivative=True)
     for k in range(3):
         step = np.zeros(3)
         step[k] = 1e-7
-        Rp, pp = arc_poses((lw + step)[None, :])
-        Rm, pm = arc_poses((lw - step)[None, :])
-        np.testing.assert_allclose(dR[0, k], (Rp - Rm)[0] / 2e-7, atol=1e-6)
-        np.testing.assert_allclose(dp[0, k], (pp - pm)[0] / 2e-7, atol=1e-7)
+        Rp, pp = arc_pose(*(lw + step))
+        Rm, pm = arc_pose(*(lw - step))
+        np.testing.assert_allclose(dR[k], (Rp - Rm) / 2e-7, atol=1e-6)
+        np.testing.assert_allclose(dp[k], (pp - pm) / 2e-7, atol=1e-7)
 
 
 # --- Eq. 2 consistency -----------------------------------------------------------------------

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from components.cabin_robot.kinematics import base_rotation
 from orchestrator.run.recording import RunInfo, SignalGroup
 
 BASE_HALF_XY = 0.1  # m, drawn half width of the base box (the paper gives no size)
@@ -89,18 +90,26 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bw - ax * bx - ay * by - az * bz], axis=1)
 
 
-def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate (n, 3) vectors by (n, 4) xyzw unit quaternions."""
-    u, w = q[:, :3], q[:, 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+def matrix_quaternion(R: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotation matrices as (n, 4) xyzw unit quaternions with w >= 0. Each row
+    comes from the candidate of its largest diagonal term (x, y, z or w), which never
+    divides by a small number."""
+    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = R.transpose(1, 2, 0)
+    # candidate k is 4 q_k q (q_k = its largest component), one per branch
+    cands = np.array([[1 + m00 - m11 - m22, m01 + m10, m02 + m20, m21 - m12],
+                      [m01 + m10, 1 - m00 + m11 - m22, m12 + m21, m02 - m20],
+                      [m02 + m20, m12 + m21, 1 - m00 - m11 + m22, m10 - m01],
+                      [m21 - m12, m02 - m20, m10 - m01, 1 + m00 + m11 + m22]])
+    k = np.argmax(np.stack([m00, m11, m22, m00 + m11 + m22]), axis=0)
+    q = cands[k, :, np.arange(len(R))]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return np.where(q[:, 3:4] < 0, -q, q)
 
 
 def base_quaternion(attitude: np.ndarray) -> np.ndarray:
-    """R_B = Rx(alpha) Ry(beta) Rz(theta) as (n, 4) xyzw quaternions."""
-    a = np.asarray(attitude, dtype=float).reshape(-1, 3)
-    return quat_mul(quat_mul(_axis_quat(0, a[:, 0]), _axis_quat(1, a[:, 1])),
-                    _axis_quat(2, a[:, 2]))
+    """R_B of the plant's kinematics (Eq. 6) as (n, 4) xyzw quaternions."""
+    return matrix_quaternion(base_rotation(np.asarray(attitude, dtype=float).reshape(-1, 3)))
 
 
 def ee_quaternion(alpha1: np.ndarray, alpha2: np.ndarray) -> np.ndarray:
@@ -155,9 +164,7 @@ def base_box(layout: SceneLayout, first_row: np.ndarray) -> tuple[np.ndarray, np
     if layout.r0:
         row = np.asarray(first_row, dtype=float)
         att = row[layout.attitude] if layout.attitude else np.zeros(3)
-        q = base_quaternion(att)
-        inv = q * np.array([-1.0, -1.0, -1.0, 1.0])
-        b0 = quat_rotate(inv, (row[layout.backbone[:3]] - row[layout.r0])[None, :])[0]
+        b0 = base_rotation(att).T @ (row[layout.backbone[:3]] - row[layout.r0])
         if np.isfinite(b0[2]) and b0[2] > 0.01:
             hz = float(b0[2])
     return np.array([BASE_HALF_XY, BASE_HALF_XY, hz]), np.zeros(3)
