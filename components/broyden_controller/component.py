@@ -32,11 +32,7 @@ from typing import Any
 import numpy as np
 
 from components.contract import Component, State, Type, check_range, param
-from components.znn_controller.component import (
-    check_controller_common,
-    controller_ports,
-    damped_pinv,
-)
+from components.controllers import check_controller_common, controller_ports, damped_pinv
 
 
 class BroydenController(Component):

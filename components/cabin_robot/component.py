@@ -14,12 +14,10 @@ from typing import Any
 import numpy as np
 
 from components.contract import Component, State, check_range, inp, out, param
+from components.pose import PA_DDOT_UNITS, PA_DOT_UNITS, PA_UNITS
 
 from .kinematics import ArmGeometry, Kinematics, backbone, forward, section_configuration
 
-PA_UNITS = ("m", "m", "m", "rad", "rad")
-PA_DOT_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s")
-PA_DDOT_UNITS = ("m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2")
 Q0_PAPER = (0.200, 0.210, 0.190, 0.200, 0.210, 0.190)
 BACKBONE_POINTS = 11  # per section, both ends included
 _XYZ = ("m", "m", "m")

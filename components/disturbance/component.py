@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from components.cabin_robot.component import PA_DOT_UNITS
 from components.contract import Component, Type, check_range, out, param
+from components.pose import PA_DOT_UNITS
 
 
 class Disturbance(Component):

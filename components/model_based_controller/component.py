@@ -25,7 +25,7 @@ import numpy as np
 
 from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.contract import Component, Kind, State, check_range, param
-from components.znn_controller.component import controller_ports, damped_pinv
+from components.controllers import controller_ports, damped_pinv
 
 _Q_FEEDTHROUGH = ("qdot", "eps", "J")
 

@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from components.cabin_robot.component import PA_DOT_UNITS, PA_UNITS
 from components.contract import Component, Type, check_range, out, param
+from components.pose import PA_DOT_UNITS, PA_UNITS
 
 
 class Path(Component):

@@ -35,8 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from components.cabin_robot.component import PA_UNITS, CabinRobot
+from components.cabin_robot.component import CabinRobot
 from components.contract import State, Type, check_range, param
+from components.pose import PA_UNITS
 
 RATE_MAX_DEFAULT = 1.0  # m/s: far above anything the paper's paths need (a few mm/s)
 

@@ -7,7 +7,7 @@ import pytest
 
 from components.cabin_robot.component import CabinRobot
 from components.cabin_robot.kinematics import ArmGeometry, forward
-from components.znn_controller.component import J0_DEFAULT
+from components.controllers import J0_DEFAULT
 from orchestrator.cosim.calibration import calibrate_jacobian
 from orchestrator.cosim.units import InProcessUnit, UnitError
 

@@ -20,11 +20,11 @@ from components import REGISTRY, CabinRobot
 from components.broyden_controller import BroydenController
 from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.contract import Kind, copy_state
+from components.controllers import damped_pinv
 from components.model_based_controller import ModelBasedController
 from components.pneumatic_robot import PneumaticCabinRobot
 from components.port_table import render
 from components.znn_controller import ZnnController
-from components.znn_controller.component import damped_pinv
 from tests.paper_loop import paper_loop
 
 Q0 = np.array([0.200, 0.210, 0.190, 0.200, 0.210, 0.190])

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from components.znn_controller.component import ZnnController, damped_pinv
+from components.controllers import damped_pinv
+from components.znn_controller.component import ZnnController
 
 RNG = np.random.default_rng(12345)
 
