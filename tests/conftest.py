@@ -14,3 +14,14 @@ def fmu_dir(request, tmp_path_factory):
     out = cache.mkdir("znn_fmus") if cache is not None else tmp_path_factory.mktemp("fmus")
     ensure_built(out_dir=out)
     return out
+
+
+@pytest.fixture(scope="session")
+def project_fmus():
+    """Our FMUs in the project's fmus/ folder, for tests that check scenario text directly
+    (check_scenario builds nothing; load_scenario builds first)."""
+    from components.fmu.build import ensure_built
+    from orchestrator.cosim.scenario import FMU_DIR
+
+    ensure_built(out_dir=FMU_DIR)
+    return FMU_DIR

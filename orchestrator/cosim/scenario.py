@@ -117,7 +117,8 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
     ``overrides`` maps ``component.parameter`` to values (as with ``--set``);
     ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
     ``inprocess`` steps our own models in-process instead of through their FMUs (the speed
-    baseline); ``build`` (re)builds our FMUs under ``fmus/`` when missing or stale.
+    baseline); ``build`` first (re)builds our FMUs under ``fmus/`` that the file names,
+    when missing or stale (:func:`build_fmus`), then checks.
     """
     path = Path(source) if source is not None else DEFAULT_SCENARIO
     if not path.exists() and (SCENARIO_DIR / path).exists():
@@ -127,13 +128,42 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
     if not path.exists():
         raise ScenarioError([f"scenario file not found: {source}"], str(source))
     text = path.read_text()
-    return check_scenario(text, path, overrides, stop_time, inprocess, build, step)
+    if build and not inprocess:
+        build_fmus(text, path.parent)
+    return check_scenario(text, path, overrides, stop_time, inprocess, step)
+
+
+def _our_fmu(spec: Any, base: Path) -> Path | None:
+    """The FMU path of a component table if it names one of our models under fmus/."""
+    if not isinstance(spec, dict) or "component" in spec or "fmu" not in spec:
+        return None
+    fmu = (base / spec["fmu"]).resolve()
+    return fmu if fmu.parent == FMU_DIR.resolve() and fmu.stem in REGISTRY else None
+
+
+def build_fmus(text: str, base: Path | None = None) -> None:
+    """The step before the checks: build our FMUs under ``fmus/`` that scenario ``text``
+    names (paths relative to ``base``, default the working folder) when missing or stale.
+    Anything malformed is left to :func:`check_scenario` to report."""
+    try:
+        comps = tomllib.loads(text).get("components")
+    except tomllib.TOMLDecodeError:
+        return
+    if not isinstance(comps, dict):
+        return
+    base = base if base is not None else Path.cwd()
+    names = [f.stem for f in (_our_fmu(spec, base) for spec in comps.values()) if f]
+    if names:
+        from components.fmu.build import ensure_built
+
+        ensure_built(list(dict.fromkeys(names)), FMU_DIR)
 
 
 def check_scenario(text: str, path: Path | None = None,
                    overrides: dict[str, Any] | None = None, stop_time: float | None = None,
-                   inprocess: bool = False, build: bool = True,
-                   step: float | None = None) -> Scenario:
+                   inprocess: bool = False, step: float | None = None) -> Scenario:
+    """Check scenario ``text`` (read from ``path``, for relative FMU paths) without
+    building or loading anything; raises ScenarioError with every problem."""
     src = str(path) if path else "scenario"
     problems: list[str] = []
     try:
@@ -147,7 +177,7 @@ def check_scenario(text: str, path: Path | None = None,
 
     start, stop, step = _check_simulation(doc.get("simulation"), stop_time, problems, step)
     components = _check_components(doc.get("components"), base, overrides or {}, inprocess,
-                                   build, problems)
+                                   problems)
     connections = _check_connections(doc.get("connections", {}), components, problems)
     warnings = _check_inputs_driven(components, connections, problems)
     order = _check_cycles(components, connections, problems)
@@ -193,7 +223,7 @@ def _check_simulation(sim, stop_time, problems, step_time=None):
     return start, stop, step
 
 
-def _model_info(name, spec, base, inprocess, build, problems):
+def _model_info(name, spec, base, inprocess, problems):
     if "fmu" in spec and "component" in spec:
         problems.append(f"component {name!r}: give either fmu or component, not both")
         return None, None
@@ -208,13 +238,8 @@ def _model_info(name, spec, base, inprocess, build, problems):
         problems.append(f"component {name!r}: missing fmu = \"path/to/model.fmu\"")
         return None, None
     fmu = (base / spec["fmu"]).resolve()
-    ours = REGISTRY.get(fmu.stem) if fmu.parent == FMU_DIR.resolve() else None
-    if ours is not None and inprocess:
-        return from_component(ours), None
-    if ours is not None and build:
-        from components.fmu.build import ensure_built
-
-        ensure_built([fmu.stem], FMU_DIR)
+    if inprocess and _our_fmu(spec, base) is not None:
+        return from_component(REGISTRY[fmu.stem]), None
     try:
         return from_fmu(fmu), fmu
     except ModelInfoError as exc:
@@ -222,7 +247,7 @@ def _model_info(name, spec, base, inprocess, build, problems):
         return None, None
 
 
-def _check_components(comps, base, overrides, inprocess, build, problems):
+def _check_components(comps, base, overrides, inprocess, problems):
     result: dict[str, ComponentSpec] = {}
     if not isinstance(comps, dict) or not comps:
         problems.append("no [components.NAME] tables")
@@ -245,7 +270,7 @@ def _check_components(comps, base, overrides, inprocess, build, problems):
         for key in spec:
             if key not in _COMPONENT_KEYS:
                 problems.append(f"component {name!r}: unknown key {key!r}")
-        info, fmu = _model_info(name, spec, base, inprocess, build, problems)
+        info, fmu = _model_info(name, spec, base, inprocess, problems)
         if info is None:
             continue
         params = dict(spec.get("parameters", {}))
@@ -473,17 +498,24 @@ def _check_calibration(table, components, problems, warnings):
         return None
     plant, ctrl = table.get("plant"), table.get("controller")
     delta = table.get("delta", 1e-4)
+    plant_ports = components[plant].info.ports() if plant in components else {}
+    ctrl_ports = components[ctrl].info.ports() if ctrl in components else {}
+    # J0 maps the controller's qdot command to its Pa reading (else the plant's widths);
+    # the plant is driven through ports of the same widths
+    width = {p: len(ctrl_ports.get(p) or plant_ports.get(p) or []) for p in ("qdot", "Pa")}
     if plant not in components:
         problems.append(f"[calibration]: plant = {plant!r} is not a component")
     else:
-        ports = components[plant].info.ports()
-        for port, n in (("qdot", 6), ("Pa", 5)):
-            if len(ports.get(port, [])) != n:
-                problems.append(f"[calibration]: plant {plant}.{port}[1..{n}] is required")
+        for port, n in width.items():
+            if not n or len(plant_ports.get(port, [])) != n:
+                problems.append(f"[calibration]: plant {plant}.{port}[1..{n or 'n'}] is "
+                                "required")
+    n_j0 = width["qdot"] * width["Pa"]
     if ctrl not in components:
         problems.append(f"[calibration]: controller = {ctrl!r} is not a component")
-    elif len(components[ctrl].info.ports().get("J0", [])) != 30:
-        problems.append(f"[calibration]: controller {ctrl}.J0[1..30] parameter is required")
+    elif not n_j0 or len(ctrl_ports.get("J0", [])) != n_j0:
+        problems.append(f"[calibration]: controller {ctrl}.J0[1..{n_j0 or 'n'}] parameter is "
+                        "required")
     if plant in components and not components[plant].info.can_get_state:
         problems.append(f"[calibration]: plant {plant} cannot save and restore its state "
                         "(canGetAndSetFMUstate=false), so it cannot be calibrated without "

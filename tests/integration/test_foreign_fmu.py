@@ -21,6 +21,8 @@ from orchestrator.cosim.scenario import DEFAULT_SCENARIO, FMU_DIR, check_scenari
 from orchestrator.run.session import Simulation
 from tests.foreign.build_c_fmu import build_c_path_fmu
 
+pytestmark = pytest.mark.usefixtures("project_fmus")  # check_scenario builds nothing
+
 STOP = 0.5  # s
 
 

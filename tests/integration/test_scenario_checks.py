@@ -10,6 +10,8 @@ import pytest
 from orchestrator.cosim.scenario import ScenarioError, check_scenario, load_scenario
 from tests.fake_fmus import vector, write_fake_fmu
 
+pytestmark = pytest.mark.usefixtures("project_fmus")  # check_scenario builds nothing
+
 BROKEN = Path(__file__).resolve().parent.parent / "scenarios" / "broken"
 
 
@@ -123,3 +125,34 @@ def test_calibration_of_a_plant_without_state_is_rejected(tmp_path):
         check_scenario(text)
     assert any("plant plant cannot save and restore its state" in p and "controller.J0" in p
                for p in info.value.problems), info.value.problems
+
+
+def test_checks_build_nothing_and_load_builds_first(monkeypatch):
+    """check_scenario only checks; load_scenario builds the FMUs it names, then checks."""
+    import components.fmu.build as build
+    from orchestrator.cosim.scenario import DEFAULT_SCENARIO
+
+    calls = []
+    monkeypatch.setattr(build, "ensure_built", lambda names, out: calls.append(list(names)))
+    check_scenario(DEFAULT_SCENARIO.read_text(), DEFAULT_SCENARIO)
+    assert calls == []
+    load_scenario(DEFAULT_SCENARIO)
+    assert calls and set(calls[0]) == {"CabinRobot", "ZnnController", "Path", "Disturbance"}
+    load_scenario(DEFAULT_SCENARIO, inprocess=True)
+    load_scenario(DEFAULT_SCENARIO, build=False)
+    assert len(calls) == 1
+
+
+def test_calibration_widths_come_from_the_ports():
+    """The J0 width needed is the controller's qdot width times its Pa width."""
+    from orchestrator.cosim.scenario import DEFAULT_SCENARIO, _check_calibration
+
+    sc = check_scenario(DEFAULT_SCENARIO.read_text(), DEFAULT_SCENARIO)
+    table = {"plant": "plant", "controller": "controller"}
+    problems: list[str] = []
+    assert _check_calibration(table, sc.components, problems, []) is not None
+    assert problems == []
+    for comp in ("plant", "controller"):  # a 5-bellow arm: qdot[1..5], J0 must be 5 x 5
+        sc.components[comp].info.variables.pop("qdot[6]")
+    _check_calibration(table, sc.components, problems, [])
+    assert problems == ["[calibration]: controller controller.J0[1..25] parameter is required"]

@@ -51,6 +51,8 @@ from orchestrator.cosim.units import InProcessUnit, flat_variables
 from orchestrator.run.session import Simulation
 from tests.fake_fmus import write_fake_fmu
 
+pytestmark = pytest.mark.usefixtures("project_fmus")  # check_scenario builds nothing
+
 ROOT = Path(__file__).resolve().parents[2]
 STOP = 0.3  # s
 # variant -> (component swapped, FMU model name in its place)
