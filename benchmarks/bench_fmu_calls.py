@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path as FsPath
+from pathlib import Path
 
 import numpy as np
 from fmpy.fmi2 import (
@@ -28,13 +28,13 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 
-from components import CabinRobot, Disturbance, Path, ZnnController
+from components import CabinRobot, DesiredPath, Disturbance, ZnnController
 from components.fmu.build import ensure_built
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.units import InProcessUnit
 from tests.paper_loop import paper_loop
 
-MODELS = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
+MODELS = {"Path": DesiredPath, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
           "ZnnController": ZnnController}
 H = 1e-3
 _QUIET = fmi2CallbackLoggerTYPE(lambda *args: None)
@@ -68,7 +68,7 @@ def unit_costs(unit, n: int, repeats: int) -> dict[str, float]:
     return res
 
 
-def fmpy_costs(fmu_path: FsPath, n: int, repeats: int) -> dict[str, float]:
+def fmpy_costs(fmu_path: Path, n: int, repeats: int) -> dict[str, float]:
     """The same calls through fmpy's FMU2Slave API (lists in, lists out)."""
     from fmpy import extract, read_model_description
 

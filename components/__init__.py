@@ -1,19 +1,20 @@
 """Components of the co-simulation: the contract, the models and the FMU adapter.
 
-``REGISTRY`` maps each FMU model name to its component class.
+``REGISTRY`` maps each FMU model name to its component class (``"Path"`` ->
+:class:`DesiredPath`: the Python class is named apart from :class:`pathlib.Path`).
 """
 
 from components.broyden_controller import BroydenController
 from components.cabin_robot import CabinRobot
 from components.disturbance import Disturbance
 from components.model_based_controller import ModelBasedController
-from components.path import Path
+from components.path import DesiredPath
 from components.pneumatic_robot import PneumaticCabinRobot
 from components.znn_controller import ZnnController
 
-REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, Path, Disturbance,
+REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, DesiredPath, Disturbance,
                                            PneumaticCabinRobot, BroydenController,
                                            ModelBasedController)}
 
-__all__ = ["REGISTRY", "CabinRobot", "ZnnController", "Path", "Disturbance",
+__all__ = ["REGISTRY", "CabinRobot", "ZnnController", "DesiredPath", "Disturbance",
            "PneumaticCabinRobot", "BroydenController", "ModelBasedController"]

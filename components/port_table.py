@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 import sys
-from pathlib import Path as FsPath
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,18 +18,18 @@ import numpy as np
 from components.contract import Component, Kind, Port
 
 START, END = "<!-- ports -->", "<!-- /ports -->"
-HERE = FsPath(__file__).resolve().parent
+HERE = Path(__file__).resolve().parent
 
 
-def _readmes() -> dict[FsPath, type[Component]]:
+def _readmes() -> dict[Path, type[Component]]:
     from components.cabin_robot import CabinRobot
     from components.disturbance import Disturbance
-    from components.path import Path
+    from components.path import DesiredPath
     from components.znn_controller import ZnnController
 
     return {HERE / "cabin_robot" / "README.md": CabinRobot,
             HERE / "znn_controller" / "README.md": ZnnController,
-            HERE / "path" / "README.md": Path,
+            HERE / "path" / "README.md": DesiredPath,
             HERE / "disturbance" / "README.md": Disturbance}
 
 

@@ -12,11 +12,11 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from components import CabinRobot, Disturbance, Path, ZnnController
+from components import CabinRobot, DesiredPath, Disturbance, ZnnController
 from orchestrator.cosim.master import Connection, Master
 from orchestrator.cosim.units import InProcessUnit, Unit
 
-PAPER_MODELS = {"path": Path, "plant": CabinRobot, "noise": Disturbance,
+PAPER_MODELS = {"path": DesiredPath, "plant": CabinRobot, "noise": Disturbance,
                 "controller": ZnnController}
 PAPER_WIRING = (
     ("path", "Pd", "controller", "Pd"),

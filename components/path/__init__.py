@@ -1,3 +1,3 @@
-from .component import Path
+from .component import DesiredPath
 
-__all__ = ["Path"]
+__all__ = ["DesiredPath"]

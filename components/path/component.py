@@ -20,7 +20,7 @@ from components.contract import Component, Type, check_range, out, param
 from components.pose import PA_DOT_UNITS, PA_UNITS
 
 
-class Path(Component):
+class DesiredPath(Component):
     fmu_name = "Path"
     fmu_description = "Desired end-effector pose: the paper's circle or clover, analytic rate"
     ports = (

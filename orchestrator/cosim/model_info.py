@@ -90,8 +90,8 @@ def variables_from(md) -> dict[str, Variable]:
     variables: dict[str, Variable] = {}
     for sv in md.modelVariables:
         port, index = split_index(sv.name)
-        unit = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
-        variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, unit,
+        phys = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
+        variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, phys,
                                       start_value(sv), sv.description or "", port, index)
     return variables
 

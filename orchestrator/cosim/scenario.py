@@ -417,9 +417,10 @@ def _check_connections(table, components, problems) -> list[Connection]:
                 elif sv.type != "Real":
                     mismatches.append(f"{sc}.{sn} is {sv.type}: the master connects Real "
                                       "variables only")
-                elif sv.unit and dv.unit and sv.unit != dv.unit:
-                    mismatches.append(f"unit mismatch {sc}.{sn} [{sv.unit}] -> "
-                                      f"{dc}.{dn} [{dv.unit}]")
+                elif (sv.physical_unit and dv.physical_unit
+                      and sv.physical_unit != dv.physical_unit):
+                    mismatches.append(f"unit mismatch {sc}.{sn} [{sv.physical_unit}] -> "
+                                      f"{dc}.{dn} [{dv.physical_unit}]")
                 else:
                     pairs.append((sn, dn))
             if mismatches:

@@ -27,7 +27,7 @@ class Variable:
     vr: int
     causality: str
     type: str = "Real"
-    unit: str = ""
+    physical_unit: str = ""   # e.g. "m/s"; "" when the model gives none
     start: Any = None
     description: str = ""
     port: str = ""        # vector port name (``Pa`` for ``Pa[3]``)
@@ -109,9 +109,9 @@ def flat_variables(component: type[Component]) -> dict[str, Variable]:
     registers them from the same layout, so value references agree in and out of FMI)."""
     result: dict[str, Variable] = {}
     for port, first in component.layout():
-        for i, (name, unit, start) in enumerate(
+        for i, (name, phys, start) in enumerate(
                 zip(port.flat_names(), port.units(), port.start_values(), strict=True)):
-            result[name] = Variable(name, first + i, port.kind.value, port.type.value, unit,
+            result[name] = Variable(name, first + i, port.kind.value, port.type.value, phys,
                                     start, port.description, port.name, i)
     return result
 

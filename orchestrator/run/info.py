@@ -18,8 +18,8 @@ def _port_rows(info: ModelInfo) -> list[str]:
         rows.append(f"{causality}s:")
         for port, names in ports.items():
             v = info.variables[names[0]]
-            units = sorted({info.variables[n].unit or "1" for n in names},
-                           key=[info.variables[n].unit or "1" for n in names].index)
+            units = [info.variables[n].physical_unit or "1" for n in names]
+            units = sorted(set(units), key=units.index)
             size = f"[1..{len(names)}]" if len(names) > 1 or names[0] != port else ""
             description = re.sub(r"\s*\(element \d+ of \d+\)$", "", v.description)
             line = f"  {port + size:<18} [{', '.join(units)}]  {description}"

@@ -19,7 +19,7 @@ import numpy as np
 class SignalGroup:
     """One component output port: its flat columns in the signal row, names and units."""
 
-    unit: str            # component instance name, e.g. "plant"
+    source: str          # the producing component instance, e.g. "plant"
     port: str            # e.g. "Pa"
     columns: list[int]   # slots in the signal row
     names: list[str]     # flat names, e.g. ["Pa[1]", ...]
@@ -40,7 +40,6 @@ class RunInfo:
     parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
     fmu_sha256: dict[str, str] = field(default_factory=dict)
     models: dict[str, str] = field(default_factory=dict)   # unit -> model name
-    roles: dict[str, str] = field(default_factory=dict)    # "plant"/"controller"/"path"/...
     package_version: str = ""
 
     def tick_ns(self, tick: int) -> int:
@@ -68,7 +67,7 @@ def signal_groups(units, signals: list[tuple[str, str]]) -> list[SignalGroup]:
             g = groups[(unit, port)] = SignalGroup(unit, port, [], [], [], var.description)
         g.columns.append(col)
         g.names.append(name)
-        g.units.append(var.unit or "1")
+        g.units.append(var.physical_unit or "1")
     return list(groups.values())
 
 

@@ -24,14 +24,14 @@ from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 from fmpy.validation import validate_fmu
 
-from components import CabinRobot, Disturbance, Path, ZnnController
+from components import CabinRobot, DesiredPath, Disturbance, ZnnController
 from components.contract import Kind
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.units import InProcessUnit, flat_variables
 from tests.paper_loop import paper_loop
 
-PAPER = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
+PAPER = {"Path": DesiredPath, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
          "ZnnController": ZnnController}
 # non-default parameters of every type (String, Integer, Boolean, Real)
 PARAMS = {
@@ -79,7 +79,7 @@ def test_model_description_matches_the_declaration(fmu_dir, name):
         assert (v.valueReference, v.causality, v.type) == (ref.vr, ref.causality, ref.type)
         assert v.description, v.name
         if v.type == "Real":
-            assert v.unit == ref.unit and v.unit in units, v.name
+            assert v.unit == ref.physical_unit and v.unit in units, v.name
         expected = {"input": None, "output": "calculated", "parameter": "exact"}[v.causality]
         assert initial[v.name] == expected
         assert (v.start is None) == (v.causality == "output")
@@ -103,8 +103,9 @@ def test_fmu_unit_reads_the_same_layout(fmu_dir, name):
     try:
         ref = InProcessUnit(name, PAPER[name])
         def layout(u):  # FMI 2 has units on Real variables only
-            return {n: (v.vr, v.causality, v.type, v.unit if v.type == "Real" else "", v.port,
-                        v.index, None if v.causality == "output" else v.start)
+            return {n: (v.vr, v.causality, v.type,
+                        v.physical_unit if v.type == "Real" else "", v.port, v.index,
+                        None if v.causality == "output" else v.start)
                     for n, v in u.variables.items()}
         assert layout(unit) == layout(ref)
         for n, v in unit.variables.items():  # vector elements say which element they are

@@ -103,7 +103,7 @@ def assert_matches_master(signals, m: Master, info, ticks: int | None = None) ->
     ticks = m.ticks_done if ticks is None else ticks
     expect_ns = np.array([info.tick_ns(k) for k in range(ticks)])
     for g in info.groups:
-        key = f"/{g.unit}/{g.port}"
+        key = f"/{g.source}/{g.port}"
         assert key in signals, key
         steps, ns, vals = signals[key]
         np.testing.assert_array_equal(steps, np.arange(ticks))
@@ -236,7 +236,7 @@ def test_nan_written_as_null(tmp_path):
     enc.write(0, block)
     enc.close(None)
     sig = mcap_signals(tmp_path / "nan.mcap")  # json.loads rejects NaN/Infinity
-    pd = sig[f"/{info.groups[0].unit}/{info.groups[0].port}"][2]
+    pd = sig[f"/{info.groups[0].source}/{info.groups[0].port}"][2]
     assert np.isnan(pd[1, 0]) and np.isnan(pd[2, 1]) and pd[0, 0] == 0.0
 
 

@@ -114,7 +114,7 @@ def test_calibration_of_a_plant_without_state_is_rejected(tmp_path):
     from orchestrator.cosim.scenario import DEFAULT_SCENARIO, FMU_DIR
     from orchestrator.cosim.units import flat_variables
 
-    variables = [dict(name=v.name, causality=v.causality, type=v.type, unit=v.unit,
+    variables = [dict(name=v.name, causality=v.causality, type=v.type, unit=v.physical_unit,
                       start=None if v.causality == "output" else v.start, deps=[])
                  for v in flat_variables(CabinRobot).values()]
     fake = write_fake_fmu(tmp_path / "Stateless.fmu", "Stateless", variables,

@@ -31,12 +31,12 @@ from components import (
     REGISTRY,
     BroydenController,
     CabinRobot,
+    DesiredPath,
     Disturbance,
     ModelBasedController,
     PneumaticCabinRobot,
     ZnnController,
 )
-from components import Path as PathGen
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.master import Connection, Master
 from orchestrator.cosim.scenario import (
@@ -163,7 +163,7 @@ def _robot_without(tmp_path: Path, missing: str) -> Path:
     """A modelDescription-only FMU with CabinRobot's variables except port ``missing``."""
     flat = flat_variables(CabinRobot)
     keep = [v for v in flat.values() if v.port != missing]
-    variables = [dict(name=v.name, causality=v.causality, type=v.type, unit=v.unit,
+    variables = [dict(name=v.name, causality=v.causality, type=v.type, unit=v.physical_unit,
                       start=None if v.causality == "output" else v.start, deps=[])
                  for v in keep]
     return write_fake_fmu(tmp_path / "PartialRobot.fmu", "PartialRobot", variables)
@@ -226,7 +226,7 @@ SETUPS = {
 
 def _loop(name: str, make) -> Master:
     models, params = SETUPS[name]
-    models = {"path": PathGen, "noise": Disturbance, **models}
+    models = {"path": DesiredPath, "noise": Disturbance, **models}
     params = {"noise": {"kind": "sinusoidal"}, **params}
     units = [make(n, cls) for n, cls in models.items()]
     for u in units:

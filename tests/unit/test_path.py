@@ -7,14 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.path.component import Path
+from components.path.component import DesiredPath
 
 TD = 20.0
 
 
 def make(shape: str, **over):
-    comp = Path()
-    params = Path.make_params({"shape": shape, **over})
+    comp = DesiredPath()
+    params = DesiredPath.make_params({"shape": shape, **over})
     assert comp.check(params) == []
     state = comp.initial_state(params)
     return lambda t: comp.outputs(t, state, {}, params)
@@ -85,5 +85,5 @@ def test_orientation_held_and_rate_zero():
 
 
 def test_duration_check():
-    errs = Path().check(Path.make_params({"duration": 0.0}))
+    errs = DesiredPath().check(DesiredPath.make_params({"duration": 0.0}))
     assert any("duration" in e for e in errs)

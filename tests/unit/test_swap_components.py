@@ -8,7 +8,7 @@ model Jacobian) and short closed-loop runs on the paper's circle.
 from __future__ import annotations
 
 import re
-from pathlib import Path as FsPath
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,7 +49,7 @@ def test_registered_named_and_united(cls):
 
 @pytest.mark.parametrize("cls", NEW)
 def test_readme_port_table_is_current(cls):
-    folder = FsPath(__file__).resolve().parents[2] / "components" / cls.__module__.split(".")[1]
+    folder = Path(__file__).resolve().parents[2] / "components" / cls.__module__.split(".")[1]
     text = (folder / "README.md").read_text()
     assert render(text, cls) == text, "stale: regenerate with components.port_table.render"
     assert re.search(r"Eqs?\. \d", text)

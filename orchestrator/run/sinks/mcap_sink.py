@@ -250,7 +250,7 @@ def group_schema(g: SignalGroup) -> dict:
         props[name] = {"type": ["number", "null"], "unit": unit,
                        "description": f"{g.description} [{unit}]".strip()}
     return {"$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": f"{g.unit}.{g.port}", "description": g.description,
+            "title": f"{g.source}.{g.port}", "description": g.description,
             "type": "object", "properties": props, "required": list(g.names),
             "additionalProperties": False}
 
@@ -316,13 +316,12 @@ class McapSink:
             "parameters": json.dumps(info.parameters, sort_keys=True, default=str),
             "fmu_sha256": json.dumps(info.fmu_sha256, sort_keys=True),
             "models": json.dumps(info.models, sort_keys=True),
-            "roles": json.dumps(info.roles, sort_keys=True),
         })
         self._groups = []
         for g in info.groups:
-            sid = w.add_schema(f"{g.unit}.{g.port}", "jsonschema",
+            sid = w.add_schema(f"{g.source}.{g.port}", "jsonschema",
                                json.dumps(group_schema(g)).encode())
-            cid = w.add_channel(f"/{g.unit}/{g.port}", "json", sid,
+            cid = w.add_channel(f"/{g.source}/{g.port}", "json", sid,
                                 {"units": json.dumps(g.units), "names": json.dumps(g.names)})
             self._groups.append((g, cid, _templates(g)))
         self._group_cids = np.array([cid for _, cid, _ in self._groups], dtype=np.uint16)

@@ -40,7 +40,7 @@ def series_name(name: str, unit: str) -> str:
 
 
 def entity_path(group: SignalGroup) -> str:
-    return f"/{group.unit}/{group.port}"
+    return f"/{group.source}/{group.port}"
 
 
 def recording_id(info: RunInfo) -> str:
@@ -168,7 +168,7 @@ class RerunSink:
         facts = {
             "package_version": info.package_version, "start_s": info.start,
             "step_s": info.step, "n_ticks": info.n_ticks, "every": self.every,
-            "models": info.models, "roles": info.roles, "fmu_sha256": info.fmu_sha256,
+            "models": info.models, "fmu_sha256": info.fmu_sha256,
             "parameters": info.parameters,
         }
         text = "```json\n" + json.dumps(facts, indent=2, sort_keys=True, default=str) + "\n```\n"

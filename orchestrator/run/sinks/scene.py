@@ -46,9 +46,9 @@ class SceneLayout:
 
 
 def _find(groups: list[SignalGroup], port: str, width: int | None = None,
-          unit: str | None = None) -> SignalGroup | None:
+          source: str | None = None) -> SignalGroup | None:
     for g in groups:
-        if g.port == port and (unit is None or g.unit == unit) \
+        if g.port == port and (source is None or g.source == source) \
                 and (width is None or len(g.columns) >= width):
             return g
     return None
@@ -59,7 +59,7 @@ def scene_layout(info: RunInfo) -> SceneLayout | None:
     bb = _find(info.groups, "backbone")
     if bb is None or len(bb.columns) < 6 or len(bb.columns) % 3:
         return None
-    plant = bb.unit
+    plant = bb.source
     r0 = _find(info.groups, "r0", 3, plant)
     pa = _find(info.groups, "Pa", 5, plant)
     att = _find(info.groups, "attitude", 3, plant) or _find(info.groups, "attitude", 3)
@@ -68,7 +68,7 @@ def scene_layout(info: RunInfo) -> SceneLayout | None:
                        r0=r0.columns[:3] if r0 else None,
                        pa=pa.columns[:5] if pa else None,
                        attitude=att.columns[:3] if att else None,
-                       path=pd.unit if pd else None,
+                       path=pd.source if pd else None,
                        pd=pd.columns[:3] if pd else None)
 
 

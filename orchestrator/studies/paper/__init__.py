@@ -27,7 +27,7 @@ def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
     from orchestrator.studies.paper.cases import all_cases
     from orchestrator.studies.paper.claims import claims_json, evaluate_claims
     from orchestrator.studies.paper.figures import write_figures
-    from orchestrator.studies.paper.report import RunInfo, write_report
+    from orchestrator.studies.paper.report import ReportProvenance, write_report
     from orchestrator.studies.paper.tables import by_name, write_tables
 
     wall = time.perf_counter()
@@ -40,7 +40,7 @@ def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
     claims = evaluate_claims(runs)
     (out / "claims.json").write_text(json.dumps(claims_json(claims), indent=1) + "\n")
     failed = [r.case.name for r in results if not r.ok]
-    info = RunInfo(command, fmus=not inprocess, quick=quick, workers=workers,
+    info = ReportProvenance(command, fmus=not inprocess, quick=quick, workers=workers,
                    wall_time_s=time.perf_counter() - wall, n_runs=len(results),
                    n_failed=len(failed))
     write_report(out, info, runs, texts, claims, figures)

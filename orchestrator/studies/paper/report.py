@@ -23,7 +23,7 @@ from orchestrator.studies.sweep import CaseResult
 
 
 @dataclass
-class RunInfo:
+class ReportProvenance:
     """How the report was produced (for its header)."""
 
     command: str
@@ -39,7 +39,7 @@ def _fmt(v, digits: int = 4) -> str:
     return "n/a" if v is None else f"{v:.{digits}g}"
 
 
-def header(info: RunInfo) -> str:
+def header(info: ReportProvenance) -> str:
     how = ("through the FMI 2.0 co-simulation (our four FMUs, fmpy)" if info.fmus else
            "with our components stepped in-process by the same master (`--inprocess`, "
            "no FMUs)")
@@ -294,7 +294,7 @@ def _abrupt_in_paper() -> str:
         "fewer rows. We did not change the defaults to match.\n")
 
 
-def write_report(out: Path, info: RunInfo, runs: Mapping[str, CaseResult],
+def write_report(out: Path, info: ReportProvenance, runs: Mapping[str, CaseResult],
                  texts: Mapping[str, str], claims: Sequence[Claim],
                  figures: Sequence[Path]) -> Path:
     body = [header(info), "## Table 2 and Table 3 (h = 1 ms)", "",
