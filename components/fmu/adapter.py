@@ -3,9 +3,10 @@
 Nothing here is specific to a component: the variables, the modelDescription and the
 behaviour all come from the component's port declaration (``components.contract``).
 
-- Variables are registered in exactly the order of ``orchestrator.cosim.units.flat_variables``
-  (declaration order, vectors flattened to ``name[1]..name[n]``), so value references agree
-  with ``InProcessUnit``.
+- Variables are registered in the order of ``Component.layout()`` (declaration order,
+  vectors flattened to ``name[1]..name[n]``), the layout the master's in-process unit reads
+  too, so value references agree in and out of FMI; ModelStructure lists
+  ``Component.feedthrough()``.
 - Outputs are computed lazily, as in ``InProcessUnit``: setting an input marks the outputs
   dirty, and the next output read recomputes them for the current inputs at the current
   communication point (direct feedthrough).

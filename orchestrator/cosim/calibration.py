@@ -2,7 +2,8 @@
 
 "The initial value of the Jacobian matrix J(0) can be computed as J_i(0) = dPa_i/dq by
 driving each actuator independently" (paper, Simulation results). This works on any unit
-with ``qdot[1..6]`` inputs and ``Pa[1..5]`` outputs: for each bellow j it commands
+with ``qdot`` inputs and ``Pa`` outputs (the paper's arm: ``qdot[1..6]``, ``Pa[1..5]``;
+the scenario checks match the widths to the controller's J0): for each bellow j it commands
 ``qdot_j = +-delta/h`` for one step, reads Pa, and restores the saved state. A plant that
 cannot save and restore its state (``canGetAndSetFMUstate``) cannot be calibrated without
 being changed by it (its clock and any internal dynamics would move on): give ``J0`` as a
@@ -22,7 +23,8 @@ from orchestrator.cosim.units import Unit, UnitError
 
 
 def calibrate_jacobian(plant: Unit, t: float, h: float = 1e-3, delta: float = 1e-4) -> np.ndarray:
-    """Central-difference estimate of dPa/dq (5x6, m/m and rad/m) at time t (s).
+    """Central-difference estimate of dPa/dq (len(Pa) x len(qdot), 5x6 for the paper's arm;
+    m/m and rad/m) at time t (s).
 
     ``delta`` (m) is the bellow perturbation. The plant is left in the state it was in,
     with qdot set back to zero.
