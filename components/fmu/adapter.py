@@ -3,9 +3,10 @@
 Nothing here is specific to a component: the variables, the modelDescription and the
 behaviour all come from the component's port declaration (``components.contract``).
 
-- Variables are registered from ``Component.layout()`` (declaration order, vectors
-  flattened to ``name[1]..name[n]``), the layout the orchestrator's in-process unit also
-  uses, so value references agree in and out of FMI.
+- Variables are registered in the order of ``Component.layout()`` (declaration order,
+  vectors flattened to ``name[1]..name[n]``), the layout the master's in-process unit reads
+  too, so value references agree in and out of FMI; ModelStructure lists
+  ``Component.feedthrough()``.
 - Outputs are computed lazily, as in ``InProcessUnit``: setting an input marks the outputs
   dirty, and the next output read recomputes them for the current inputs at the current
   communication point (direct feedthrough).
@@ -184,20 +185,19 @@ def model_description(component: type[Component], guid: str, model_identifier: s
                 type_attrs["unit"] = units_[i]
             SubElement(sv, port.type.value, type_attrs)
     structure = SubElement(root, "ModelStructure")
-    outputs = [(p, n) for p in component.ports_of(Kind.OUTPUT) for n in p.flat_names()]
+    feedthrough = component.feedthrough()
     params = [n for p in component.ports_of(Kind.PARAMETER) for n in p.flat_names()]
-    if outputs:
+    if feedthrough:
         outs = SubElement(structure, "Outputs")
-        for port, name in outputs:
-            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
+        for name, ins in feedthrough.items():
+            deps = [index[n] for n in ins]
             SubElement(outs, "Unknown", {"index": str(index[name]),
                                          "dependencies": " ".join(map(str, sorted(deps)))})
         # Initial unknowns (outputs are initial="calculated"): the feedthrough inputs plus
         # every parameter (the initial state is computed from the parameters).
         init = SubElement(structure, "InitialUnknowns")
-        for port, name in outputs:
-            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
-            deps += [index[n] for n in params]
+        for name, ins in feedthrough.items():
+            deps = [index[n] for n in ins] + [index[n] for n in params]
             SubElement(init, "Unknown", {"index": str(index[name]),
                                          "dependencies": " ".join(map(str, sorted(deps)))})
     return root

@@ -45,6 +45,7 @@ from typing import Any
 from components import REGISTRY
 from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
+from orchestrator.cosim.ports import parse_port_ref
 from orchestrator.cosim.units import VariableQueries
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -116,7 +117,8 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
     ``overrides`` maps ``component.parameter`` to values (as with ``--set``);
     ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
     ``inprocess`` steps our own models in-process instead of through their FMUs (the speed
-    baseline); ``build`` (re)builds our FMUs under ``fmus/`` when missing or stale.
+    baseline); ``build`` first (re)builds our FMUs under ``fmus/`` that the file names,
+    when missing or stale (:func:`build_fmus`), then checks.
     """
     path = Path(source) if source is not None else DEFAULT_SCENARIO
     if not path.exists() and (SCENARIO_DIR / path).exists():
@@ -126,13 +128,42 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
     if not path.exists():
         raise ScenarioError([f"scenario file not found: {source}"], str(source))
     text = path.read_text()
-    return check_scenario(text, path, overrides, stop_time, inprocess, build, step)
+    if build and not inprocess:
+        build_fmus(text, path.parent)
+    return check_scenario(text, path, overrides, stop_time, inprocess, step)
+
+
+def _our_fmu(spec: Any, base: Path) -> Path | None:
+    """The FMU path of a component table if it names one of our models under fmus/."""
+    if not isinstance(spec, dict) or "component" in spec or "fmu" not in spec:
+        return None
+    fmu = (base / spec["fmu"]).resolve()
+    return fmu if fmu.parent == FMU_DIR.resolve() and fmu.stem in REGISTRY else None
+
+
+def build_fmus(text: str, base: Path | None = None) -> None:
+    """The step before the checks: build our FMUs under ``fmus/`` that scenario ``text``
+    names (paths relative to ``base``, default the working folder) when missing or stale.
+    Anything malformed is left to :func:`check_scenario` to report."""
+    try:
+        comps = tomllib.loads(text).get("components")
+    except tomllib.TOMLDecodeError:
+        return
+    if not isinstance(comps, dict):
+        return
+    base = base if base is not None else Path.cwd()
+    names = [f.stem for f in (_our_fmu(spec, base) for spec in comps.values()) if f]
+    if names:
+        from components.fmu.build import ensure_built
+
+        ensure_built(list(dict.fromkeys(names)), FMU_DIR)
 
 
 def check_scenario(text: str, path: Path | None = None,
                    overrides: dict[str, Any] | None = None, stop_time: float | None = None,
-                   inprocess: bool = False, build: bool = True,
-                   step: float | None = None) -> Scenario:
+                   inprocess: bool = False, step: float | None = None) -> Scenario:
+    """Check scenario ``text`` (read from ``path``, for relative FMU paths) without
+    building or loading anything; raises ScenarioError with every problem."""
     src = str(path) if path else "scenario"
     problems: list[str] = []
     try:
@@ -146,7 +177,7 @@ def check_scenario(text: str, path: Path | None = None,
 
     start, stop, step = _check_simulation(doc.get("simulation"), stop_time, problems, step)
     components = _check_components(doc.get("components"), base, overrides or {}, inprocess,
-                                   build, problems)
+                                   problems)
     connections = _check_connections(doc.get("connections", {}), components, problems)
     warnings = _check_inputs_driven(components, connections, problems)
     order = _check_cycles(components, connections, problems)
@@ -192,7 +223,7 @@ def _check_simulation(sim, stop_time, problems, step_time=None):
     return start, stop, step
 
 
-def _model_info(name, spec, base, inprocess, build, problems):
+def _model_info(name, spec, base, inprocess, problems):
     if "fmu" in spec and "component" in spec:
         problems.append(f"component {name!r}: give either fmu or component, not both")
         return None, None
@@ -207,13 +238,8 @@ def _model_info(name, spec, base, inprocess, build, problems):
         problems.append(f"component {name!r}: missing fmu = \"path/to/model.fmu\"")
         return None, None
     fmu = (base / spec["fmu"]).resolve()
-    ours = REGISTRY.get(fmu.stem) if fmu.parent == FMU_DIR.resolve() else None
-    if ours is not None and inprocess:
-        return from_component(ours), None
-    if ours is not None and build:
-        from components.fmu.build import ensure_built
-
-        ensure_built([fmu.stem], FMU_DIR)
+    if inprocess and _our_fmu(spec, base) is not None:
+        return from_component(REGISTRY[fmu.stem]), None
     try:
         return from_fmu(fmu), fmu
     except ModelInfoError as exc:
@@ -221,17 +247,18 @@ def _model_info(name, spec, base, inprocess, build, problems):
         return None, None
 
 
-def _check_components(comps, base, overrides, inprocess, build, problems):
+def _check_components(comps, base, overrides, inprocess, problems):
     result: dict[str, ComponentSpec] = {}
     if not isinstance(comps, dict) or not comps:
         problems.append("no [components.NAME] tables")
         return result
     by_comp: dict[str, dict[str, Any]] = {}
     for key, value in overrides.items():
-        comp, _, pname = key.partition(".")
-        if not pname:
+        ref = parse_port_ref(key)
+        if ref is None:
             problems.append(f"--set {key}: expected component.parameter=value")
             continue
+        comp, pname = ref.component, ref.name
         if comp not in comps:
             problems.append(f"--set {key}: unknown component {comp!r}")
             continue
@@ -243,7 +270,7 @@ def _check_components(comps, base, overrides, inprocess, build, problems):
         for key in spec:
             if key not in _COMPONENT_KEYS:
                 problems.append(f"component {name!r}: unknown key {key!r}")
-        info, fmu = _model_info(name, spec, base, inprocess, build, problems)
+        info, fmu = _model_info(name, spec, base, inprocess, problems)
         if info is None:
             continue
         params = dict(spec.get("parameters", {}))
@@ -259,11 +286,8 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
     ports = info.ports()
     flat: dict[str, Any] = {}
     for pname, value in params.items():
-        if pname in info.variables and info.variables[pname].port != pname:
-            names = [pname]  # one element of a vector parameter, e.g. "J0[3]"
-        else:
-            names = ports.get(pname)
-        if names is None or info.variables[names[0]].causality != "parameter":
+        names = info.port_names(pname)  # a port, or one element such as "J0[3]"
+        if not names or info.variables[names[0]].causality != "parameter":
             known = sorted(p for p, n in ports.items()
                            if info.variables[n[0]].causality == "parameter")
             problems.append(f"{comp}.{pname}: unknown parameter of {info.model_name} "
@@ -326,26 +350,19 @@ def _type_problem(ftype: str, v: Any) -> str | None:
     return None
 
 
-def _split(ref: str):
-    comp, dot, port = ref.partition(".")
-    return (comp, port) if dot and comp and port else (None, None)
-
-
 def _resolve(ref, components, causality, problems, where):
     """Flat names of ``comp.port`` (or ``comp.port[i]``), with a problem if it fails."""
-    comp, port = _split(ref)
-    if comp is None:
+    parsed = parse_port_ref(ref)
+    if parsed is None:
         problems.append(f"{where}: {ref!r} is not of the form component.port")
         return None
+    comp, port = parsed.component, parsed.name
     spec = components.get(comp)
     if spec is None:
         problems.append(f"{where}: unknown component {comp!r}")
         return None
     info = spec.info
-    if port in info.variables and info.variables[port].port != port:
-        names = [port]      # one element of a vector, e.g. "Pa[3]"
-    else:
-        names = info.ports().get(port)
+    names = info.port_names(port)  # a port, or one element such as "Pa[3]"
     if not names:
         problems.append(f"{where}: {info.model_name} has no port {comp}.{port}")
         return None
@@ -400,9 +417,10 @@ def _check_connections(table, components, problems) -> list[Connection]:
                 elif sv.type != "Real":
                     mismatches.append(f"{sc}.{sn} is {sv.type}: the master connects Real "
                                       "variables only")
-                elif sv.unit and dv.unit and sv.unit != dv.unit:
-                    mismatches.append(f"unit mismatch {sc}.{sn} [{sv.unit}] -> "
-                                      f"{dc}.{dn} [{dv.unit}]")
+                elif (sv.physical_unit and dv.physical_unit
+                      and sv.physical_unit != dv.physical_unit):
+                    mismatches.append(f"unit mismatch {sc}.{sn} [{sv.physical_unit}] -> "
+                                      f"{dc}.{dn} [{dv.physical_unit}]")
                 else:
                     pairs.append((sn, dn))
             if mismatches:
@@ -481,17 +499,24 @@ def _check_calibration(table, components, problems, warnings):
         return None
     plant, ctrl = table.get("plant"), table.get("controller")
     delta = table.get("delta", 1e-4)
+    plant_ports = components[plant].info.ports() if plant in components else {}
+    ctrl_ports = components[ctrl].info.ports() if ctrl in components else {}
+    # J0 maps the controller's qdot command to its Pa reading (else the plant's widths);
+    # the plant is driven through ports of the same widths
+    width = {p: len(ctrl_ports.get(p) or plant_ports.get(p) or []) for p in ("qdot", "Pa")}
     if plant not in components:
         problems.append(f"[calibration]: plant = {plant!r} is not a component")
     else:
-        ports = components[plant].info.ports()
-        for port, n in (("qdot", 6), ("Pa", 5)):
-            if len(ports.get(port, [])) != n:
-                problems.append(f"[calibration]: plant {plant}.{port}[1..{n}] is required")
+        for port, n in width.items():
+            if not n or len(plant_ports.get(port, [])) != n:
+                problems.append(f"[calibration]: plant {plant}.{port}[1..{n or 'n'}] is "
+                                "required")
+    n_j0 = width["qdot"] * width["Pa"]
     if ctrl not in components:
         problems.append(f"[calibration]: controller = {ctrl!r} is not a component")
-    elif len(components[ctrl].info.ports().get("J0", [])) != 30:
-        problems.append(f"[calibration]: controller {ctrl}.J0[1..30] parameter is required")
+    elif not n_j0 or len(ctrl_ports.get("J0", [])) != n_j0:
+        problems.append(f"[calibration]: controller {ctrl}.J0[1..{n_j0 or 'n'}] parameter is "
+                        "required")
     if plant in components and not components[plant].info.can_get_state:
         problems.append(f"[calibration]: plant {plant} cannot save and restore its state "
                         "(canGetAndSetFMUstate=false), so it cannot be calibrated without "
