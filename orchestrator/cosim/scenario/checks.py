@@ -1,44 +1,10 @@
-"""Scenario files (TOML): loading and the checks that run before anything else.
-
-A scenario::
-
-    [simulation]            # s
-    start = 0.0
-    stop = 20.0
-    step = 0.001
-
-    [components.plant]      # an FMU (path relative to this file) ...
-    fmu = "../fmus/CabinRobot.fmu"
-    [components.plant.parameters]
-    q_min = 0.12
-
-    [components.ctrl]       # ... or a built-in component stepped in-process
-    component = "ZnnController"
-
-    [connections]           # source output = target input(s); vector ports expand
-    "path.Pd" = "ctrl.Pd"
-    "plant.Pa" = ["ctrl.Pa", "other.Pa"]
-    "ctrl.qdot" = { to = "plant.qdot", delayed = true }
-
-    [logging]
-    rerun = true
-    mcap = true
-    every = 1               # log every Nth tick
-
-    [calibration]           # optional model-free J(0): plant drives, controller receives
-    plant = "plant"
-    controller = "ctrl"
-    delta = 1e-4            # m
-
-:func:`load_scenario` gathers every problem (naming component and port) and raises one
-:class:`ScenarioError` listing them all.
-"""
+"""The checks a scenario passes before anything runs: every problem, naming the component
+and the port, gathered into one :class:`ScenarioError`. Nothing here builds or loads."""
 
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -46,52 +12,12 @@ from components import REGISTRY
 from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
 from orchestrator.cosim.ports import parse_port_ref
+from orchestrator.cosim.scenario.model import ComponentSpec, Scenario, ScenarioError, our_fmu
 from orchestrator.cosim.units import VariableQueries
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
-SCENARIO_DIR = PROJECT_ROOT / "scenarios"
-FMU_DIR = PROJECT_ROOT / "fmus"
-DEFAULT_SCENARIO = SCENARIO_DIR / "paper_circle.toml"
 _TOP = {"simulation", "components", "connections", "logging", "calibration", "description"}
 _COMPONENT_KEYS = {"fmu", "component", "parameters", "description"}
 _LOGGING = {"rerun": True, "mcap": True, "every": 1}
-
-
-class ScenarioError(ValueError):
-    """Every problem of a scenario, one per line."""
-
-    def __init__(self, problems: list[str], source: str = "scenario"):
-        self.problems = problems
-        super().__init__(f"{source}: {len(problems)} problem(s)\n"
-                         + "\n".join(f"  - {p}" for p in problems))
-
-
-@dataclass
-class ComponentSpec:
-    name: str
-    info: ModelInfo
-    parameters: dict[str, Any]            # flat variable name -> value
-    fmu: Path | None = None               # None: in-process component
-    component: str | None = None
-
-
-@dataclass
-class Scenario:
-    path: Path | None
-    text: str
-    start: float
-    stop: float
-    step: float
-    components: dict[str, ComponentSpec]
-    connections: list[Connection]
-    logging: dict[str, Any]
-    calibration: dict[str, Any] | None
-    warnings: list[str] = field(default_factory=list)
-    order: list[tuple[str, list[str]]] = field(default_factory=list)
-
-    @property
-    def n_steps(self) -> int:
-        return int(round((self.stop - self.start) / self.step))
 
 
 class _StaticUnit(VariableQueries):
@@ -99,64 +25,6 @@ class _StaticUnit(VariableQueries):
 
     def __init__(self, name: str, info: ModelInfo):
         self.name, self.variables, self.dependencies = name, info.variables, info.dependencies
-
-
-def parse_value(text: str) -> Any:
-    """A ``--set`` value: TOML syntax (numbers, booleans, arrays, quoted strings), else str."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
-                  stop_time: float | None = None, inprocess: bool = False,
-                  build: bool = True, step: float | None = None) -> Scenario:
-    """Read and check a scenario file (default: the bundled paper circle).
-
-    ``overrides`` maps ``component.parameter`` to values (as with ``--set``);
-    ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
-    ``inprocess`` steps our own models in-process instead of through their FMUs (the speed
-    baseline); ``build`` first (re)builds our FMUs under ``fmus/`` that the file names,
-    when missing or stale (:func:`build_fmus`), then checks.
-    """
-    path = Path(source) if source is not None else DEFAULT_SCENARIO
-    if not path.exists() and (SCENARIO_DIR / path).exists():
-        path = SCENARIO_DIR / path
-    if not path.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
-        path = SCENARIO_DIR / f"{path}.toml"
-    if not path.exists():
-        raise ScenarioError([f"scenario file not found: {source}"], str(source))
-    text = path.read_text()
-    if build and not inprocess:
-        build_fmus(text, path.parent)
-    return check_scenario(text, path, overrides, stop_time, inprocess, step)
-
-
-def _our_fmu(spec: Any, base: Path) -> Path | None:
-    """The FMU path of a component table if it names one of our models under fmus/."""
-    if not isinstance(spec, dict) or "component" in spec or "fmu" not in spec:
-        return None
-    fmu = (base / spec["fmu"]).resolve()
-    return fmu if fmu.parent == FMU_DIR.resolve() and fmu.stem in REGISTRY else None
-
-
-def build_fmus(text: str, base: Path | None = None) -> None:
-    """The step before the checks: build our FMUs under ``fmus/`` that scenario ``text``
-    names (paths relative to ``base``, default the working folder) when missing or stale.
-    Anything malformed is left to :func:`check_scenario` to report."""
-    try:
-        comps = tomllib.loads(text).get("components")
-    except tomllib.TOMLDecodeError:
-        return
-    if not isinstance(comps, dict):
-        return
-    base = base if base is not None else Path.cwd()
-    names = [f.stem for f in (_our_fmu(spec, base) for spec in comps.values()) if f]
-    if names:
-        from components.fmu.build import ensure_built
-
-        ensure_built(list(dict.fromkeys(names)), FMU_DIR)
 
 
 def check_scenario(text: str, path: Path | None = None,
@@ -238,7 +106,7 @@ def _model_info(name, spec, base, inprocess, problems):
         problems.append(f"component {name!r}: missing fmu = \"path/to/model.fmu\"")
         return None, None
     fmu = (base / spec["fmu"]).resolve()
-    if inprocess and _our_fmu(spec, base) is not None:
+    if inprocess and our_fmu(spec, base) is not None:
         return from_component(REGISTRY[fmu.stem]), None
     try:
         return from_fmu(fmu), fmu

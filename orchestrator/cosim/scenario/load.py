@@ -1,0 +1,59 @@
+"""Loading a scenario file: find it, build our FMUs it names, then check it."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from orchestrator.cosim.scenario.checks import check_scenario
+from orchestrator.cosim.scenario.model import (
+    DEFAULT_SCENARIO,
+    FMU_DIR,
+    SCENARIO_DIR,
+    Scenario,
+    ScenarioError,
+    our_fmu,
+)
+
+
+def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
+                  stop_time: float | None = None, inprocess: bool = False,
+                  build: bool = True, step: float | None = None) -> Scenario:
+    """Read and check a scenario file (default: the bundled paper circle).
+
+    ``overrides`` maps ``component.parameter`` to values (as with ``--set``);
+    ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
+    ``inprocess`` steps our own models in-process instead of through their FMUs (the speed
+    baseline); ``build`` first (re)builds our FMUs under ``fmus/`` that the file names,
+    when missing or stale (:func:`build_fmus`), then checks.
+    """
+    path = Path(source) if source is not None else DEFAULT_SCENARIO
+    if not path.exists() and (SCENARIO_DIR / path).exists():
+        path = SCENARIO_DIR / path
+    if not path.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
+        path = SCENARIO_DIR / f"{path}.toml"
+    if not path.exists():
+        raise ScenarioError([f"scenario file not found: {source}"], str(source))
+    text = path.read_text()
+    if build and not inprocess:
+        build_fmus(text, path.parent)
+    return check_scenario(text, path, overrides, stop_time, inprocess, step)
+
+
+def build_fmus(text: str, base: Path | None = None) -> None:
+    """The step before the checks: build our FMUs under ``fmus/`` that scenario ``text``
+    names (paths relative to ``base``, default the working folder) when missing or stale.
+    Anything malformed is left to :func:`check_scenario` to report."""
+    try:
+        comps = tomllib.loads(text).get("components")
+    except tomllib.TOMLDecodeError:
+        return
+    if not isinstance(comps, dict):
+        return
+    base = base if base is not None else Path.cwd()
+    names = [f.stem for f in (our_fmu(spec, base) for spec in comps.values()) if f]
+    if names:
+        from components.fmu.build import ensure_built
+
+        ensure_built(list(dict.fromkeys(names)), FMU_DIR)
