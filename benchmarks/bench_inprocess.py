@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from components import ZnnController
-from components.cabin_robot.kinematics import ArmGeometry, backbone, forward
+from components.robot.kinematics import ArmGeometry, backbone, forward
 from tests.paper_loop import paper_loop
 
 

@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.contract import Component, Kind, State, check_range, param
 from components.controllers import controller_ports, damped_pinv
+from components.robot.kinematics import ArmGeometry, forward
 
 _Q_FEEDTHROUGH = ("qdot", "eps", "J")
 

@@ -1,6 +1,6 @@
 """PneumaticCabinRobot: CabinRobot with non-ideal pneumatic bellows and a noisy pose sensor.
 
-Same ports as :class:`~components.cabin_robot.CabinRobot` (its port tuple is reused), plus
+Same ports as CabinRobot (the shared :class:`~components.robot.plant.ArmPlant`'s tuple), plus
 parameters. Per bellow j, with the command held over a step ``[t_k, t_k + h]``:
 
 - rate limit (valve flow saturation): ``u = clip(qdot_cmd, -rate_max, rate_max)`` (m/s);
@@ -35,18 +35,18 @@ from typing import Any
 
 import numpy as np
 
-from components.cabin_robot.component import CabinRobot
 from components.contract import State, Type, check_range, param
 from components.pose import PA_UNITS
+from components.robot.plant import ArmPlant
 
 RATE_MAX_DEFAULT = 1.0  # m/s: far above anything the paper's paths need (a few mm/s)
 
 
-class PneumaticCabinRobot(CabinRobot):
+class PneumaticCabinRobot(ArmPlant):
     fmu_name = "PneumaticCabinRobot"
     fmu_description = ("Space in-cabin robot (CabinRobot kinematics) with first-order, "
                        "rate-limited pneumatic bellows and optional seeded Gaussian noise on Pa")
-    ports = CabinRobot.ports + (
+    ports = ArmPlant.ports + (
         param("tau", "s", 0.0, "Bellow time constant, commanded to actual rate (0: ideal)"),
         param("rate_max", "m/s", RATE_MAX_DEFAULT,
               "Bellow rate limit, |actual rate| <= rate_max (saturating, > 0)"),

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from components.cabin_robot.component import CabinRobot
-from components.cabin_robot.kinematics import ArmGeometry, forward
+from components.cabin_robot import CabinRobot
 from components.controllers import J0_DEFAULT
+from components.robot.kinematics import ArmGeometry, forward
 from orchestrator.cosim.calibration import calibrate_jacobian
 from orchestrator.cosim.units import InProcessUnit, UnitError
 

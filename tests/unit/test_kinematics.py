@@ -9,7 +9,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from components.cabin_robot.kinematics import (
+from components.robot.kinematics import (
     ArmGeometry,
     arc_pose,
     backbone,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from components.cabin_robot.kinematics import base_rotation
+from components.robot.kinematics import base_rotation
 from orchestrator.run.sinks.scene import base_quaternion
 
 

@@ -18,12 +18,12 @@ from hypothesis.extra.numpy import arrays
 
 from components import REGISTRY, CabinRobot
 from components.broyden_controller import BroydenController
-from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.contract import Kind, copy_state
 from components.controllers import damped_pinv
 from components.model_based_controller import ModelBasedController
 from components.pneumatic_robot import PneumaticCabinRobot
 from components.port_table import render
+from components.robot.kinematics import ArmGeometry, forward
 from components.znn_controller import ZnnController
 from tests.paper_loop import paper_loop
 

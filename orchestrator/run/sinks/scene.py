@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.cabin_robot.kinematics import base_rotation
+from components.robot.kinematics import base_rotation
 from orchestrator.run.recording import RunInfo, SignalGroup
 
 BASE_HALF_XY = 0.1  # m, drawn half width of the base box (the paper gives no size)
