@@ -5,6 +5,7 @@
 
 from components.broyden_controller import BroydenController
 from components.cabin_robot import CabinRobot
+from components.causal_znn_controller import CausalZnnController
 from components.disturbance import Disturbance
 from components.model_based_controller import ModelBasedController
 from components.path import Path
@@ -13,7 +14,8 @@ from components.znn_controller import ZnnController
 
 REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, Path, Disturbance,
                                            PneumaticCabinRobot, BroydenController,
-                                           ModelBasedController)}
+                                           ModelBasedController, CausalZnnController)}
 
 __all__ = ["REGISTRY", "CabinRobot", "ZnnController", "Path", "Disturbance",
-           "PneumaticCabinRobot", "BroydenController", "ModelBasedController"]
+           "PneumaticCabinRobot", "BroydenController", "ModelBasedController",
+           "CausalZnnController"]

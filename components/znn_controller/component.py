@@ -139,11 +139,17 @@ class ZnnController(Component):
         if params["update_jacobian"]:
             h_prev = state["h_prev"]
             qddot = (qdot - state["qdot_prev"]) / h_prev if h_prev > 0 else np.zeros(6)
-            residual = (inputs["Pa_ddot"] - J @ qddot
-                        + params["gamma"] * (inputs["Pa_dot"] - J @ qdot))
-            qdot_pinv = qdot / (qdot @ qdot + params["qdot_eps"] ** 2)
-            J = J + h * np.outer(residual, qdot_pinv)
+            J = self.eq26_step(J, h, inputs["Pa_dot"], inputs["Pa_ddot"], qdot, qddot, params)
         return {"J": J, "qdot_prev": qdot, "h_prev": float(h)}
+
+    @staticmethod
+    def eq26_step(J: np.ndarray, h: float, pa_dot: np.ndarray, pa_ddot: np.ndarray,
+                  qdot: np.ndarray, qddot: np.ndarray, params: Mapping[str, Any]) -> np.ndarray:
+        """One forward-Euler step (h in s) of Eq. 26 with the damped qdot^+:
+        J + h (Pa_ddot - J qddot + gamma (Pa_dot - J qdot)) qdot^+."""
+        residual = pa_ddot - J @ qddot + params["gamma"] * (pa_dot - J @ qdot)
+        qdot_pinv = qdot / (qdot @ qdot + params["qdot_eps"] ** 2)
+        return J + h * np.outer(residual, qdot_pinv)
 
 
 def check_controller_common(errs: list[str], params: Mapping[str, Any]) -> None:

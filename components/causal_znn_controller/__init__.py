@@ -1,0 +1,3 @@
+from .component import CausalZnnController
+
+__all__ = ["CausalZnnController"]
