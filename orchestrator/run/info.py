@@ -63,9 +63,39 @@ def describe_scenario(sc: Scenario) -> str:
     for i, (unit, names) in enumerate(sc.order, start=1):
         ports = list(dict.fromkeys(sc.components[unit].info.variables[n].port for n in names))
         lines.append(f"  {i}. {unit}: {', '.join(ports)}")
+    lines.append("feedthrough along the connections (connected input => connected output "
+                 "within one communication point; a Jacobi master delays each by one step):")
+    for unit, text in connected_feedthrough(sc):
+        lines.append(f"  {unit}: {text}")
     for w in sc.warnings:
         lines.append(f"note: {w}")
     return "\n".join(lines)
+
+
+def connected_feedthrough(sc: Scenario) -> list[tuple[str, str]]:
+    """Per unit with connected outputs: ``in, ... => out`` for every connected output fed
+    through from connected (undelayed) inputs, or ``none (...)`` when they all depend on
+    the unit's state and time only."""
+    fed = {(c.target, c.input) for c in sc.connections if not c.delayed}
+    sources = {(c.source, c.output) for c in sc.connections if not c.delayed}
+    rows = []
+    for name, spec in sc.components.items():
+        info = spec.info
+        outs = [o for o in info.ports("output") if any((name, n) in sources
+                                                        for n in info.ports("output")[o])]
+        if not outs:
+            continue
+        groups: dict[tuple[str, ...], list[str]] = {}  # fed-through inputs -> outputs
+        for port in outs:
+            deps = {info.variables[d].port or d for n in info.ports("output")[port]
+                    for d in info.dependencies.get(n, ()) if (name, d) in fed}
+            if deps:
+                key = tuple(p for p in info.ports("input") if p in deps)
+                groups.setdefault(key, []).append(port)
+        parts = [f"{', '.join(k)} => {', '.join(v)}" for k, v in groups.items()]
+        rows.append((name, "; ".join(parts) if parts else
+                     f"none (connected {', '.join(outs)}: from its state and time only)"))
+    return rows
 
 
 def spec_port(sc: Scenario, comp: str, flat: str) -> str:
