@@ -37,9 +37,7 @@ def second_difference(x0: np.ndarray, x1: np.ndarray, x2: np.ndarray, h1: float,
 
 @functools.lru_cache(maxsize=32)
 def _sos(cutoff_hz: float, order: int, h: float) -> np.ndarray:
-    sos = signal.butter(order, cutoff_hz, btype="lowpass", output="sos", fs=1.0 / h)
-    sos.setflags(write=False)
-    return sos
+    return signal.butter(order, cutoff_hz, btype="lowpass", output="sos", fs=1.0 / h)
 
 
 def lowpass_sos(cutoff_hz: float, order: int, h: float) -> np.ndarray:
@@ -48,7 +46,7 @@ def lowpass_sos(cutoff_hz: float, order: int, h: float) -> np.ndarray:
     if not 0 < cutoff_hz < 0.5 / h:
         raise ValueError(f"filter cutoff {cutoff_hz!r} Hz must lie in (0, {0.5 / h:g}) Hz, "
                          f"below the Nyquist frequency of the step h = {h!r} s")
-    return _sos(float(cutoff_hz), int(order), float(h))
+    return _sos(float(cutoff_hz), int(order), float(h)).copy()  # the cached one stays intact
 
 
 def lowpass_start(sos: np.ndarray, x0: np.ndarray) -> np.ndarray:
