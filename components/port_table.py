@@ -23,12 +23,14 @@ HERE = FsPath(__file__).resolve().parent
 
 def _readmes() -> dict[FsPath, type[Component]]:
     from components.cabin_robot import CabinRobot
+    from components.causal_znn_controller import CausalZnnController
     from components.disturbance import Disturbance
     from components.path import Path
     from components.znn_controller import ZnnController
 
     return {HERE / "cabin_robot" / "README.md": CabinRobot,
             HERE / "znn_controller" / "README.md": ZnnController,
+            HERE / "causal_znn_controller" / "README.md": CausalZnnController,
             HERE / "path" / "README.md": Path,
             HERE / "disturbance" / "README.md": Disturbance}
 
