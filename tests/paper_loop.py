@@ -28,6 +28,9 @@ PAPER_WIRING = (
     ("noise", "zeta", "controller", "zeta"),
     ("controller", "qdot", "plant", "qdot"),
 )
+# the causal formulation (CausalZnnController): no Pa_dot/Pa_ddot, so no feedthrough
+# through the plant
+CAUSAL_WIRING = tuple(w for w in PAPER_WIRING if w[1] not in ("Pa_dot", "Pa_ddot"))
 
 
 def connect(units: Mapping[str, Unit], wiring=PAPER_WIRING) -> list[Connection]:
@@ -44,7 +47,8 @@ def connect(units: Mapping[str, Unit], wiring=PAPER_WIRING) -> list[Connection]:
 def paper_loop(stop: float, step: float = 1e-3, *,
                models: Mapping[str, Any] | None = None,
                params: Mapping[str, Mapping[str, Any]] | None = None,
-               make: Callable[[str, Any], Unit] = InProcessUnit) -> Master:
+               make: Callable[[str, Any], Unit] = InProcessUnit,
+               wiring=PAPER_WIRING) -> Master:
     """A master over the paper's four components (s); ``models`` replaces some of them,
     ``params`` sets flat parameters per component, ``make`` builds each unit (in-process
     by default; e.g. ``lambda name, cls: FmuUnit(name, fmus[cls])`` for FMUs)."""
@@ -52,4 +56,4 @@ def paper_loop(stop: float, step: float = 1e-3, *,
     units = {name: make(name, cls) for name, cls in chosen.items()}
     for name, unit in units.items():
         unit.setup(0.0, dict((params or {}).get(name, {})))
-    return Master(list(units.values()), connect(units), 0.0, stop, step)
+    return Master(list(units.values()), connect(units, wiring), 0.0, stop, step)

@@ -24,15 +24,15 @@ from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 from fmpy.validation import validate_fmu
 
-from components import CabinRobot, Disturbance, Path, ZnnController
+from components import CabinRobot, CausalZnnController, Disturbance, Path, ZnnController
 from components.contract import Kind
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.units import InProcessUnit, flat_dependencies, flat_variables
-from tests.paper_loop import paper_loop
+from tests.paper_loop import CAUSAL_WIRING, paper_loop
 
 PAPER = {"Path": Path, "CabinRobot": CabinRobot, "Disturbance": Disturbance,
-         "ZnnController": ZnnController}
+         "ZnnController": ZnnController, "CausalZnnController": CausalZnnController}
 # non-default parameters of every type (String, Integer, Boolean, Real)
 PARAMS = {
     "Path": {"shape": "clover", "size": 0.02, "duration": 10.0},
@@ -40,6 +40,8 @@ PARAMS = {
     "Disturbance": {"kind": "gaussian", "seed": 7, "sigma": 0.01},
     "ZnnController": {"activation": "laf", "p": 5, "xi": 2.5, "update_jacobian": True,
                       "gamma": 4.0},
+    "CausalZnnController": {"activation": "laf", "gamma": 4.0, "filter_cutoff": 20.0,
+                            "filter_order": 3},
 }
 H = 1e-3
 
@@ -214,6 +216,29 @@ def test_state_round_trip_in_the_loop(fmu_dir):
             m.results[501:] = np.nan
             m.run(until_tick=600)
             np.testing.assert_array_equal(m.results[500:601], first)
+    finally:
+        close_all(m)
+
+
+def test_causal_filter_state_round_trip_in_the_loop(fmu_dir):
+    """The causal controller's low-pass delay line is restored with the FMU state."""
+    m = paper_loop(0.6, H, models={"controller": CausalZnnController}, wiring=CAUSAL_WIRING,
+                   params={"controller": {"filter_cutoff": 10.0, "filter_order": 2},
+                           **{k: v for k, v in LOOP_PARAMS.items() if k != "controller"}},
+                   make=lambda n, cls: FmuUnit(n, fmu_dir / f"{cls.fmu_name}.fmu"))
+    try:
+        m.run(until_tick=300)
+        states = [u.serialize_state(u.get_state()) for u in m.units]
+        m.run(until_tick=400)
+        first = m.results[300:401].copy()
+        eps = m.signal("controller", [f"eps[{i}]" for i in range(1, 6)])
+        assert np.any(eps[300:401] != 0)
+        for u, s in zip(m.units, states, strict=True):
+            u.set_state(s)
+        m.tick, m._evaluated = 300, False
+        m.results[301:] = np.nan
+        m.run(until_tick=400)
+        np.testing.assert_array_equal(m.results[300:401], first)
     finally:
         close_all(m)
 

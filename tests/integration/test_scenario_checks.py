@@ -123,3 +123,25 @@ def test_calibration_of_a_plant_without_state_is_rejected(tmp_path):
         check_scenario(text)
     assert any("plant plant cannot save and restore its state" in p and "controller.J0" in p
                for p in info.value.problems), info.value.problems
+
+
+def test_causal_scenarios_have_no_feedthrough_through_the_plant():
+    """The causal variants wire the paper loop minus Pa_dot/Pa_ddot, and `info` says the
+    plant passes nothing through within a communication point (the paper loop's does)."""
+    from orchestrator.run.info import connected_feedthrough, describe_scenario
+    from tests.paper_loop import CAUSAL_WIRING
+
+    for name in ("paper_circle_causal", "paper_clover_causal", "circle_pneumatic_causal"):
+        sc = load_scenario(name, inprocess=True)
+        ports = {(c.source, sc.components[c.source].info.variables[c.output].port, c.target,
+                  sc.components[c.target].info.variables[c.input].port)
+                 for c in sc.connections}
+        assert ports == set(CAUSAL_WIRING), name
+        rows = dict(connected_feedthrough(sc))
+        assert rows["plant"].startswith("none"), rows
+        assert rows["controller"] == "Pd, Pd_dot, Pa, zeta => qdot"
+        assert [u for u, _ in sc.order].count("controller") == 1  # evaluated in one pass
+        assert "plant: none" in describe_scenario(sc)
+    paper = load_scenario("paper_circle", inprocess=True)
+    assert dict(connected_feedthrough(paper))["plant"] == "qdot => Pa_dot, Pa_ddot"
+    assert [u for u, _ in paper.order].count("controller") == 2

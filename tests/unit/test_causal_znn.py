@@ -23,7 +23,7 @@ from components.contract import Kind, copy_state
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.units import InProcessUnit
 from orchestrator.run.session import summarize
-from tests.paper_loop import PAPER_WIRING, connect
+from tests.paper_loop import CAUSAL_WIRING, PAPER_WIRING, connect
 
 RNG = np.random.default_rng(2026)
 coef = st.floats(-10, 10, allow_nan=False)
@@ -249,9 +249,6 @@ def test_filter_state_is_explicit_and_restores():
 
 
 # --- closed loop -------------------------------------------------------------------------
-CAUSAL_WIRING = tuple(w for w in PAPER_WIRING if w[1] not in ("Pa_dot", "Pa_ddot"))
-
-
 def _rmse(controller, wiring, stop=2.0, plant=CabinRobot, plant_params=None, delayed=False):
     models = {"path": Path, "plant": plant, "noise": Disturbance, "controller": controller}
     params = {"path": {"shape": "circle", "size": 0.05, "duration": 20.0},
