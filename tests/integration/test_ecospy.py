@@ -3,9 +3,9 @@ scenario exactly as the scenario file wires it, and tracks like our own master.
 
 ecospy's fixed-step algorithm hands every unit the values of the previous communication
 point (no feedthrough ordering), so this is the Jacobi case the causal formulation is for.
-STOP: 5 s of the 20 s circle keeps the test near 10 s on a shared machine (two masters,
-5000 steps each) and covers the start-up transient where the paper formulation diverged
-under ecospy (t = 0.42 s).
+STOP: 2 s of the 20 s circle (the full circle takes about 40 s per master here) keeps each
+test near 10 s and is five times the 0.4 s at which the paper formulation diverges under
+ecospy.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import pytest
 from orchestrator.cosim.scenario import Scenario, load_scenario
 from orchestrator.run.session import Simulation, summarize
 
-STOP = 5.0  # s
+STOP = 2.0  # s
 
 
 def _ecospy():
@@ -82,3 +82,13 @@ def test_causal_circle_under_ecospy_tracks_like_our_master():
     assert len(res["time"]) == mine["samples"]
     assert np.all(np.isfinite(res["plant.Pa"]))
     assert theirs["position_rmse_mm"] == pytest.approx(mine["position_rmse_mm"], rel=0.10)
+
+
+def test_paper_formulation_under_ecospy_does_not_track():
+    """The counterpart: Eq. 26 fed with the plant's Pa_dot for the same tick's qdot needs
+    feedthrough ordering, which ecospy does not do (it diverges near t = 0.4 s)."""
+    _ecospy()
+    sc, mine, J0 = ours("paper_circle")
+    theirs = summarize(run_ecospy(sc, J0))
+    assert mine["position_rmse_mm"] < 1.0
+    assert not theirs["position_rmse_mm"] < 10 * mine["position_rmse_mm"]  # NaN: no tracking
