@@ -94,10 +94,10 @@ class CausalZnnController(ZnnController):
         x = np.concatenate([inputs["Pa"], inputs["q"]]).astype(float)
         if params["filter_cutoff"] == 0:
             return x, state["zi"]
-        key = (x.tobytes(), state["zi"].tobytes(), state["filter_h"], h,
-               params["filter_cutoff"], params["filter_order"])
+        fh = state["filter_h"] or h
+        key = (x.tobytes(), state["zi"].tobytes(), fh, params["filter_cutoff"],
+               params["filter_order"])
         if self._sample_memo is None or self._sample_memo[0] != key:
-            fh = state["filter_h"] or h
             sos = lowpass_sos(params["filter_cutoff"], params["filter_order"], fh)
             zi = state["zi"] if state["zi"].size else lowpass_start(sos, x)
             self._sample_memo = (key, lowpass_step(sos, zi, x))

@@ -201,21 +201,28 @@ def test_closed_loop_of_fmus_matches_in_process(fmu_dir, capfd):
     assert capfd.readouterr().out == ""
 
 
+def _assert_restores(m: Master, at: int, until: int) -> np.ndarray:
+    """Save every unit's state at tick ``at``, run to ``until``, restore (the handle, then
+    the bytes) and rerun: the same results, bitwise. Returns them."""
+    m.run(until_tick=at)                               # inputs set at ``at``
+    states = [u.get_state() for u in m.units]
+    blobs = [u.serialize_state(s) for u, s in zip(m.units, states, strict=True)]
+    m.run(until_tick=until)
+    first = m.results[at:until + 1].copy()
+    for restore in (states, blobs):
+        for u, s in zip(m.units, restore, strict=True):
+            u.set_state(s)
+        m.tick, m._evaluated = at, False
+        m.results[at + 1:] = np.nan
+        m.run(until_tick=until)
+        np.testing.assert_array_equal(m.results[at:until + 1], first)
+    return first
+
+
 def test_state_round_trip_in_the_loop(fmu_dir):
     m = loop(lambda n, cls: FmuUnit(n, fmu_dir / f"{cls.fmu_name}.fmu"))
     try:
-        m.run(until_tick=500)                          # t = 0.5 s, inputs set
-        states = [u.get_state() for u in m.units]
-        blobs = [u.serialize_state(s) for u, s in zip(m.units, states, strict=True)]
-        m.run(until_tick=600)
-        first = m.results[500:601].copy()
-        for restore in (states, blobs):                # the handle, then the bytes
-            for u, s in zip(m.units, restore, strict=True):
-                u.set_state(s)
-            m.tick, m._evaluated = 500, False
-            m.results[501:] = np.nan
-            m.run(until_tick=600)
-            np.testing.assert_array_equal(m.results[500:601], first)
+        _assert_restores(m, 500, 600)
     finally:
         close_all(m)
 
@@ -227,18 +234,9 @@ def test_causal_filter_state_round_trip_in_the_loop(fmu_dir):
                            **{k: v for k, v in LOOP_PARAMS.items() if k != "controller"}},
                    make=lambda n, cls: FmuUnit(n, fmu_dir / f"{cls.fmu_name}.fmu"))
     try:
-        m.run(until_tick=300)
-        states = [u.serialize_state(u.get_state()) for u in m.units]
-        m.run(until_tick=400)
-        first = m.results[300:401].copy()
+        _assert_restores(m, 300, 400)
         eps = m.signal("controller", [f"eps[{i}]" for i in range(1, 6)])
-        assert np.any(eps[300:401] != 0)
-        for u, s in zip(m.units, states, strict=True):
-            u.set_state(s)
-        m.tick, m._evaluated = 300, False
-        m.results[301:] = np.nan
-        m.run(until_tick=400)
-        np.testing.assert_array_equal(m.results[300:401], first)
+        assert np.any(eps[300:401] != 0)  # the filtered estimates were in use
     finally:
         close_all(m)
 

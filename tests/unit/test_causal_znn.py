@@ -24,6 +24,7 @@ from orchestrator.cosim.master import Master
 from orchestrator.cosim.units import InProcessUnit
 from orchestrator.run.session import summarize
 from tests.paper_loop import CAUSAL_WIRING, PAPER_WIRING, connect
+from tests.unit.test_znn import well_conditioned_j
 
 RNG = np.random.default_rng(2026)
 coef = st.floats(-10, 10, allow_nan=False)
@@ -93,14 +94,6 @@ def inputs(**over):
                                       ("q", 6))}
     d.update({k: np.asarray(v, dtype=float) for k, v in over.items()})
     return d
-
-
-def well_conditioned_j():
-    U, _ = np.linalg.qr(RNG.standard_normal((5, 5)))
-    V, _ = np.linalg.qr(RNG.standard_normal((6, 6)))
-    S = np.zeros((5, 6))
-    S[np.arange(5), np.arange(5)] = [3.0, 2.0, 1.5, 1.0, 0.5]
-    return U @ S @ V.T
 
 
 def test_no_plant_derivative_ports_or_feedthrough():
