@@ -122,8 +122,9 @@ class CausalZnnController(ZnnController):
             if filter_h == 0:
                 filter_h = float(h)
             elif abs(h - filter_h) > 1e-9 * filter_h:
-                raise ValueError(f"the Pa/q low-pass is designed for h = {filter_h!r} s; "
-                                 f"a step of {h!r} s needs a constant communication step")
+                raise ValueError("filter_cutoff > 0 needs a constant communication step: "
+                                 f"the low-pass is designed for h = {filter_h!r} s, "
+                                 f"this step is {h!r} s")
         y, zi = self.sample(state, inputs, params, filter_h or None)
         J = state["J"]
         n = state["samples"]
