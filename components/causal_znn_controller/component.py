@@ -1,7 +1,8 @@
 """CausalZnnController: the ZNN of Eqs. 21-28 fed only by sampled sensors (Pa and q).
 
-The control law (Eq. 28) and its guards are ZnnController's. The Jacobian update (Eq. 26)
-uses rates estimated from the samples instead of the plant's ideal ``Pa_dot``/``Pa_ddot``.
+The control law (Eq. 28) and its guards are the shared ZNN's (``components.znn``). The
+Jacobian update (Eq. 26) uses rates estimated from the samples instead of the plant's
+ideal ``Pa_dot``/``Pa_ddot``.
 With ``y_k = [Pa_k, q_k]`` (optionally low-passed) and ``h1 = t_k - t_{k-1}``,
 ``h2 = t_{k-1} - t_{k-2}``:
 
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from components.contract import State, Type, check_range, param
-from components.znn_controller.component import ZnnController
+from components.znn.law import ZNN_PORTS, ZnnLaw
 
 from .estimator import (
     backward_difference,
@@ -40,7 +41,7 @@ _DROPPED = ("Pa_dot", "Pa_ddot")  # the ideal-sensor inputs of the paper formula
 
 def _ports() -> tuple:
     ports = []
-    for p in ZnnController.ports:
+    for p in ZNN_PORTS:
         if p.name in _DROPPED:
             continue
         if p.name == "q":
@@ -59,7 +60,7 @@ def _ports() -> tuple:
     )
 
 
-class CausalZnnController(ZnnController):
+class CausalZnnController(ZnnLaw):
     fmu_name = "CausalZnnController"
     fmu_description = ("ZNN model-free tracking controller (Wang et al. 2023, Eqs. 21-28) "
                        "whose Jacobian update uses only the sampled pose and bellow lengths")

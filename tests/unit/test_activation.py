@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.znn_controller.activation import activation, laf, psaf
+from components.znn.activation import activation, laf, psaf
 
 xs = st.floats(-50.0, 50.0, allow_nan=False)
 ps = st.sampled_from([3, 5, 7])

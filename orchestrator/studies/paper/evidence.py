@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from components import REGISTRY
-from components.znn_controller.activation import activation
+from components.znn.activation import activation
 from orchestrator.studies.paper.cases import (
     ACTIVATIONS,
     GAMMAS,

@@ -1,0 +1,1 @@
+"""The zeroing neural network both ZNN controllers share (no FMI here)."""
