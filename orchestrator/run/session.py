@@ -21,6 +21,7 @@ from orchestrator.cosim.calibration import calibrate_jacobian
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.scenario import ComponentSpec, Scenario, load_scenario
 from orchestrator.cosim.units import InProcessUnit, Unit, UnitError
+from orchestrator.run.metrics import summarize
 
 
 def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
@@ -163,43 +164,6 @@ class Simulation:
 
     def __exit__(self, *exc):
         self.close()
-
-
-def find_port(results: dict[str, np.ndarray], port: str) -> np.ndarray | None:
-    """The first recorded ``<component>.<port>`` (roles are recognised by port names)."""
-    for key, value in results.items():
-        if key.endswith(f".{port}"):
-            return value
-    return None
-
-
-def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Tracking figures of a run: RMSE = sqrt(mean |e|^2) over all samples.
-
-    Position in mm, orientation in rad (norm of the two angle errors), bellow lengths in
-    mm, base displacement = max |r0(t) - r0(0)| in mm.
-    """
-    s: dict[str, Any] = {"samples": int(len(results["time"])),
-                         "t_end_s": float(results["time"][-1]) if len(results["time"]) else 0.0}
-    pd, pa = find_port(results, "Pd"), find_port(results, "Pa")
-    if pd is not None and pa is not None:
-        e = pd - pa
-        ep = np.linalg.norm(e[:, :3], axis=1) * 1e3
-        eo = np.linalg.norm(e[:, 3:5], axis=1)
-        s.update(position_rmse_mm=float(np.sqrt(np.mean(ep**2))),
-                 orientation_rmse_rad=float(np.sqrt(np.mean(eo**2))),
-                 position_max_mm=float(ep.max()), orientation_max_rad=float(eo.max()),
-                 position_final_mm=float(ep[-1]))
-    q = find_port(results, "q")
-    if q is not None and q.ndim == 2:
-        s.update(bellow_min_mm=float(q.min() * 1e3), bellow_max_mm=float(q.max() * 1e3))
-    r0 = find_port(results, "r0")
-    if r0 is not None:
-        s["base_displacement_max_mm"] = float(np.linalg.norm(r0 - r0[0], axis=1).max() * 1e3)
-    sat = find_port(results, "saturated")
-    if sat is not None:
-        s["saturated_steps"] = int(np.sum(sat > 0.5))
-    return s
 
 
 __all__ = ["Simulation", "UnitError", "summarize", "make_unit"]

@@ -150,7 +150,7 @@ def metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
     base attitude 0 (unconnected, as in the scenarios).
     """
     from components.cabin_robot.kinematics import ArmGeometry, forward
-    from orchestrator.run.session import find_port
+    from orchestrator.run.metrics import error_figures, find_port, pose_error_norms, rmse
 
     t, q, pd = results["time"], find_port(results, "q"), find_port(results, "Pd")
     pa, jrec = find_port(results, "Pa"), find_port(results, "J")
@@ -160,16 +160,11 @@ def metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
         return {}
     geo, att = ArmGeometry(), np.zeros(3)
     true = np.array([forward(qk, att, geo).Pa for qk in q])
-    e = pd - true
-    ep = np.linalg.norm(e[:, :3], axis=1) * 1e3
-    eo = np.linalg.norm(e[:, 3:5], axis=1)
-    em = np.linalg.norm((pd - pa)[:, :3], axis=1) * 1e3
+    ep, eo = pose_error_norms(pd - true)
+    em, _ = pose_error_norms(pd - pa)
     lost = np.flatnonzero(~(ep <= LOST_MM))
-    out = {"position_e0_mm": float(ep[0]), "position_rmse_mm": float(np.sqrt(np.mean(ep**2))),
-           "orientation_rmse_rad": float(np.sqrt(np.mean(eo**2))),
-           "position_max_mm": float(ep.max()), "orientation_max_rad": float(eo.max()),
-           "position_final_mm": float(ep[-1]),
-           "position_rmse_measured_mm": float(np.sqrt(np.mean(em**2))),
+    out = {"position_e0_mm": float(ep[0]), **error_figures(ep, eo),
+           "position_rmse_measured_mm": rmse(em),
            "lost_at_s": float(t[lost[0]]) if len(lost) else None}
     if jrec is not None:
         jrec = jrec[ok]
@@ -390,17 +385,17 @@ def _findings(rows) -> list[str]:
     F: list[str] = []
     nodist = _where(rows, disturbance="none")
 
-    def rmse(r):
+    def position_rmse(r):
         return r["position_rmse_mm"]
 
     # ideal plant
     for path in PATHS:
         ideal = _where(nodist, plant="ideal", path=path)
-        tracks = sorted(_where(ideal, status="tracks"), key=rmse)
+        tracks = sorted(_where(ideal, status="tracks"), key=position_rmse)
         if not tracks:
             F.append(f"- **Ideal plant, {path}:** no controller tracks.")
             continue
-        spread = ", ".join(f"{_label(r)} {_num(rmse(r))}" for r in tracks)
+        spread = ", ".join(f"{_label(r)} {_num(position_rmse(r))}" for r in tracks)
         F.append(f"- **Ideal plant, {path}, no disturbance:** "
                  f"{len(tracks)}/{len(ideal)} controllers track; position RMSE (mm): {spread}. "
                  f"Best: {_label(tracks[0])}.")
@@ -409,14 +404,14 @@ def _findings(rows) -> list[str]:
     for path in PATHS:
         lag = _where(nodist, plant="lag", path=path)
         div = _where(lag, status="diverged") + _where(lag, status="failed")
-        ok = sorted(_where(lag, status="tracks"), key=rmse)
+        ok = sorted(_where(lag, status="tracks"), key=position_rmse)
         onset = ", ".join(f"{_label(r)} at {_num(r['lost_at_s'])} s" for r in div
                           if r["lost_at_s"] is not None)
         F.append(f"- **{TAU_S * 1e3:g} ms bellow lag, {path}:** diverged or failed: "
                  f"{_names(div)}" + (f" (error > {LOST_MM:g} mm first {onset})" if onset
                                      else "")
                  + f"; tracks: {_names(ok)}"
-                 + (" (" + ", ".join(f"{_label(r)} {_num(rmse(r))} mm" for r in ok) + ")"
+                 + (" (" + ", ".join(f"{_label(r)} {_num(position_rmse(r))} mm" for r in ok) + ")"
                     if ok else "") + ".")
     lag_all = _where(rows, plant="lag")
     measured = [r for r in lag_all if r["controller"] == "broyden_measured"]
@@ -530,7 +525,9 @@ def _initial_offset_finding(nodist) -> list[str]:
 
     def predicted(r, k):
         t = np.linspace(0.0, r["t_end_s"], r["samples"])
-        return r["position_e0_mm"] * math.sqrt(np.mean(np.exp(-2 * gamma * slope[k] * t)))
+        # the closed-form decay |e(0)| exp(-gamma F'(0) t) sampled at the run's ticks
+        mean_square = np.mean(np.exp(-2 * gamma * slope[k] * t))
+        return r["position_e0_mm"] * math.sqrt(mean_square)
 
     parts: dict[str, tuple[float, list[float]]] = {}
     worst = 0.0

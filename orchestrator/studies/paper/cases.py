@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.run.session import find_port
+from orchestrator.run.metrics import transient_figures
 from orchestrator.studies.sweep import Case
 
 GAMMAS = (1.0, 3.0, 5.0, 10.0)
@@ -87,24 +87,6 @@ def all_cases(quick: bool = False, inprocess: bool = False) -> list[Case]:
 
 
 def transient_metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Figures that separate the initial error from the tracking that follows it.
-
-    ``position_e0_mm`` / ``orientation_e0_rad``: |e(0)|, the gap between FK(q(0)) and
-    Pd(0); ``*_after_transient``: RMSE and maximum over t >= TRANSIENT_S; the share of the
-    position mean square that falls in the first TRANSIENT_S; ``position_component_max_mm``:
-    the largest |e_x|, |e_y| or |e_z| (what the paper's Figs. 8d and 9d plot).
-    """
-    t = results["time"]
-    e = find_port(results, "Pd") - find_port(results, "Pa")
-    ep = np.linalg.norm(e[:, :3], axis=1) * 1e3
-    eo = np.linalg.norm(e[:, 3:5], axis=1)
-    late = t >= t[0] + TRANSIENT_S
-    out = {"position_e0_mm": float(ep[0]), "orientation_e0_rad": float(eo[0]),
-           "position_component_max_mm": float(np.abs(e[:, :3]).max() * 1e3),
-           "position_ms_share_transient": float(np.sum(ep[~late] ** 2) / np.sum(ep**2))}
-    if late.any():
-        out.update(position_rmse_after_transient_mm=float(np.sqrt(np.mean(ep[late] ** 2))),
-                   orientation_rmse_after_transient_rad=float(np.sqrt(np.mean(eo[late] ** 2))),
-                   position_max_after_transient_mm=float(ep[late].max()),
-                   orientation_max_after_transient_rad=float(eo[late].max()))
-    return out
+    """:func:`orchestrator.run.metrics.transient_figures` after TRANSIENT_S;
+    ``position_component_max_mm`` is what the paper's Figs. 8d and 9d plot."""
+    return transient_figures(results, TRANSIENT_S)

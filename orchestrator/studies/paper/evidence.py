@@ -103,15 +103,15 @@ def gamma_slope(values) -> float | None:
 
 
 def gamma_slopes(runs: Mapping[str, CaseResult]) -> list[dict[str, Any]]:
-    def rmse(variant, act):
+    def over_gamma(variant, act):
         return [ours(runs, case_name(variant, "circle", act, g, "none"), "position_rmse_mm")
                 for g in GAMMAS]
 
     rows = []
     for act in ACTIVATIONS:
         paper = PAPER_TABLE2[("position_rmse_mm", act)]
-        rows.append({"activation": act, "ours": gamma_slope(rmse("main", act)),
-                     "fixedJ": gamma_slope(rmse("fixedJ", act)), "paper": gamma_slope(paper),
+        rows.append({"activation": act, "ours": gamma_slope(over_gamma("main", act)),
+                     "fixedJ": gamma_slope(over_gamma("fixedJ", act)), "paper": gamma_slope(paper),
                      "paper_gamma_3_to_10": gamma_slope_sub(paper[1:], GAMMAS[1:])})
     return rows
 

@@ -220,14 +220,14 @@ def _gamma_scaling(runs) -> str:
 
 
 def _noise(runs) -> str:
-    def rmse(act, noise, metric):
+    def table3(act, noise, metric):
         from orchestrator.studies.paper.cases import case_name
         from orchestrator.studies.paper.tables import ours
         return ours(runs, case_name("main", "circle", act, TABLE3_GAMMA, noise), metric)
 
     rows, growth = [], []
     for act in ("laf", "psaf"):
-        o = [rmse(act, n, "orientation_rmse_rad") for n in ("none", "sinusoidal", "abrupt")]
+        o = [table3(act, n, "orientation_rmse_rad") for n in ("none", "sinusoidal", "abrupt")]
         rows.append(f"{act.upper()} {', '.join(_fmt(v) for v in o)} rad")
         growth += [v / o[0] for v in o[1:] if v and o[0]]
     mask = evidence.noise_parameters("sinusoidal")["mask"]
