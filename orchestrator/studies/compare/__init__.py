@@ -1,0 +1,54 @@
+"""Controllers x plants through the co-simulation: ``znn-cosim compare``.
+
+Every run is the paper's circle or clover scenario with plant and/or controller swapped by
+changing their ``fmu = ...`` lines (issue [F]: fixed ports make plant and controller
+exchangeable), plus ``--set`` overrides for the plant model, the controller variant and the
+disturbance. The grid:
+
+- controllers: ZNN PSAF, ZNN LAF (ZnnController), Broyden (BroydenController defaults,
+  ``dq_source = command``), Broyden with ``dq_source = measured``, model-based
+  (ModelBasedController);
+- plants: ideal (CabinRobot), a 20 ms bellow lag (PneumaticCabinRobot ``tau = 0.02``),
+  Pa sensor noise (PneumaticCabinRobot ``sigma_Pa = 1e-4`` m / rad, no lag);
+- paths: circle, clover; gamma = 5 (the scenarios' value); disturbance: none or sinusoidal
+  (Disturbance ``kind = sinusoidal`` with its defaults, the paper's 0.005 sin(5 pi t / Td)).
+
+Output (``--out DIR``): ``compare.md`` / ``compare.csv`` / ``compare.json`` (one row per
+run, failures and divergences included), ``compare.png`` (position RMSE, grouped bars,
+log scale), ``README.md`` (a discussion generated from the numbers) and ``scenarios/`` (the
+swapped scenario files that ran). The runs go through :func:`orchestrator.studies.sweep.run_cases`
+on any ``concurrent.futures.Executor`` (default: a pool of ``--workers`` processes).
+
+Errors are measured against the **true** pose FK(q) of the plant's bellow lengths: with
+sensor noise the plant's ``Pa`` output is the noisy measurement (the RMSE against it is in
+``position_rmse_measured_mm``).
+
+Modules by job: ``grid`` (the cases), ``swaps`` (plant/controller swapped in a
+scenario), ``runs`` (per-run figures, in the worker), ``table``, ``plot``, ``findings`` and
+``readme`` (the discussion), ``command`` (the CLI).
+"""
+
+from __future__ import annotations
+
+from orchestrator.studies.compare.command import add_command, cmd_compare, compare
+from orchestrator.studies.compare.grid import (
+    CONTROLLERS,
+    DISTURBANCES,
+    LOST_MM,
+    PATHS,
+    PLANTS,
+    QUICK_STOP_S,
+    SIGMA_PA,
+    TAU_S,
+    make_cases,
+    write_scenarios,
+)
+from orchestrator.studies.compare.readme import readme, verdict_line
+from orchestrator.studies.compare.runs import metrics
+from orchestrator.studies.compare.swaps import swap_scenario
+from orchestrator.studies.compare.table import COLUMNS, markdown_table, rows_of, status_of
+
+__all__ = ["COLUMNS", "CONTROLLERS", "DISTURBANCES", "LOST_MM", "PATHS", "PLANTS", "QUICK_STOP_S",
+           "SIGMA_PA", "TAU_S", "add_command", "cmd_compare", "compare", "make_cases",
+           "markdown_table", "metrics", "readme", "rows_of", "status_of", "swap_scenario",
+           "verdict_line", "write_scenarios"]

@@ -1,0 +1,74 @@
+"""``znn-cosim compare``: run the grid, write the table, plot and README."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import Executor
+from pathlib import Path
+
+from orchestrator.studies.compare.grid import QUICK_STOP_S, make_cases
+from orchestrator.studies.compare.plot import plot
+from orchestrator.studies.compare.readme import readme
+from orchestrator.studies.compare.table import markdown_table, rows_of
+from orchestrator.studies.sweep import DEFAULT_WORKERS, run_cases, write_table
+
+
+def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
+            inprocess: bool = False, executor: Executor | None = None,
+            progress: bool = False, command: str = "znn-cosim compare") -> list[dict]:
+    """Run the grid into ``out``; returns the table rows (as in compare.json)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    wall = time.perf_counter()
+    cases = make_cases(out, quick, inprocess)
+    results = run_cases(cases, executor=executor, workers=workers, progress=progress)
+    rows = rows_of(results, out)
+    write_table(rows, out, "compare")
+    (out / "compare.md").write_text(
+        f"# Controllers x plants ({'quick, ' if quick else ''}gamma = 5)\n\n"
+        "Errors against the true pose FK(q). See README.md for the setup and the status "
+        "rule.\n\n" + markdown_table(rows))
+    plot(rows, out / "compare.png")
+    wall = time.perf_counter() - wall
+    (out / "README.md").write_text(readme(rows, wall_s=wall, workers=workers, quick=quick,
+                                          inprocess=inprocess, command=command))
+    meta = {"wall_time_s": wall, "workers": workers, "quick": quick, "inprocess": inprocess,
+            "runs": len(rows), "command": command}
+    (out / "compare_meta.json").write_text(json.dumps(meta, indent=1) + "\n")
+    return rows
+
+
+def cmd_compare(args) -> int:
+    from orchestrator.run.runner import LOG_DIR
+
+    out = Path(args.out) if args.out else LOG_DIR / "compare"
+    command = "znn-cosim compare" + (f" --out {args.out}" if args.out else "") \
+        + (" --quick" if args.quick else "") + (" --inprocess" if args.inprocess else "") \
+        + (f" --workers {args.workers}" if args.workers != DEFAULT_WORKERS else "")
+    rows = compare(out, args.quick, args.workers, args.inprocess, progress=not args.quiet,
+                   command=command)
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("tracks", "diverged", "failed")}
+    print(f"{len(rows)} runs: {counts['tracks']} track, {counts['diverged']} diverged, "
+          f"{counts['failed']} failed; wrote {out}/README.md, compare.md, compare.csv, "
+          "compare.json, compare.png")
+    return 0
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("compare", help="controllers x plants on the circle and clover",
+                       description="Run ZNN PSAF/LAF, Broyden (dq from the command and "
+                                   "measured) and the model-based controller on the ideal, "
+                                   "lagged and noisy plants, circle and clover, with and "
+                                   "without the sinusoidal disturbance; write a table "
+                                   "(Markdown, CSV, JSON), a plot and README.md.")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: logs/compare)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"{QUICK_STOP_S:g} s per run instead of 20 s (a smoke test)")
+    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, metavar="N",
+                   help=f"worker processes (default: {DEFAULT_WORKERS})")
+    p.add_argument("--inprocess", action="store_true",
+                   help="step our models in-process instead of through their FMUs")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_compare)
