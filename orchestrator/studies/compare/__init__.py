@@ -1,9 +1,9 @@
 """Controllers x plants through the co-simulation: ``znn-cosim compare``.
 
-Every run is the paper's circle or clover scenario with plant and/or controller swapped by
-changing their ``fmu = ...`` lines (issue [F]: fixed ports make plant and controller
-exchangeable), plus ``--set`` overrides for the plant model, the controller variant and the
-disturbance. The grid:
+Every run is the paper's circle or clover scenario, parsed, with plant and/or controller
+swapped in the data (``swaps.swap_components``; issue [F]: fixed ports make plant and
+controller exchangeable), plus ``--set`` overrides for the plant model, the controller
+variant and the disturbance. The grid:
 
 - controllers: ZNN PSAF, ZNN LAF (ZnnController), Broyden (BroydenController defaults,
   ``dq_source = command``), Broyden with ``dq_source = measured``, model-based
@@ -45,10 +45,10 @@ from orchestrator.studies.compare.grid import (
 )
 from orchestrator.studies.compare.readme import readme, verdict_line
 from orchestrator.studies.compare.runs import metrics
-from orchestrator.studies.compare.swaps import swap_scenario
+from orchestrator.studies.compare.swaps import swap_components
 from orchestrator.studies.compare.table import COLUMNS, markdown_table, rows_of, status_of
 
 __all__ = ["COLUMNS", "CONTROLLERS", "DISTURBANCES", "LOST_MM", "PATHS", "PLANTS", "QUICK_STOP_S",
            "SIGMA_PA", "TAU_S", "add_command", "cmd_compare", "compare", "make_cases",
-           "markdown_table", "metrics", "readme", "rows_of", "status_of", "swap_scenario",
+           "markdown_table", "metrics", "readme", "rows_of", "status_of", "swap_components",
            "verdict_line", "write_scenarios"]

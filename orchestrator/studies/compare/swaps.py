@@ -1,36 +1,113 @@
-"""Plant and controller swapped in a scenario (fixed ports make them exchangeable)."""
+"""Plant and controller swapped in a parsed scenario (fixed ports make them exchangeable).
+
+A scenario here is the dict ``tomllib`` reads from a scenario file; the swap replaces a
+component's FMU (or in-process component) and drops what the new one does not declare,
+and :func:`dumps` writes the result back as TOML for the workers to load.
+"""
 
 from __future__ import annotations
 
+import copy
+import json
+import math
+import os
 import re
+from pathlib import Path
+from typing import Any
 
 from components import REGISTRY
+from orchestrator.cosim.scenario import FMU_DIR
 
 
-def swap_scenario(text: str, fmus: dict[str, str], fmu_prefix: str = "../fmus/") -> str:
-    """The scenario ``text`` with component ``role``'s ``fmu = ...`` line pointing at
-    ``fmus[role]`` (an FMU model name of ours), and every FMU path under ``fmu_prefix``.
+def swap_components(doc: dict[str, Any], models: dict[str, str]) -> tuple[dict, list[str]]:
+    """``doc`` with component ``role`` replaced by our model ``models[role]`` (a REGISTRY
+    name), for every role in ``models``; ``doc`` itself is left as it was.
 
-    Parameters in the file that the new component does not declare (the ZNN-only
-    ``activation``, ``p``, ``xi`` for another controller) are dropped, with a comment
-    saying so; nothing else changes.
+    The component's ``fmu`` becomes ``FMU_DIR/<model>.fmu`` (absolute; see
+    :func:`relocate`), or its ``component`` the model when it ran in-process. Parameters
+    the new model does not declare (the ZNN-only ``activation``, ``p``, ``xi`` for another
+    controller) are dropped, and so are connections into inputs it does not have; a
+    connection from an output it does not have is an error (something else needs it).
+    Returns the new scenario and one note per thing dropped.
     """
-    out, table = [], None
-    for line in text.splitlines():
-        header = re.match(r"\s*\[([^\]]+)\]", line)
-        if header:
-            table = header.group(1).strip()
-        m = re.match(r'(\s*fmu\s*=\s*)"\.\./fmus/([^"]+)\.fmu"(.*)$', line)
-        role = table.removeprefix("components.") if table else None
-        if m:
-            name = fmus.get(role, m.group(2)) if role else m.group(2)
-            out.append(f'{m.group(1)}"{fmu_prefix}{name}.fmu"{m.group(3)}')
-            continue
-        if role and role.endswith(".parameters") and role.split(".")[0] in fmus:
-            key = re.match(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*=", line)
-            cls = REGISTRY[fmus[role.split(".")[0]]]
-            if key and key.group(1) not in {p.name for p in cls.ports}:
-                out.append(f"# dropped: {line.strip()}  (not a parameter of {cls.fmu_name})")
+    out, notes = copy.deepcopy(doc), []
+    for role, model in models.items():
+        comp, cls = out["components"][role], REGISTRY[model]
+        declared = {p.name: p for p in cls.ports}
+        if "component" in comp:
+            comp["component"] = model
+        else:
+            comp["fmu"] = str(FMU_DIR / f"{model}.fmu")
+        params = comp.get("parameters")
+        if params is not None:
+            gone = [k for k in params if k.partition("[")[0] not in declared]
+            comp["parameters"] = {k: v for k, v in params.items() if k not in gone}
+            notes += [f"dropped {role}.parameters.{k} = {_value(params[k])} (not a "
+                      f"parameter of {model})" for k in gone]
+        connections = {}
+        for src, dst in out.get("connections", {}).items():
+            if _port_of(src, role) not in (None, *declared):
+                raise ValueError(f"{model} has no output {src!r}, which {dst!r} reads")
+            if _port_of(dst, role) not in (None, *declared):
+                notes.append(f"dropped connection {src} -> {dst} ({model} has no such input)")
                 continue
-        out.append(line)
-    return "\n".join(out) + "\n"
+            connections[src] = dst
+        if "connections" in out:
+            out["connections"] = connections
+    return out, notes
+
+
+def _port_of(ref: str, role: str) -> str | None:
+    """The port name of ``role.port`` / ``role.port[i]``, None for another component's."""
+    comp, _, port = ref.partition(".")
+    return port.partition("[")[0] if comp == role else None
+
+
+def relocate(doc: dict[str, Any], source_dir: Path, target_dir: Path) -> dict[str, Any]:
+    """``doc`` (read from a file in ``source_dir``) with every component's relative ``fmu``
+    path rewritten for a file in ``target_dir``."""
+    out = copy.deepcopy(doc)
+    for comp in out.get("components", {}).values():
+        if "fmu" in comp:
+            fmu = os.path.normpath(os.path.join(source_dir, comp["fmu"]))
+            comp["fmu"] = os.path.relpath(fmu, target_dir).replace(os.sep, "/")
+    return out
+
+
+# --- a TOML writer for scenario dicts (tables, scalars, arrays; no arrays of tables) -----
+def dumps(doc: dict[str, Any], comments: list[str] = ()) -> str:
+    lines = [f"# {c}" for c in comments]
+    _table(doc, [], lines)
+    return "\n".join(lines) + "\n"
+
+
+def _table(table: dict[str, Any], path: list[str], lines: list[str]) -> None:
+    scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    tables = {k: v for k, v in table.items() if isinstance(v, dict)}
+    if path and (scalars or not tables):
+        lines += ["", "[" + ".".join(_key(k) for k in path) + "]"] if lines else \
+            ["[" + ".".join(_key(k) for k in path) + "]"]
+    lines += [f"{_key(k)} = {_value(v)}" for k, v in scalars.items()]
+    for k, v in tables.items():
+        _table(v, [*path, k], lines)
+
+
+def _key(k: str) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k, ensure_ascii=False)
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else "nan" if math.isnan(v) else \
+            ("inf" if v > 0 else "-inf")
+    if isinstance(v, str):  # JSON's escapes are TOML basic-string escapes
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, list):
+        if any(isinstance(x, dict) for x in v):
+            raise TypeError("arrays of tables are not written")
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} {v!r} as TOML")
