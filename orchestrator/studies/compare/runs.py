@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from orchestrator.run.metrics import error_figures, find_port, pose_error_norms, rmse
 from orchestrator.studies.compare.grid import LOST_MM
 
 
@@ -16,7 +17,6 @@ def metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
     base attitude 0 (unconnected, as in the scenarios).
     """
     from components.cabin_robot.kinematics import ArmGeometry, forward
-    from orchestrator.run.metrics import error_figures, find_port, pose_error_norms, rmse
 
     t, q, pd = results["time"], find_port(results, "q"), find_port(results, "Pd")
     pa, jrec = find_port(results, "Pa"), find_port(results, "J")
