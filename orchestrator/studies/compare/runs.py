@@ -16,7 +16,7 @@ def metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
     The plant geometry is the components' default (the compare never changes it) with the
     base attitude 0 (unconnected, as in the scenarios).
     """
-    from components.cabin_robot.kinematics import ArmGeometry, forward
+    from components.robot.kinematics import ArmGeometry, forward
 
     t, q, pd = results["time"], find_port(results, "q"), find_port(results, "Pd")
     pa, jrec = find_port(results, "Pa"), find_port(results, "J")

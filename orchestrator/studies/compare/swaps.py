@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from components import REGISTRY
+from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.scenario import FMU_DIR
 
 
@@ -59,8 +60,8 @@ def swap_components(doc: dict[str, Any], models: dict[str, str]) -> tuple[dict, 
 
 def _port_of(ref: str, role: str) -> str | None:
     """The port name of ``role.port`` / ``role.port[i]``, None for another component's."""
-    comp, _, port = ref.partition(".")
-    return port.partition("[")[0] if comp == role else None
+    parsed = parse_port_ref(ref)
+    return split_index(parsed.name)[0] if parsed and parsed.component == role else None
 
 
 def relocate(doc: dict[str, Any], source_dir: Path, target_dir: Path) -> dict[str, Any]:
