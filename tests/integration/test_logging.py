@@ -21,7 +21,7 @@ rr = pytest.importorskip("rerun")
 from orchestrator.cosim.master import Master  # noqa: E402
 from orchestrator.run.recording import make_run_info  # noqa: E402
 from orchestrator.run.sinks import McapSink, RerunSink  # noqa: E402
-from orchestrator.run.sinks.mcap_sink import read_mcap, read_metadata  # noqa: E402
+from orchestrator.run.sinks.mcap_read import read_mcap, read_metadata  # noqa: E402
 from tests.paper_loop import paper_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
