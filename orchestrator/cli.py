@@ -114,8 +114,16 @@ def cmd_info(args) -> int:
 
 def cmd_build(args) -> int:
     from components.fmu.build import build_all
+    from components.fmu.native.build import BuildError, parse_platforms
 
-    for path in build_all(args.out, force=args.force):
+    try:
+        platforms = parse_platforms(args.platform)
+        paths = build_all(args.out, force=args.force, platforms=platforms,
+                          python=not args.no_python)
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    for path in paths:
         print(path)
     return 0
 
@@ -166,10 +174,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("build", help="build our FMUs into fmus/",
                        description="Build CabinRobot, ZnnController, Path, Disturbance (and "
-                                   "the swap-in components) as FMI 2.0 co-simulation FMUs.")
+                                   "the swap-in components) as FMI 2.0 co-simulation FMUs: "
+                                   "native C FMUs where a model has a C file, pythonfmu "
+                                   "FMUs for the others and, for every model, under "
+                                   "OUT/python/.")
     p.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "fmus"),
                    help="output folder (default: the project's fmus/)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p.add_argument("--platform", default=None, metavar="LIST",
+                   help="native binaries for these platforms, comma-separated: linux64, "
+                        "win64, darwin64 (default: this machine's; others need ziglang)")
+    p.add_argument("--no-python", action="store_true",
+                   help="skip the pythonfmu FMUs under OUT/python/")
     p.set_defaults(func=cmd_build)
 
     p = sub.add_parser("replay", help="open a run's recording in the Rerun viewer",

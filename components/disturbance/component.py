@@ -5,8 +5,9 @@
   i.e. frequency = 2.5/Td = 0.125 Hz)
 - abrupt: ``zeta = amplitude mask`` for ``onset <= t < onset + duration``, else 0
   (paper: 0.04; onset, duration and mask are not given there)
-- gaussian: ``zeta = sigma N(0, 1) mask``, a fresh sample per communication step drawn from
-  a generator keyed by ``(seed, step index)``, so runs and restored states repeat exactly.
+- gaussian: ``zeta = sigma N(0, 1) mask``, a fresh sample per communication step from the
+  counter-based generator ``components.noise`` keyed by ``(seed, step index, row)``, so runs
+  and restored states repeat exactly and the native FMU draws the same numbers.
 
 Units: m/s on the position rows, rad/s on the angle rows (zeta is added to Pd_dot).
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from components import noise
 from components.cabin_robot.component import PA_DOT_UNITS
 from components.contract import Component, Type, check_range, out, param
 
@@ -48,7 +50,7 @@ class Disturbance(Component):
     def _draw(self, params, step: int) -> np.ndarray:
         if params["kind"] != "gaussian":
             return np.zeros(5)
-        return np.random.default_rng([params["seed"], step]).standard_normal(5)
+        return noise.gauss_vector(params["seed"], step, 5)
 
     def outputs(self, t, state, inputs, params):
         kind, mask = params["kind"], params["mask"]

@@ -29,9 +29,8 @@ import os
 import pickle
 import sys
 import traceback
-import uuid
 from typing import Any, ClassVar
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 import numpy as np
 from pythonfmu import Fmi2Slave
@@ -39,8 +38,13 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from components.contract import Component, Kind, Port, Type, copy_state
+from components.fmu import description
+from components.fmu.description import GENERATOR, guid_for, model_description, start_values
 
-GENERATOR = "znn-cosim components.fmu.adapter"
+# re-exported for callers that knew them here
+__all__ = ["ComponentSlave", "ParameterError", "slave_class", "model_description", "guid_for",
+           "GENERATOR", "base_unit"]
+base_unit = description.base_unit
 
 _CONVERT = {Type.REAL: float, Type.INTEGER: int, Type.BOOLEAN: bool, Type.STRING: str}
 _PYFMU_TYPE = {Type.REAL: Real, Type.INTEGER: Integer, Type.BOOLEAN: Boolean, Type.STRING: String}
@@ -73,140 +77,9 @@ def _entry(method):
     return wrapper
 
 
-def _causality(port: Port) -> Fmi2Causality:
-    return {Kind.INPUT: Fmi2Causality.input, Kind.OUTPUT: Fmi2Causality.output,
-            Kind.PARAMETER: Fmi2Causality.parameter}[port.kind]
-
-
-def _variability(port: Port) -> Fmi2Variability:
-    if port.kind is Kind.PARAMETER:
-        return Fmi2Variability.fixed
-    return Fmi2Variability.continuous if port.type is Type.REAL else Fmi2Variability.discrete
-
-
 def _initial(port: Port) -> Fmi2Initial | None:
-    return {Kind.INPUT: None, Kind.OUTPUT: Fmi2Initial.calculated,
-            Kind.PARAMETER: Fmi2Initial.exact}[port.kind]
-
-
-def _start_values(port: Port) -> list[Any]:
-    conv = _CONVERT[port.type]
-    if port.size is None:
-        return [conv(port.coerce(port.start))]
-    return [conv(v) for v in port.start_values()]
-
-
-# --- modelDescription.xml ---------------------------------------------------------------
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-_DERIVED = {"Hz": {"s": -1}, "N": {"kg": 1, "m": 1, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2}}
-
-
-def base_unit(unit: str) -> dict[str, int] | None:
-    """SI exponents of a unit string like ``m/s2``, ``rad/s``, ``1/m``, ``kg``, ``Hz``, ``1``.
-
-    None when a symbol is not known (the Unit is then declared without a BaseUnit).
-    """
-    exps: dict[str, int] = {}
-    num, _, den = unit.partition("/")
-    for sign, part in ((1, num), (-1, den)):
-        for tok in filter(None, part.replace("*", ".").split(".")):
-            sym = tok.rstrip("-0123456789")
-            power = int(tok[len(sym):] or 1)
-            if sym == "1" or (sym == "" and tok == "1"):
-                continue
-            if sym in _BASE_UNITS:
-                exps[sym] = exps.get(sym, 0) + sign * power
-            elif sym in _DERIVED:
-                for k, v in _DERIVED[sym].items():
-                    exps[k] = exps.get(k, 0) + sign * power * v
-            else:
-                return None
-    return {k: v for k, v in exps.items() if v}
-
-
-def _fmt(value: Any, typ: Type) -> str:
-    if typ is Type.REAL:
-        return repr(float(value))  # shortest round-trip form: start values are exact
-    if typ is Type.INTEGER:
-        return str(int(value))
-    if typ is Type.BOOLEAN:
-        return "true" if value else "false"
-    return str(value)
-
-
-def model_description(component: type[Component], guid: str, model_identifier: str,
-                      log_categories: dict[str, str]) -> Element:
-    """The complete FMI 2.0 co-simulation modelDescription, from the port declaration."""
-    root = Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": component.fmu_name, "guid": guid,
-        "description": component.fmu_description or component.__doc__ or component.fmu_name,
-        "generationTool": f"{GENERATOR} (PythonFMU)",
-        "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
-    SubElement(root, "CoSimulation", {
-        "modelIdentifier": model_identifier, "needsExecutionTool": "true",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "false"})
-    units = sorted({u for p in component.ports if p.type is Type.REAL for u in p.units()})
-    if units:
-        defs = SubElement(root, "UnitDefinitions")
-        for u in units:
-            unit_el = SubElement(defs, "Unit", {"name": u})
-            exps = base_unit(u)
-            if exps is not None:
-                SubElement(unit_el, "BaseUnit", {k: str(v) for k, v in exps.items()})
-    cats = SubElement(root, "LogCategories")
-    for name, text in log_categories.items():
-        SubElement(cats, "Category", {"name": name, "description": text})
-    variables = SubElement(root, "ModelVariables")
-    index: dict[str, int] = {}
-    for port, first in component.layout():
-        units_ = port.units()
-        starts = _start_values(port)
-        for i, name in enumerate(port.flat_names()):
-            index[name] = first + i + 1
-            desc = port.description or port.name
-            if port.is_vector:
-                desc = f"{desc} (element {i + 1} of {port.size})"
-            attrs = {"name": name, "valueReference": str(first + i), "description": desc,
-                     "causality": _causality(port).name,
-                     "variability": _variability(port).name}
-            initial = _initial(port)
-            if initial is not None:
-                attrs["initial"] = initial.name
-            sv = SubElement(variables, "ScalarVariable", attrs)
-            type_attrs = {}
-            if port.kind is not Kind.OUTPUT:
-                type_attrs["start"] = _fmt(starts[i], port.type)
-            if port.type is Type.REAL:
-                type_attrs["unit"] = units_[i]
-            SubElement(sv, port.type.value, type_attrs)
-    structure = SubElement(root, "ModelStructure")
-    outputs = [(p, n) for p in component.ports_of(Kind.OUTPUT) for n in p.flat_names()]
-    params = [n for p in component.ports_of(Kind.PARAMETER) for n in p.flat_names()]
-    if outputs:
-        outs = SubElement(structure, "Outputs")
-        for port, name in outputs:
-            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
-            SubElement(outs, "Unknown", {"index": str(index[name]),
-                                         "dependencies": " ".join(map(str, sorted(deps)))})
-        # Initial unknowns (outputs are initial="calculated"): the feedthrough inputs plus
-        # every parameter (the initial state is computed from the parameters).
-        init = SubElement(structure, "InitialUnknowns")
-        for port, name in outputs:
-            deps = [index[n] for d in port.depends_on for n in component.port(d).flat_names()]
-            deps += [index[n] for n in params]
-            SubElement(init, "Unknown", {"index": str(index[name]),
-                                         "dependencies": " ".join(map(str, sorted(deps)))})
-    return root
-
-
-def guid_for(component: type[Component], source_hash: str) -> str:
-    """Deterministic GUID: the same sources give the same GUID."""
-    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL,
-                                f"znn-cosim:{component.fmu_name}:{source_hash}")) + "}"
+    name = description.initial(port)
+    return None if name is None else Fmi2Initial[name]
 
 
 # --- the slave --------------------------------------------------------------------------
@@ -232,7 +105,7 @@ class ComponentSlave(Fmi2Slave):
         settable = {t: set() for t in Type}
         inputs_only = {t: set() for t in Type}
         for port, first in self._ports:
-            vals.extend(_start_values(port))
+            vals.extend(start_values(port))
             vrs = range(first, first + port.width)
             kinds[port.type].update(vrs)
             if port.kind is not Kind.OUTPUT:
@@ -260,7 +133,8 @@ class ComponentSlave(Fmi2Slave):
             for i, name in enumerate(port.flat_names()):
                 vr = first + i
                 self.register_variable(var_cls(
-                    name, causality=_causality(port), variability=_variability(port),
+                    name, causality=Fmi2Causality[description.causality(port)],
+                    variability=Fmi2Variability[description.variability(port)],
                     initial=_initial(port), description=port.description,
                     getter=self._getter(vr), setter=self._setter(vr, port.type)))
         self.params: dict[str, Any] = {}

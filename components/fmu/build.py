@@ -1,4 +1,8 @@
-"""Build the FMUs: ``fmus/<fmu_name>.fmu`` for every component class, with pythonfmu.
+"""Build the FMUs: ``fmus/<fmu_name>.fmu`` for every component class.
+
+A model with a C file beside its component (``components/<model>/<fmu_name>.c``) gets a
+native FMU (``components.fmu.native.build``); the others, and every model under
+``fmus/python/``, get a pythonfmu FMU, built as described below.
 
 Each FMU carries a private copy of the ``components`` package (``resources/znn_bundle``)
 and a generated slave script with a unique module name (``<name>_slave_<hash>.py``:
@@ -23,7 +27,7 @@ import shutil
 import sys
 import tempfile
 import zipfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 import components
@@ -215,18 +219,45 @@ def build_fmu(component_cls: type[Component], out_dir: str | Path = "fmus",
     return target
 
 
+PYTHON_SUBDIR = "python"  # out_dir/python/<name>.fmu: the pythonfmu FMU of every model
+
+
+def build_model(component_cls: type[Component], out_dir: str | Path = "fmus",
+                force: bool = False, log: Callable[[str], None] | None = None,
+                platforms: Sequence[str] | None = None, flavour: str = "auto") -> Path:
+    """``out_dir/<fmu_name>.fmu``: native (C) when the model has a C file and ``flavour`` is
+    ``auto``, else pythonfmu (``flavour="python"``)."""
+    from components.fmu.native.build import build_native_fmu, has_native
+
+    if flavour not in ("auto", "python"):
+        raise ValueError(f"flavour {flavour!r}: expected 'auto' or 'python'")
+    if flavour == "auto" and has_native(component_cls):
+        return build_native_fmu(component_cls, out_dir, platforms, force=force, log=log)
+    return build_fmu(component_cls, out_dir, force=force, log=log)
+
+
 def build_all(out_dir: str | Path = "fmus", force: bool = False,
-              log: Callable[[str], None] = print) -> list[Path]:
-    """Build (or keep, when unchanged) the FMU of every class in ``components.REGISTRY``."""
-    return [build_fmu(cls, out_dir, force=force, log=log)
-            for cls in components.REGISTRY.values()]
+              log: Callable[[str], None] = print, platforms: Sequence[str] | None = None,
+              python: bool = True) -> list[Path]:
+    """Build (or keep, when unchanged) every class in ``components.REGISTRY``: the native FMU
+    where the model has a C file (else pythonfmu) in ``out_dir``, and with ``python`` the
+    pythonfmu FMU of every model in ``out_dir/python``."""
+    paths = [build_model(cls, out_dir, force=force, log=log, platforms=platforms)
+             for cls in components.REGISTRY.values()]
+    if python:
+        paths += [build_fmu(cls, Path(out_dir) / PYTHON_SUBDIR, force=force, log=log)
+                  for cls in components.REGISTRY.values()]
+    return paths
 
 
 def ensure_built(names: Iterable[str] | None = None, out_dir: str | Path = "fmus",
-                 log: Callable[[str], None] | None = None) -> dict[str, Path]:
-    """FMU path per model name (default: all of ``REGISTRY``), building what is stale."""
+                 log: Callable[[str], None] | None = None,
+                 flavour: str = "auto") -> dict[str, Path]:
+    """FMU path per model name (default: all of ``REGISTRY``), building what is stale
+    (``flavour`` as in :func:`build_model`)."""
     names = list(components.REGISTRY) if names is None else list(names)
     unknown = [n for n in names if n not in components.REGISTRY]
     if unknown:
         raise KeyError(f"unknown FMU model(s) {unknown}; known: {list(components.REGISTRY)}")
-    return {n: build_fmu(components.REGISTRY[n], out_dir, log=log) for n in names}
+    return {n: build_model(components.REGISTRY[n], out_dir, log=log, flavour=flavour)
+            for n in names}

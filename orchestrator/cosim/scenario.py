@@ -207,13 +207,17 @@ def _model_info(name, spec, base, inprocess, build, problems):
         problems.append(f"component {name!r}: missing fmu = \"path/to/model.fmu\"")
         return None, None
     fmu = (base / spec["fmu"]).resolve()
-    ours = REGISTRY.get(fmu.stem) if fmu.parent == FMU_DIR.resolve() else None
+    # ours: fmus/<Name>.fmu (native where the model has a C file) or fmus/python/<Name>.fmu
+    python_dir = (FMU_DIR / "python").resolve()
+    ours = (REGISTRY.get(fmu.stem) if fmu.parent in (FMU_DIR.resolve(), python_dir)
+            else None)
     if ours is not None and inprocess:
         return from_component(ours), None
     if ours is not None and build:
         from components.fmu.build import ensure_built
 
-        ensure_built([fmu.stem], FMU_DIR)
+        ensure_built([fmu.stem], fmu.parent,
+                     flavour="python" if fmu.parent == python_dir else "auto")
     try:
         return from_fmu(fmu), fmu
     except ModelInfoError as exc:

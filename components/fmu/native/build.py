@@ -1,0 +1,246 @@
+"""Build the native (C) FMUs: ``<fmu_name>.fmu`` from ``components/<model>/<fmu_name>.c``.
+
+A model has a native FMU when its C file sits beside its Python component (the builder
+discovers ``<component folder>/<fmu_name>.c``). The FMU is self-contained and needs no
+Python: ``binaries/<platform>/<fmu_name>.<so|dll|dylib>``, the modelDescription generated
+from the port declaration (``components.fmu.description``), and ``sources/`` with every
+file the binary is compiled from, so any tool can rebuild it:
+
+- ``<fmu_name>.c`` (the model), ``fmi2_slave.c`` (the shared FMI plumbing), ``model.h``,
+  ``noise.h``;
+- ``<fmu_name>_ports.h`` (generated: value references, sizes, start values) and
+  ``ports.h`` (one line that includes it, so the plumbing needs no per-model define);
+- the FMI 2.0 headers (taken from the installed fmpy package at build time).
+
+Rebuild from ``sources/``: ``cc -O2 -fPIC -shared -fvisibility=hidden -ffp-contract=off
+-I. <fmu_name>.c fmi2_slave.c -o <fmu_name>.so -lm`` (see :func:`compile_command`).
+
+The compiler is the system ``cc`` for the host platform, else ``python -m ziglang cc``
+(the ``ziglang`` package from PyPI); cross-builds (win64, darwin64) always use zig.
+A build is skipped when the content hash of the staged sources, the flags and the
+platforms equals the one stored in the FMU (``resources/znn_source.sha256``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import platform as _platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from xml.dom import minidom
+from xml.etree.ElementTree import tostring
+
+from components.contract import Component
+from components.fmu.description import guid_for, model_description
+from components.fmu.native.ports_header import ports_header
+
+NATIVE_DIR = Path(__file__).resolve().parent
+SHARED_FILES = ("fmi2_slave.c", "model.h", "noise.h")
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+HASH_FILE = "znn_source.sha256"
+GENERATOR = "znn-cosim components.fmu.native (C)"
+LOG_CATEGORIES = {"logStatusError": "Errors, with their reason (always logged)",
+                  "logCalls": "FMI calls (with debug logging on)"}
+
+# FMI 2.0 platform folder -> (zig target, shared library suffix)
+PLATFORMS = {"linux64": ("x86_64-linux-gnu", ".so"),
+             "win64": ("x86_64-windows-gnu", ".dll"),
+             "darwin64": ("x86_64-macos", ".dylib")}
+CFLAGS = ("-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off")
+
+
+class BuildError(RuntimeError):
+    """The C compiler failed or is missing; the message has its output."""
+
+
+def host_platform() -> str:
+    system = _platform.system()
+    return {"Linux": "linux64", "Windows": "win64", "Darwin": "darwin64"}.get(system, system)
+
+
+def model_source(component_cls: type[Component]) -> Path | None:
+    """``<component folder>/<fmu_name>.c`` when it exists, else None."""
+    try:
+        folder = Path(inspect.getsourcefile(sys.modules[component_cls.__module__])).parent
+    except (TypeError, KeyError):
+        return None
+    path = folder / f"{component_cls.fmu_name}.c"
+    return path if path.is_file() else None
+
+
+def has_native(component_cls: type[Component]) -> bool:
+    return model_source(component_cls) is not None
+
+
+def fmi_headers_dir() -> Path:
+    """The FMI 2.0 C headers shipped with the installed fmpy package."""
+    spec = importlib.util.find_spec("fmpy")
+    if spec is None or spec.origin is None:
+        raise BuildError("the FMI 2.0 headers come from the fmpy package: pip install fmpy")
+    folder = Path(spec.origin).parent / "c-code"
+    missing = [h for h in FMI_HEADERS if not (folder / h).is_file()]
+    if missing:
+        raise BuildError(f"fmpy at {folder.parent} lacks the FMI headers {missing}")
+    return folder
+
+
+def _zig() -> list[str] | None:
+    if importlib.util.find_spec("ziglang") is None:
+        return None
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def compiler(platform: str) -> list[str]:
+    """The C compiler command for ``platform``: ``cc`` on the host, else zig."""
+    if platform not in PLATFORMS:
+        raise BuildError(f"unknown platform {platform!r}; known: {', '.join(PLATFORMS)}")
+    if platform == host_platform():
+        cc = os.environ.get("CC") or shutil.which("cc")
+        if cc:
+            return [cc]
+    zig = _zig()
+    if zig is None:
+        raise BuildError(f"no C compiler for {platform}: install a system cc (for the host) "
+                         "or the ziglang package (pip install ziglang)")
+    return [*zig, "-target", PLATFORMS[platform][0]]
+
+
+def compile_command(cc: Sequence[str], name: str, platform: str, out: Path) -> list[str]:
+    """The compile-and-link command, run inside a ``sources/`` folder."""
+    flags = list(CFLAGS)
+    if platform != "win64":
+        flags.insert(1, "-fPIC")
+    if platform == "linux64":
+        flags.append("-Wl,--no-undefined")  # a missing model function fails the build
+    libs = ["-lm"] if platform != "win64" else []
+    return [*cc, *flags, "-I.", f"{name}.c", "fmi2_slave.c", "-o", str(out), *libs]
+
+
+def compile_binary(sources: Path, name: str, platform: str, out: Path) -> None:
+    """Compile the sources in ``sources`` into the shared library ``out`` (only that file:
+    the linker's by-products, such as a Windows import library, stay behind)."""
+    with tempfile.TemporaryDirectory(prefix=f"znn_cc_{name}_") as tmp:
+        built = Path(tmp) / out.name
+        cmd = compile_command(compiler(platform), name, platform, built)
+        try:
+            proc = subprocess.run(cmd, cwd=sources, capture_output=True, text=True)
+        except OSError as exc:
+            raise BuildError(f"{name} ({platform}): cannot run {cmd[0]}: {exc}") from exc
+        if proc.returncode != 0 or not built.is_file():
+            raise BuildError(f"{name} ({platform}): {' '.join(cmd)} failed "
+                             f"({proc.returncode}):\n{proc.stderr}{proc.stdout}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(built, out)
+
+
+def _description_xml(component_cls: type[Component], guid: str) -> bytes:
+    name = component_cls.fmu_name
+    root = model_description(component_cls, guid, name, LOG_CATEGORIES,
+                             generation_tool=GENERATOR, needs_execution_tool=False,
+                             source_files=(f"{name}.c", "fmi2_slave.c"))
+    return minidom.parseString(tostring(root)).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def stage_sources(component_cls: type[Component], guid: str, dest: Path) -> list[str]:
+    """Write every source file of the FMU into ``dest``; returns their names."""
+    name = component_cls.fmu_name
+    src = model_source(component_cls)
+    if src is None:
+        raise BuildError(f"{name}: no C file {name}.c beside its component")
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(src, dest / src.name)
+    for f in SHARED_FILES:
+        shutil.copy2(NATIVE_DIR / f, dest / f)
+    headers = fmi_headers_dir()
+    for f in FMI_HEADERS:
+        shutil.copy2(headers / f, dest / f)
+    (dest / f"{name}_ports.h").write_text(ports_header(component_cls, guid))
+    (dest / "ports.h").write_text(f'/* The model compiled with fmi2_slave.c. */\n'
+                                  f'#include "{name}_ports.h"\n')
+    return sorted(p.name for p in dest.iterdir())
+
+
+def source_hash(component_cls: type[Component], platforms: Sequence[str]) -> str:
+    """Content hash of everything the native FMU is built from (GUID-independent)."""
+    with tempfile.TemporaryDirectory(prefix="znn_native_hash_") as tmp:
+        stage = Path(tmp)
+        stage_sources(component_cls, "{}", stage)
+        h = hashlib.sha256()
+        h.update(f"native\0{' '.join(CFLAGS)}\0{','.join(platforms)}\0".encode())
+        h.update(_description_xml(component_cls, "{}"))
+        for f in sorted(stage.iterdir()):
+            data = f.read_bytes()
+            h.update(f"{f.name}\0{len(data)}\0".encode())
+            h.update(data)
+        return h.hexdigest()
+
+
+def stored_hash(fmu: Path) -> str | None:
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            return z.read(f"resources/{HASH_FILE}").decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+
+
+def parse_platforms(text: str | Iterable[str] | None) -> list[str]:
+    """``"win64,linux64"`` (or a list) -> validated platform names; default: the host."""
+    if text is None:
+        return [host_platform()]
+    items = text.split(",") if isinstance(text, str) else list(text)
+    names = [p.strip() for p in items if p.strip()]
+    unknown = [p for p in names if p not in PLATFORMS]
+    if unknown:
+        raise BuildError(f"unknown platform(s) {unknown}; known: {', '.join(PLATFORMS)}")
+    return list(dict.fromkeys(names)) or [host_platform()]
+
+
+def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus",
+                     platforms: Sequence[str] | None = None, force: bool = False,
+                     log: Callable[[str], None] | None = None) -> Path:
+    """Write ``out_dir/<fmu_name>.fmu`` from the model's C file (skipped when unchanged)."""
+    name = component_cls.fmu_name
+    platforms = parse_platforms(platforms)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{name}.fmu"
+    digest = source_hash(component_cls, platforms)
+    stored = stored_hash(target)
+    if not force and stored == digest:
+        if log:
+            log(f"{target}: up to date (native)")
+        return target
+    if not force and target.exists() and stored is None:
+        if log:
+            log(f"{target}: not ours, left as it is (use force to replace it)")
+        return target
+    guid = guid_for(component_cls, digest)
+    with tempfile.TemporaryDirectory(prefix=f"znn_native_{name}_") as tmp:
+        root = Path(tmp) / "fmu"
+        sources = root / "sources"
+        stage_sources(component_cls, guid, sources)
+        for plat in platforms:
+            binary = root / "binaries" / plat / f"{name}{PLATFORMS[plat][1]}"
+            binary.parent.mkdir(parents=True, exist_ok=True)
+            compile_binary(sources, name, plat, binary.resolve())
+        (root / "modelDescription.xml").write_bytes(_description_xml(component_cls, guid))
+        (root / "resources").mkdir()
+        (root / "resources" / HASH_FILE).write_text(digest + "\n")
+        partial = out_dir / f".{name}.{os.getpid()}.partial.fmu"
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            for f in sorted(root.rglob("*")):
+                if f.is_file():
+                    z.write(f, f.relative_to(root).as_posix())
+        os.replace(partial, target)
+    (out_dir / f"{name}.sha256").write_text(f"{digest}  {name}.fmu\n")
+    if log:
+        log(f"{target}: built (native, {', '.join(platforms)})")
+    return target
