@@ -60,7 +60,15 @@ def _unit(p: Port) -> str:
     units = p.units()
     if len(set(units)) == 1:
         return units[0]
-    return ", ".join(units)
+    if len(units) <= 6:
+        return ", ".join(units)
+    runs: list[list] = []  # (unit, count) in order: "1 x18, rad/m x12" for a Jacobian
+    for u in units:
+        if runs and runs[-1][0] == u:
+            runs[-1][1] += 1
+        else:
+            runs.append([u, 1])
+    return ", ".join(u if n == 1 else f"{u} x{n}" for u, n in runs)
 
 
 def _cell(text: str) -> str:

@@ -7,10 +7,22 @@ import pytest
 
 @pytest.fixture(scope="session")
 def fmu_dir(request, tmp_path_factory):
-    """Folder with every REGISTRY FMU; rebuilt only when the components' sources change."""
+    """Folder with every REGISTRY FMU (native where the model has a C file); rebuilt only
+    when the components' sources change."""
     from components.fmu.build import ensure_built
 
     cache = getattr(request.config, "cache", None)
     out = cache.mkdir("znn_fmus") if cache is not None else tmp_path_factory.mktemp("fmus")
     ensure_built(out_dir=out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def python_fmu_dir(fmu_dir):
+    """The pythonfmu FMU of every REGISTRY model (``fmu_dir/python``), also for the models
+    ``fmu_dir`` holds as native FMUs."""
+    from components.fmu.build import PYTHON_SUBDIR, ensure_built
+
+    out = fmu_dir / PYTHON_SUBDIR
+    ensure_built(out_dir=out, flavour="python")
     return out

@@ -38,6 +38,10 @@ J0_DEFAULT = (
 )
 
 
+# row-major 5x6 Jacobian: rows 1-3 (m/m) are dimensionless, rows 4-5 are rad/m
+J_UNITS = ("1",) * 18 + ("rad/m",) * 12
+
+
 def controller_ports(extra: tuple = ()) -> tuple:
     """The port set every controller shares (ZNN, Broyden, model-based), plus ``extra``."""
     return (
@@ -54,10 +58,10 @@ def controller_ports(extra: tuple = ()) -> tuple:
         out("e", PA_UNITS, "Tracking error Pd - Pa, Eq. 18", size=5, depends_on=("Pd", "Pa")),
         out("eps", PA_DOT_UNITS, "Jacobian residual Pa_dot - J qdot, Eq. 24", size=5,
             depends_on=("Pd", "Pd_dot", "Pa", "zeta", "Pa_dot")),
-        out("J", "1", "Jacobian estimate, row-major 5x6 (m/m rows 1-3, rad/m rows 4-5)",
+        out("J", J_UNITS, "Jacobian estimate, row-major 5x6 (m/m rows 1-3, rad/m rows 4-5)",
             size=30),
         param("gamma", "1/s", 5.0, "ZNN gain (> 0)"),
-        param("J0", "1", J0_DEFAULT, "Initial Jacobian estimate, row-major 5x6", size=30),
+        param("J0", J_UNITS, J0_DEFAULT, "Initial Jacobian estimate, row-major 5x6", size=30),
         param("sigma_min", "1", 1e-3, "Singular value below which J^+ is damped (> 0)"),
         param("damping", "1", 1e-3, "Largest damping lambda of J^+ (>= 0)"),
         *extra,

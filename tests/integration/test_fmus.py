@@ -262,14 +262,14 @@ def test_host_components_untouched_by_fmu_import(fmu_dir):
     assert sys.path == path_before
 
 
-def test_many_instances_of_one_fmu(fmu_dir):
+def test_many_instances_of_one_fmu(python_fmu_dir):
     """pythonfmu 0.7.0 drops a reference to the slave module's dict per instantiation; the
     generated script balances it, so instantiating often does not crash the host."""
     import sys
 
     counts = []
     for _ in range(30):
-        unit = FmuUnit("p", fmu_dir / "Path.fmu")
+        unit = FmuUnit("p", python_fmu_dir / "Path.fmu")
         unit.setup(0.0, {})
         unit.close()
         module = next(m for k, m in sys.modules.items() if k.startswith("path_slave_"))
