@@ -442,3 +442,32 @@ def test_native_fmu_archive_lists_its_sources(fmu_dir):
               "sources/Path_ports.h", "sources/ports.h", "sources/fmi2Functions.h",
               f"binaries/{HOST}/Path{SUFFIX}"):
         assert f in files
+
+
+# --- scenarios name either flavour ----------------------------------------------------------
+def test_scenario_names_native_or_pythonfmu():
+    """``fmus/<Name>.fmu`` is native where the model has a C file; ``fmus/python/<Name>.fmu``
+    is its pythonfmu FMU. Both are built on demand and run the same numbers."""
+    from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, check_scenario
+    from orchestrator.run.session import Simulation
+
+    text = (PROJECT_ROOT / "scenarios" / "paper_circle.toml").read_text()
+    python = text.replace('"../fmus/Path.fmu"', '"../fmus/python/Path.fmu"')
+    assert python != text
+    here = PROJECT_ROOT / "scenarios" / "paper_circle.toml"
+    native_sc = check_scenario(text, here, stop_time=0.2)
+    python_sc = check_scenario(python, here, stop_time=0.2)
+    assert native_sc.components["path"].fmu == (FMU_DIR / "Path.fmu").resolve()
+    assert python_sc.components["path"].fmu == (FMU_DIR / "python" / "Path.fmu").resolve()
+    tools = {}
+    for label, sc in (("native", native_sc), ("python", python_sc)):
+        md = read_model_description(str(sc.components["path"].fmu))
+        tools[label] = md.generationTool
+    assert "(C)" in tools["native"] and "PythonFMU" in tools["python"]
+    runs = []
+    for sc in (native_sc, python_sc):
+        with Simulation(sc) as sim:
+            sim.run()
+            runs.append(sim.master.results[:sim.master.ticks_done].copy())
+    assert runs[0].shape[0] == 201
+    assert_equivalent(runs[0], runs[1])
