@@ -420,10 +420,11 @@ def test_paper_loop_with_native_units_equals_python(unzip, noise_params):
         try:
             m.run()
             runs.append(m.results[:m.ticks_done].copy())
+            names = [f"{unit}.{name}" for unit, name in m.plan.signals]
         finally:
             for u in m.units:
                 u.close()
-    assert_equivalent(runs[0], runs[1])
+    assert_equivalent(runs[0], runs[1], names)
 
 
 def test_equivalence_helper_can_fail(unzip):
@@ -435,13 +436,13 @@ def test_equivalence_helper_can_fail(unzip):
         assert_equivalent((names, ref), (names, other))
 
 
-def test_native_fmu_archive_lists_its_sources(fmu_dir):
-    with zipfile.ZipFile(fmu_dir / "Path.fmu") as z:
+def test_native_fmu_archive_holds_its_sources(fmu_dir):
+    with zipfile.ZipFile(fmu_dir / "Disturbance.fmu") as z:
         files = set(z.namelist())
-    for f in ("sources/Path.c", "sources/fmi2_slave.c", "sources/model.h", "sources/noise.h",
-              "sources/Path_ports.h", "sources/ports.h", "sources/fmi2Functions.h",
-              f"binaries/{HOST}/Path{SUFFIX}"):
-        assert f in files
+    for f in ("Disturbance.c", "fmi2_slave.c", "model.h", "noise.h", "Disturbance_ports.h",
+              "ports.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+        assert f"sources/{f}" in files
+    assert f"binaries/{HOST}/Disturbance{SUFFIX}" in files
 
 
 # --- scenarios name either flavour ----------------------------------------------------------

@@ -6,8 +6,9 @@ Python: ``binaries/<platform>/<fmu_name>.<so|dll|dylib>``, the modelDescription 
 from the port declaration (``components.fmu.description``), and ``sources/`` with every
 file the binary is compiled from, so any tool can rebuild it:
 
-- ``<fmu_name>.c`` (the model), ``fmi2_slave.c`` (the shared FMI plumbing), ``model.h``,
-  ``noise.h``;
+- ``<fmu_name>.c`` (the model), ``fmi2_slave.c`` (the shared FMI plumbing) and every
+  local header they include (``model.h``, ``noise.h``, headers shared between models),
+  flattened into one folder;
 - ``<fmu_name>_ports.h`` (generated: value references, sizes, start values) and
   ``ports.h`` (one line that includes it, so the plumbing needs no per-model define);
 - the FMI 2.0 headers (taken from the installed fmpy package at build time).
@@ -28,6 +29,7 @@ import importlib.util
 import inspect
 import os
 import platform as _platform
+import re
 import shutil
 import subprocess
 import sys
@@ -43,7 +45,6 @@ from components.fmu.description import guid_for, model_description
 from components.fmu.native.ports_header import ports_header
 
 NATIVE_DIR = Path(__file__).resolve().parent
-SHARED_FILES = ("fmi2_slave.c", "model.h", "noise.h")
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 HASH_FILE = "znn_source.sha256"
 GENERATOR = "znn-cosim components.fmu.native (C)"
@@ -149,19 +150,64 @@ def _description_xml(component_cls: type[Component], guid: str) -> bytes:
     return minidom.parseString(tostring(root)).toprettyxml(indent="  ", encoding="UTF-8")
 
 
+_INCLUDE = re.compile(r'^(\s*#\s*include\s*)"([^"]+)"', re.MULTILINE)
+
+
+def _local_headers(files: Sequence[Path], generated: set[str]) -> dict[str, Path]:
+    """Every ``#include "..."`` header the C files need, recursively, by flat name.
+
+    A header is looked up beside the file that includes it, then in the shared folder;
+    generated ones (the ports headers) and the FMI headers are left to the build.
+    """
+    found: dict[str, Path] = {}
+    todo = list(files)
+    while todo:
+        f = todo.pop()
+        for _, inc in _INCLUDE.findall(f.read_text()):
+            flat = Path(inc).name
+            if flat in generated or flat in FMI_HEADERS:
+                continue
+            for folder in (f.parent, NATIVE_DIR):
+                cand = (folder / inc).resolve()
+                if cand.is_file():
+                    break
+            else:
+                raise BuildError(f"{f.name}: cannot find the included {inc!r}")
+            if flat in found:
+                if found[flat] != cand:
+                    raise BuildError(f"two headers named {flat}: {found[flat]} and {cand}")
+                continue
+            found[flat] = cand
+            todo.append(cand)
+    return found
+
+
+def _flat_copy(src: Path, dest: Path) -> None:
+    """Copy a C file into the flat ``sources/`` folder, includes reduced to file names."""
+    text = _INCLUDE.sub(lambda m: f'{m.group(1)}"{Path(m.group(2)).name}"', src.read_text())
+    dest.write_text(text)
+
+
 def stage_sources(component_cls: type[Component], guid: str, dest: Path) -> list[str]:
-    """Write every source file of the FMU into ``dest``; returns their names."""
+    """Write every source file of the FMU, flat, into ``dest``; returns their names.
+
+    The C files and every local header they include (recursively: e.g. a header shared by
+    two models in another model's folder) are copied under their file names, with their
+    ``#include`` lines reduced to those names, so the folder compiles on its own.
+    """
     name = component_cls.fmu_name
     src = model_source(component_cls)
     if src is None:
         raise BuildError(f"{name}: no C file {name}.c beside its component")
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(src, dest / src.name)
-    for f in SHARED_FILES:
-        shutil.copy2(NATIVE_DIR / f, dest / f)
-    headers = fmi_headers_dir()
+    units = [src, NATIVE_DIR / "fmi2_slave.c"]
+    generated = {f"{name}_ports.h", "ports.h"}
+    headers = _local_headers(units, generated)
+    for f in (*units, *headers.values()):
+        _flat_copy(f, dest / f.name)
+    fmi = fmi_headers_dir()
     for f in FMI_HEADERS:
-        shutil.copy2(headers / f, dest / f)
+        shutil.copy2(fmi / f, dest / f)
     (dest / f"{name}_ports.h").write_text(ports_header(component_cls, guid))
     (dest / "ports.h").write_text(f'/* The model compiled with fmi2_slave.c. */\n'
                                   f'#include "{name}_ports.h"\n')
