@@ -1,0 +1,158 @@
+"""Native C FMUs vs pythonfmu FMUs vs in-process Python, from one run on one machine.
+
+Runs the paper circle (scenarios/paper_circle.toml, no logging) three ways through our
+master and prints medians side by side with their ratios (target: native at most 1/10 of
+in-process Python):
+
+- native: ``fmus/<Name>.fmu`` (the C FMU where the model has a C file; the table says
+  which components are native),
+- pythonfmu: ``fmus/python/<Name>.fmu``,
+- in-process: the Python components stepped directly.
+
+Then the master's own cost per tick with do-nothing units (as benchmarks/bench_master.py),
+and, when ecospy is installed (``pip install ecospy tbb``), the same native FMUs driven by
+ecospy (a C++ master; its fixed-step algorithm is Jacobi, so its numbers differ from ours
+and only the wall time is compared).
+
+    python benchmarks/bench_native.py [--stop 20] [--repeats 3] [--skip-python-fmu]
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from bench_master import master_overhead_us
+from components.fmu.build import PYTHON_SUBDIR, ensure_built
+from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, check_scenario
+from orchestrator.run.session import Simulation
+
+SCENARIO = PROJECT_ROOT / "scenarios" / "paper_circle.toml"
+
+
+def scenario_text(flavour: str) -> str:
+    text = SCENARIO.read_text()
+    if flavour == "python":
+        text = text.replace('"../fmus/', f'"../fmus/{PYTHON_SUBDIR}/')
+    return text
+
+
+def timed_run(flavour: str, stop: float) -> float:
+    """Wall time (s) of the run alone: set-up and teardown are outside the timer."""
+    sc = check_scenario(scenario_text(flavour), SCENARIO, stop_time=stop,
+                        inprocess=flavour == "inprocess")
+    with Simulation(sc) as sim:
+        t0 = time.perf_counter()
+        sim.run()
+        return time.perf_counter() - t0
+
+
+def native_components() -> dict[str, bool]:
+    sc = check_scenario(scenario_text("native"), SCENARIO, stop_time=0.01)
+    result = {}
+    for name, spec in sc.components.items():
+        md = read_model_description(str(spec.fmu))
+        result[f"{name} ({md.modelName})"] = "(C)" in (md.generationTool or "")
+    return result
+
+
+def ecospy_run(stop: float) -> float | None:
+    """Wall time (s) of ecospy stepping the native paper circle, or None without ecospy."""
+    lib = Path(sys.prefix) / "lib" / "libtbb.so.12"
+    try:
+        if lib.exists():
+            ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)  # ecospy needs it, unlisted
+        import ecospy
+    except (ImportError, OSError):
+        return None
+    sc = check_scenario(scenario_text("native"), SCENARIO, stop_time=stop)
+    params: dict[str, object] = {}
+    for name, spec in sc.components.items():
+        params.update({f"{name}::{k}": v for k, v in spec.parameters.items()})
+    if sc.calibration:  # the J(0) our run calibrates: ecospy has no calibration step
+        with Simulation(check_scenario(scenario_text("native"), SCENARIO,
+                                       stop_time=sc.step)) as sim:
+            ctrl = sc.calibration["controller"]
+            params.update({f"{ctrl}::J0[{i}]": float(v)
+                           for i, v in enumerate(sim.calibrated_J0.reshape(-1), 1)})
+    with ecospy.EcosSimulationStructure() as ss:
+        for name, spec in sc.components.items():
+            ss.add_model(name, str(spec.fmu))
+        for c in sc.connections:
+            ss.make_real_connection(f"{c.source}::{c.output}", f"{c.target}::{c.input}")
+        ss.add_parameter_set("scenario", params)
+        with ecospy.EcosSimulation(structure=ss, step_size=sc.step) as sim:
+            sim.init(sc.start, "scenario")
+            t0 = time.perf_counter()
+            sim.step(sc.n_steps)
+            wall = time.perf_counter() - t0
+            sim.terminate()
+    return wall
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stop", type=float, default=20.0, help="simulated time per run (s)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--skip-python-fmu", action="store_true",
+                    help="leave out the (slow) pythonfmu runs")
+    args = ap.parse_args()
+    flavours = ["native", "inprocess"] + ([] if args.skip_python_fmu else ["python"])
+    ensure_built(out_dir=FMU_DIR)
+    if "python" in flavours:
+        ensure_built(out_dir=FMU_DIR / PYTHON_SUBDIR, flavour="python")
+    for f in flavours:
+        timed_run(f, 0.05)  # warm caches
+    times: dict[str, list[float]] = {f: [] for f in flavours}
+    for _ in range(args.repeats):  # interleaved so drift hits all alike
+        for f in flavours:
+            times[f].append(timed_run(f, args.stop))
+    steps = int(round(args.stop / 1e-3))
+    print(f"machine: {machine()}")
+    print("native components: " + ", ".join(f"{k}{'' if v else ' [pythonfmu]'}"
+                                            for k, v in native_components().items()))
+    print(f"paper circle, {args.stop:g} s at 1 ms ({steps} steps), no logging, "
+          f"median of {args.repeats}:")
+    print(f"  {'':22}{'wall (s)':>10}{'us/step':>10}{'/ in-process':>14}")
+    med = {f: statistics.median(v) for f, v in times.items()}
+    label = {"native": "native FMUs", "python": "pythonfmu FMUs", "inprocess": "in-process"}
+    for f in flavours:
+        ratios = [a / b for a, b in zip(times[f], times["inprocess"], strict=True)]
+        print(f"  {label[f]:22}{med[f]:10.3f}{med[f] / steps * 1e6:10.1f}"
+              f"{statistics.median(ratios):14.3f}")
+    print("  target: native / in-process <= 0.1")
+    oh = [master_overhead_us() for _ in range(args.repeats)]
+    print(f"  master loop alone (4 do-nothing units, 24 values): "
+          f"{statistics.median(oh):.1f} us/tick")
+    eco = [ecospy_run(args.stop) for _ in range(args.repeats)]
+    if eco[0] is None:
+        print("  ecospy: not installed (pip install ecospy tbb)")
+    else:
+        m = statistics.median(eco)
+        print(f"  ecospy (C++ master) on the native FMUs: {m:.3f} s, "
+              f"{m / steps * 1e6:.1f} us/step, {m / med['native']:.3f} x our master")
+
+
+if __name__ == "__main__":
+    main()
