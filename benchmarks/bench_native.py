@@ -28,11 +28,11 @@ import sys
 import time
 from pathlib import Path
 
+from bench_master import master_overhead_us
 from fmpy import read_model_description
 
-from bench_master import master_overhead_us
 from components.fmu.build import PYTHON_SUBDIR, ensure_built
-from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, check_scenario
+from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, build_fmus, check_scenario
 from orchestrator.run.session import Simulation
 
 SCENARIO = PROJECT_ROOT / "scenarios" / "paper_circle.toml"
@@ -122,6 +122,7 @@ def main() -> None:
     ensure_built(out_dir=FMU_DIR)
     if "python" in flavours:
         ensure_built(out_dir=FMU_DIR / PYTHON_SUBDIR, flavour="python")
+    build_fmus(scenario_text("native"), SCENARIO.parent)
     for f in flavours:
         timed_run(f, 0.05)  # warm caches
     times: dict[str, list[float]] = {f: [] for f in flavours}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 import sys
-from pathlib import Path as FsPath
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,19 +18,20 @@ import numpy as np
 from components.contract import Component, Kind, Port
 
 START, END = "<!-- ports -->", "<!-- /ports -->"
-HERE = FsPath(__file__).resolve().parent
+HERE = Path(__file__).resolve().parent
 
 
-def _readmes() -> dict[FsPath, type[Component]]:
-    from components.cabin_robot import CabinRobot
-    from components.disturbance import Disturbance
-    from components.path import Path
-    from components.znn_controller import ZnnController
+def _readmes() -> dict[Path, type[Component]]:
+    """The README of every registered component: the one in the folder of its module."""
+    from components import REGISTRY
 
-    return {HERE / "cabin_robot" / "README.md": CabinRobot,
-            HERE / "znn_controller" / "README.md": ZnnController,
-            HERE / "path" / "README.md": Path,
-            HERE / "disturbance" / "README.md": Disturbance}
+    result: dict[Path, type[Component]] = {}
+    for cls in REGISTRY.values():
+        readme = Path(sys.modules[cls.__module__].__file__).resolve().parent / "README.md"
+        if readme in result:
+            raise ValueError(f"{cls.__name__} and {result[readme].__name__} share {readme}")
+        result[readme] = cls
+    return result
 
 
 def _fmt_number(v: Any) -> str:

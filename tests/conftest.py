@@ -26,3 +26,14 @@ def python_fmu_dir(fmu_dir):
     out = fmu_dir / PYTHON_SUBDIR
     ensure_built(out_dir=out, flavour="python")
     return out
+
+
+@pytest.fixture(scope="session")
+def project_fmus():
+    """Our FMUs in the project's fmus/ folder, for tests that check scenario text directly
+    (check_scenario builds nothing; load_scenario builds first)."""
+    from components.fmu.build import ensure_built
+    from orchestrator.cosim.scenario import FMU_DIR
+
+    ensure_built(out_dir=FMU_DIR)
+    return FMU_DIR

@@ -2,29 +2,49 @@
 
 Read from an FMU's modelDescription.xml (any FMI 2.0 co-simulation FMU) or from a component
 class of the contract. The scenario checks and the evaluation plan use this, so a scenario
-is fully checked before any FMU is loaded.
+is fully checked before any FMU is loaded. The FMI facts the master relies on (supported
+version and kind, status names) live here too, for ``fmu_unit`` to share.
 """
 
 from __future__ import annotations
 
-import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from components.contract import Component
-from orchestrator.cosim.units import Variable, flat_dependencies, flat_variables
+from orchestrator.cosim.ports import split_index
+from orchestrator.cosim.units import Variable, VariableQueries, flat_variables
 
-_INDEXED = re.compile(r"^(?P<port>.+)\[(?P<i>\d+)\]$")
+FMI_STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+
+
+def status_name(status: int) -> str | None:
+    """``fmi2OK``..``fmi2Pending`` for an FMI 2 status code; None outside the standard."""
+    return FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else None
 
 
 class ModelInfoError(ValueError):
     pass
 
 
+def _check_version(version: str | None, name: str) -> None:
+    if version is not None and version != "2.0":
+        raise ModelInfoError(f"{name} is FMI {version}; this master runs FMI 2.0 "
+                             "co-simulation FMUs")
+
+
+def check_supported(md, name: str) -> None:
+    """Raise ModelInfoError unless fmpy ModelDescription ``md`` (of FMU ``name``) is an
+    FMI 2.0 co-simulation model: the only kind this master runs."""
+    _check_version(md.fmiVersion, name)
+    if md.coSimulation is None:
+        raise ModelInfoError(f"{name} is not a co-simulation FMU (model exchange only)")
+
+
 @dataclass
-class ModelInfo:
+class ModelInfo(VariableQueries):
     """What the checks need to know about a model. ``source``: FMU path or component name."""
 
     model_name: str
@@ -48,7 +68,7 @@ class ModelInfo:
 
 
 def from_component(cls: type[Component]) -> ModelInfo:
-    return ModelInfo(cls.fmu_name, flat_variables(cls), flat_dependencies(cls),
+    return ModelInfo(cls.fmu_name, flat_variables(cls), cls.feedthrough(),
                      source=f"component:{cls.fmu_name}", description=cls.fmu_description)
 
 
@@ -69,10 +89,9 @@ def variables_from(md) -> dict[str, Variable]:
     """Flat variables of an fmpy ModelDescription; ``x[i]`` names give port ``x``."""
     variables: dict[str, Variable] = {}
     for sv in md.modelVariables:
-        m = _INDEXED.match(sv.name)
-        port, index = (m["port"], int(m["i"]) - 1) if m else (sv.name, 0)
-        unit = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
-        variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, unit,
+        port, index = split_index(sv.name)
+        phys = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
+        variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, phys,
                                       start_value(sv), sv.description or "", port, index)
     return variables
 
@@ -117,19 +136,12 @@ def from_fmu(path: str | Path) -> ModelInfo:
         raise ModelInfoError(f"FMU not found: {path}")
     if not zipfile.is_zipfile(path):
         raise ModelInfoError(f"not an FMU (not a zip archive): {path}")
-    version = _fmi_version(path)
-    if version is not None and version != "2.0":
-        raise ModelInfoError(f"{path.name} is FMI {version}; this master runs FMI 2.0 "
-                             "co-simulation FMUs")
+    _check_version(_fmi_version(path), path.name)
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises various types for broken archives
         raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
-    if md.fmiVersion != "2.0":
-        raise ModelInfoError(f"{path.name} is FMI {md.fmiVersion}; this master runs FMI 2.0 "
-                             "co-simulation FMUs")
-    if md.coSimulation is None:
-        raise ModelInfoError(f"{path.name} is not a co-simulation FMU (model exchange only)")
+    check_supported(md, path.name)
     variables = variables_from(md)
     ranges = {}
     for sv in md.modelVariables:

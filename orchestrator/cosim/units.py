@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from components.contract import Component, Kind, Type, copy_state
+from orchestrator.cosim.ports import flat_names
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,7 @@ class Variable:
     vr: int
     causality: str
     type: str = "Real"
-    unit: str = ""
+    physical_unit: str = ""   # e.g. "m/s"; "" when the model gives none
     start: Any = None
     description: str = ""
     port: str = ""        # vector port name (``Pa`` for ``Pa[3]``)
@@ -51,12 +52,10 @@ class VariableQueries:
     def vrs(self, names: Sequence[str]) -> np.ndarray:
         return np.array([self.variables[n].vr for n in names], dtype=np.uint32)
 
-    def port_names(self, port: str) -> list[str]:
-        """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``; a scalar -> itself)."""
-        if port in self.variables and self.variables[port].port in ("", port):
-            return [port]
-        names = [v.name for v in self.variables.values() if v.port == port]
-        return sorted(names, key=lambda n: self.variables[n].index)
+    def port_names(self, name: str) -> list[str]:
+        """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``) or of one variable
+        (a scalar, or ``Pa[3]``) -> itself; [] if there is none."""
+        return flat_names(self.variables, name)
 
     def outputs(self) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == "output"]
@@ -110,20 +109,11 @@ def flat_variables(component: type[Component]) -> dict[str, Variable]:
     registers them from the same layout, so value references agree in and out of FMI)."""
     result: dict[str, Variable] = {}
     for port, first in component.layout():
-        for i, (name, unit, start) in enumerate(
+        for i, (name, phys, start) in enumerate(
                 zip(port.flat_names(), port.units(), port.start_values(), strict=True)):
-            result[name] = Variable(name, first + i, port.kind.value, port.type.value, unit,
+            result[name] = Variable(name, first + i, port.kind.value, port.type.value, phys,
                                     start, port.description, port.name, i)
     return result
-
-
-def flat_dependencies(component: type[Component]) -> dict[str, tuple[str, ...]]:
-    deps = {}
-    for port in component.ports_of(Kind.OUTPUT):
-        ins = tuple(n for d in port.depends_on for n in component.port(d).flat_names())
-        for name in port.flat_names():
-            deps[name] = ins
-    return deps
 
 
 class InProcessUnit(Unit):
@@ -135,7 +125,7 @@ class InProcessUnit(Unit):
         self.component_cls = component
         self.component = component()
         self.variables = flat_variables(component)
-        self.dependencies = flat_dependencies(component)
+        self.dependencies = component.feedthrough()
         n = len(self.variables)
         self._values = np.zeros(n)       # every Real variable, indexed by vr
         self._other: dict[str, Any] = {}  # non-Real parameters, by port name

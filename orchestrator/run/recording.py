@@ -8,15 +8,18 @@ keep (the master reuses its buffers) and must leave a readable file after every 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol
+
+import numpy as np
 
 
 @dataclass(frozen=True)
 class SignalGroup:
     """One component output port: its flat columns in the signal row, names and units."""
 
-    unit: str            # component instance name, e.g. "plant"
+    source: str          # the producing component instance, e.g. "plant"
     port: str            # e.g. "Pa"
     columns: list[int]   # slots in the signal row
     names: list[str]     # flat names, e.g. ["Pa[1]", ...]
@@ -37,7 +40,6 @@ class RunInfo:
     parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
     fmu_sha256: dict[str, str] = field(default_factory=dict)
     models: dict[str, str] = field(default_factory=dict)   # unit -> model name
-    roles: dict[str, str] = field(default_factory=dict)    # "plant"/"controller"/"path"/...
     package_version: str = ""
 
     def tick_ns(self, tick: int) -> int:
@@ -65,7 +67,7 @@ def signal_groups(units, signals: list[tuple[str, str]]) -> list[SignalGroup]:
             g = groups[(unit, port)] = SignalGroup(unit, port, [], [], [], var.description)
         g.columns.append(col)
         g.names.append(name)
-        g.units.append(var.unit or "1")
+        g.units.append(var.physical_unit or "1")
     return list(groups.values())
 
 
@@ -75,3 +77,17 @@ def make_run_info(master, **meta) -> RunInfo:
     return RunInfo(signals=signals, groups=signal_groups(master.units, signals),
                    start=master.start, step=master.step_size, n_ticks=master.n_steps + 1,
                    models={u.name: u.model_name for u in master.units}, **meta)
+
+
+def json_safe(x):
+    """JSON has no NaN or infinity: they become None (null), inside dicts, lists and tuples
+    too; numpy scalars become Python numbers."""
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [json_safe(v) for v in x]
+    return x

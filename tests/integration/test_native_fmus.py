@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import components
-from components import Disturbance, Path, noise
+from components import DesiredPath, Disturbance, noise
 from components.fmu.native.build import (
     PLATFORMS,
     compile_command,
@@ -346,7 +346,7 @@ RUN_STEPS = 20000  # the paper's 20 s at 1 ms
 @pytest.mark.parametrize("params", [{"shape": "circle"}, {"shape": "clover", "size": 0.02}],
                          ids=["circle", "clover"])
 def test_path_whole_run_equals_python(unzip, params):
-    ref = step_alone(InProcessUnit("u", Path), params, None, RUN_STEPS, H)
+    ref = step_alone(InProcessUnit("u", DesiredPath), params, None, RUN_STEPS, H)
     nat = step_alone(FmuUnit("u", unzip["Path"]), params, None, RUN_STEPS, H)
     assert_equivalent(ref, nat)
     assert np.ptp(ref[1]) > 0.05  # a moving path, not a trivial comparison
@@ -381,7 +381,7 @@ def test_path_random_parameters_equal_python(unzip, shape, size, duration, tilt,
     params = {"shape": shape, "size": size, "duration": duration, "tilt": tilt,
               **{f"start[{i + 1}]": v for i, v in enumerate(start)},
               **{f"orientation[{i + 1}]": v for i, v in enumerate(orient)}}
-    ref = step_alone(InProcessUnit("u", Path), params, None, 60, h, t0)
+    ref = step_alone(InProcessUnit("u", DesiredPath), params, None, 60, h, t0)
     nat = step_alone(FmuUnit("u", unzip["Path"]), params, None, 60, h, t0)
     assert_equivalent(ref, nat)
 
@@ -429,7 +429,7 @@ def test_paper_loop_with_native_units_equals_python(unzip, noise_params):
 
 def test_equivalence_helper_can_fail(unzip):
     """The helper catches a difference of 1e-6 of a signal's range."""
-    names, ref = step_alone(InProcessUnit("u", Path), {}, None, 100, H)
+    names, ref = step_alone(InProcessUnit("u", DesiredPath), {}, None, 100, H)
     other = ref.copy()
     other[50, 0] += 1e-6 * np.ptp(ref[:, 0])
     with pytest.raises(AssertionError, match=names[0].replace("[", r"\[")):
@@ -449,13 +449,15 @@ def test_native_fmu_archive_holds_its_sources(fmu_dir):
 def test_scenario_names_native_or_pythonfmu():
     """``fmus/<Name>.fmu`` is native where the model has a C file; ``fmus/python/<Name>.fmu``
     is its pythonfmu FMU. Both are built on demand and run the same numbers."""
-    from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, check_scenario
+    from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, build_fmus, check_scenario
     from orchestrator.run.session import Simulation
 
     text = (PROJECT_ROOT / "scenarios" / "paper_circle.toml").read_text()
     python = text.replace('"../fmus/Path.fmu"', '"../fmus/python/Path.fmu"')
     assert python != text
     here = PROJECT_ROOT / "scenarios" / "paper_circle.toml"
+    build_fmus(text, here.parent)
+    build_fmus(python, here.parent)
     native_sc = check_scenario(text, here, stop_time=0.2)
     python_sc = check_scenario(python, here, stop_time=0.2)
     assert native_sc.components["path"].fmu == (FMU_DIR / "Path.fmu").resolve()

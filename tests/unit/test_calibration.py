@@ -1,4 +1,4 @@
-"""Tier 1: model-free J(0) calibration through the plant's ports (DESIGN §8)."""
+"""Tier 1: model-free J(0) calibration through the plant's ports (docs/design.md §7.4)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 
 from components.cabin_robot.component import CabinRobot
 from components.cabin_robot.kinematics import ArmGeometry, forward
-from components.znn_controller.component import J0_DEFAULT
+from components.controllers import J0_DEFAULT
 from orchestrator.cosim.calibration import calibrate_jacobian
 from orchestrator.cosim.units import InProcessUnit, UnitError
 

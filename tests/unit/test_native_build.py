@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from components import Path, ZnnController
+from components import DesiredPath, ZnnController
 from components.fmu.description import model_description
 from components.fmu.native import build
 
@@ -66,10 +66,10 @@ def test_native_description_and_units():
 
 
 def test_source_hash_changes_with_the_model_file(monkeypatch, tmp_path):
-    before = build.source_hash(Path, ["linux64"])
-    assert before == build.source_hash(Path, ["linux64"])
-    assert before != build.source_hash(Path, ["linux64", "win64"])
+    before = build.source_hash(DesiredPath, ["linux64"])
+    assert before == build.source_hash(DesiredPath, ["linux64"])
+    assert before != build.source_hash(DesiredPath, ["linux64", "win64"])
     copy = tmp_path / "Path.c"
     copy.write_text(build.model_source(Path).read_text() + "\n/* changed */\n")
     monkeypatch.setattr(build, "model_source", lambda cls: copy)
-    assert build.source_hash(Path, ["linux64"]) != before
+    assert build.source_hash(DesiredPath, ["linux64"]) != before

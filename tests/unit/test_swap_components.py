@@ -8,7 +8,7 @@ model Jacobian) and short closed-loop runs on the paper's circle.
 from __future__ import annotations
 
 import re
-from pathlib import Path as FsPath
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,11 +20,11 @@ from components import REGISTRY, CabinRobot
 from components.broyden_controller import BroydenController
 from components.cabin_robot.kinematics import ArmGeometry, forward
 from components.contract import Kind, copy_state
+from components.controllers import damped_pinv
 from components.model_based_controller import ModelBasedController
 from components.pneumatic_robot import PneumaticCabinRobot
 from components.port_table import render
 from components.znn_controller import ZnnController
-from components.znn_controller.component import damped_pinv
 from tests.paper_loop import paper_loop
 
 Q0 = np.array([0.200, 0.210, 0.190, 0.200, 0.210, 0.190])
@@ -49,7 +49,7 @@ def test_registered_named_and_united(cls):
 
 @pytest.mark.parametrize("cls", NEW)
 def test_readme_port_table_is_current(cls):
-    folder = FsPath(__file__).resolve().parents[2] / "components" / cls.__module__.split(".")[1]
+    folder = Path(__file__).resolve().parents[2] / "components" / cls.__module__.split(".")[1]
     text = (folder / "README.md").read_text()
     assert render(text, cls) == text, "stale: regenerate with components.port_table.render"
     assert re.search(r"Eqs?\. \d", text)

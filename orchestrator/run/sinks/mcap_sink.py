@@ -1,6 +1,6 @@
 """MCAP sink: one JSON channel per component output group, plus a Foxglove 3D scene.
 
-Layout (DESIGN.md §6):
+Layout (docs/design.md §6):
 - topic ``/<unit>/<port>`` (e.g. ``/plant/Pa``), message encoding ``json``, schema encoding
   ``jsonschema``: an object with one number property per flat name (``"Pa[1]"``), the unit
   in each property's description (and in ``"unit"``). Non-finite values are written as
@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import struct
 import zlib
 from collections.abc import Iterator
@@ -54,7 +53,7 @@ from mcap.records import (
 )
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from orchestrator.run.recording import RunInfo, SignalGroup
+from orchestrator.run.recording import RunInfo, SignalGroup, json_safe
 
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
@@ -245,17 +244,13 @@ class ChunkedMcapWriter:
         self.stream.flush()
 
 
-def _json_number(v: float):
-    return v if math.isfinite(v) else None
-
-
 def group_schema(g: SignalGroup) -> dict:
     props = {}
     for name, unit in zip(g.names, g.units, strict=True):
         props[name] = {"type": ["number", "null"], "unit": unit,
                        "description": f"{g.description} [{unit}]".strip()}
     return {"$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": f"{g.unit}.{g.port}", "description": g.description,
+            "title": f"{g.source}.{g.port}", "description": g.description,
             "type": "object", "properties": props, "required": list(g.names),
             "additionalProperties": False}
 
@@ -284,7 +279,7 @@ def _encode_rows(g: SignalGroup, template: bytes, vals: np.ndarray) -> list[byte
         return [(tmpl % tuple(r)).encode() for r in vals.tolist()]
     out = []
     for r in vals.tolist():
-        out.append(json.dumps({k: _json_number(v) for k, v in zip(g.names, r, strict=True)},
+        out.append(json.dumps(json_safe(dict(zip(g.names, r, strict=True))),
                               allow_nan=False, separators=(",", ":")).encode())
     return out
 
@@ -321,13 +316,12 @@ class McapSink:
             "parameters": json.dumps(info.parameters, sort_keys=True, default=str),
             "fmu_sha256": json.dumps(info.fmu_sha256, sort_keys=True),
             "models": json.dumps(info.models, sort_keys=True),
-            "roles": json.dumps(info.roles, sort_keys=True),
         })
         self._groups = []
         for g in info.groups:
-            sid = w.add_schema(f"{g.unit}.{g.port}", "jsonschema",
+            sid = w.add_schema(f"{g.source}.{g.port}", "jsonschema",
                                json.dumps(group_schema(g)).encode())
-            cid = w.add_channel(f"/{g.unit}/{g.port}", "json", sid,
+            cid = w.add_channel(f"/{g.source}/{g.port}", "json", sid,
                                 {"units": json.dumps(g.units), "names": json.dumps(g.names)})
             self._groups.append((g, cid, _templates(g)))
         self._group_cids = np.array([cid for _, cid, _ in self._groups], dtype=np.uint16)

@@ -1,6 +1,6 @@
 """Rerun (.rrd) sink: every output of every unit on the timelines ``step`` and ``sim_time``.
 
-Layout (DESIGN.md §6):
+Layout (docs/design.md §6):
 - ``/<unit>/<port>``: batched ``Scalars`` (one column per flat name) sent with
   ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``;
 - ``/world``: the 3D scene (see :mod:`orchestrator.run.sinks.scene`): ``/world/base``
@@ -40,7 +40,7 @@ def series_name(name: str, unit: str) -> str:
 
 
 def entity_path(group: SignalGroup) -> str:
-    return f"/{group.unit}/{group.port}"
+    return f"/{group.source}/{group.port}"
 
 
 def recording_id(info: RunInfo) -> str:
@@ -168,7 +168,7 @@ class RerunSink:
         facts = {
             "package_version": info.package_version, "start_s": info.start,
             "step_s": info.step, "n_ticks": info.n_ticks, "every": self.every,
-            "models": info.models, "roles": info.roles, "fmu_sha256": info.fmu_sha256,
+            "models": info.models, "fmu_sha256": info.fmu_sha256,
             "parameters": info.parameters,
         }
         text = "```json\n" + json.dumps(facts, indent=2, sort_keys=True, default=str) + "\n```\n"
