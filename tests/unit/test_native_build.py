@@ -70,6 +70,6 @@ def test_source_hash_changes_with_the_model_file(monkeypatch, tmp_path):
     assert before == build.source_hash(DesiredPath, ["linux64"])
     assert before != build.source_hash(DesiredPath, ["linux64", "win64"])
     copy = tmp_path / "Path.c"
-    copy.write_text(build.model_source(Path).read_text() + "\n/* changed */\n")
+    copy.write_text(build.model_source(DesiredPath).read_text() + "\n/* changed */\n")
     monkeypatch.setattr(build, "model_source", lambda cls: copy)
     assert build.source_hash(DesiredPath, ["linux64"]) != before
