@@ -133,7 +133,7 @@ def test_checks_build_nothing_and_load_builds_first(monkeypatch):
     from orchestrator.cosim.scenario import DEFAULT_SCENARIO
 
     calls = []
-    monkeypatch.setattr(build, "ensure_built", lambda names, out: calls.append(list(names)))
+    monkeypatch.setattr(build, "ensure_built", lambda names, out, **kw: calls.append(list(names)))
     check_scenario(DEFAULT_SCENARIO.read_text(), DEFAULT_SCENARIO)
     assert calls == []
     load_scenario(DEFAULT_SCENARIO)
