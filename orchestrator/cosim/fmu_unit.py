@@ -78,6 +78,7 @@ _PROTOTYPES: dict[str, tuple[Any, tuple]] = {
     "fmi2SerializeFMUstate": (c_int, (_P, _P, _P, c_size_t)),
     "fmi2DeSerializeFMUstate": (c_int, (_P, _P, c_size_t, _P)),
 }
+_LIFECYCLE = frozenset({"fmi2Instantiate", "fmi2FreeInstance"})  # no status / no instance
 _OPTIONAL = {"fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
              "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
 
@@ -149,6 +150,7 @@ class FmuUnit(Unit):
         self._logging_on = logging_on  # pythonfmu forwards no message at all without it
         self._live_states: dict[int, fmi2FMUstate] = {}
         self._bufs: dict[bytes, _Buffers] = {}
+        self._by_id: dict[int, tuple[np.ndarray, _Buffers]] = {}
         try:
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
@@ -182,6 +184,16 @@ class FmuUnit(Unit):
     # --- the choke point -----------------------------------------------------------------
     def _call(self, fname: str, *args: Any) -> Any:
         """Call FMI function ``fname`` with ``args`` (after the instance); check the status."""
+        fn = self._fn.get(fname)
+        if fn is not None and self._failed is None and fname not in _LIFECYCLE:
+            # the per-tick case (a healthy instance, a status-returning call), checked first
+            mark = self._log_seq
+            status = fn(self._c, *args)
+            if status <= _WARNING:
+                return status
+            self._failed = fname
+            label = status_name(status) or f"status {status}"
+            raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
         if self._failed is not None and fname != "fmi2FreeInstance":
             raise UnitError(self.name, fname, "not called", self.time,
                             f"the instance failed in {self._failed}; only fmi2FreeInstance "
@@ -317,13 +329,21 @@ class FmuUnit(Unit):
 
     # --- fast path -----------------------------------------------------------------------
     def _buffers(self, vrs) -> _Buffers:
+        # the master passes the same read-only vr arrays (Unit.vrs) every tick: found by
+        # identity; the entry holds the array, so its id is not reused while cached
+        hit = self._by_id.get(id(vrs))
+        if hit is not None and hit[0] is vrs:
+            return hit[1]
         arr = vrs if type(vrs) is np.ndarray else np.asarray(vrs, dtype=np.uint32)
         key = arr.tobytes() + arr.dtype.char.encode()
         b = self._bufs.get(key)
         if b is None:
             if len(self._bufs) > 1024:
                 self._bufs.clear()
+                self._by_id.clear()
             b = self._bufs[key] = _Buffers(arr)
+        if arr is vrs and not arr.flags.writeable:
+            self._by_id[id(vrs)] = (vrs, b)
         return b
 
     def get_real(self, vrs: np.ndarray) -> np.ndarray:

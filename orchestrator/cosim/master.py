@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from math import isfinite as _isfinite
 
 import numpy as np
 
@@ -163,7 +164,9 @@ class Master:
         for a in self.plan.actions:
             if isinstance(a, _Get):
                 values = a.unit.get_real(a.vrs)
-                if not np.isfinite(values).all():  # before it reaches another unit
+                # before it reaches another unit; the dot product is non-finite when any
+                # value is (one cheap call), or on overflow, which the full test clears
+                if not _isfinite(values.dot(values)) and not np.isfinite(values).all():
                     self._raise_non_finite(a, values)
                 row[a.slots] = values
             else:

@@ -50,7 +50,11 @@ class VariableQueries:
     variables: dict[str, Variable]
 
     def vrs(self, names: Sequence[str]) -> np.ndarray:
-        return np.array([self.variables[n].vr for n in names], dtype=np.uint32)
+        """Value references of ``names``, read-only: an array fixed once made lets an
+        FmuUnit find its converted buffers by identity on the per-tick path."""
+        arr = np.array([self.variables[n].vr for n in names], dtype=np.uint32)
+        arr.flags.writeable = False
+        return arr
 
     def port_names(self, name: str) -> list[str]:
         """Flat names of a port (``Pa`` -> ``Pa[1]``..``Pa[5]``) or of one variable
