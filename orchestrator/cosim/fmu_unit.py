@@ -347,12 +347,14 @@ class FmuUnit(Unit):
         return b
 
     def get_real(self, vrs: np.ndarray) -> np.ndarray:
-        b = self._buffers(vrs)
+        hit = self._by_id.get(id(vrs))  # _buffers' first lookup, inlined for the tick
+        b = hit[1] if hit is not None and hit[0] is vrs else self._buffers(vrs)
         self._call("fmi2GetReal", b.vr_ptr, b.n, b.val_ptr)
         return b.values.copy()
 
     def set_real(self, vrs: np.ndarray, values: np.ndarray) -> None:
-        b = self._buffers(vrs)
+        hit = self._by_id.get(id(vrs))
+        b = hit[1] if hit is not None and hit[0] is vrs else self._buffers(vrs)
         b.values[:] = values
         self._call("fmi2SetReal", b.vr_ptr, b.n, b.val_ptr)
 

@@ -140,6 +140,9 @@ class Master:
         self.start, self.step_size = float(start), float(step)
         self.n_steps = int(round((stop - start) / step))
         self.plan = compile_plan(self.units, connections)
+        # the plan's actions with their unit methods bound once (the per-tick loop)
+        self._calls = [(isinstance(a, _Get), a.unit.get_real if isinstance(a, _Get)
+                        else a.unit.set_real, a.vrs, a.slots, a) for a in self.plan.actions]
         self.tick = 0
         self.results = np.full((self.n_steps + 1, len(self.plan.signals)), np.nan)
         self.ticks_done = 0
@@ -161,16 +164,16 @@ class Master:
             prev = self.results[self.tick - 1]
             for a in self.plan.delayed:
                 a.unit.set_real(a.vrs, prev[a.slots])
-        for a in self.plan.actions:
-            if isinstance(a, _Get):
-                values = a.unit.get_real(a.vrs)
+        for is_get, call, vrs, slots, a in self._calls:
+            if is_get:
+                values = call(vrs)
                 # before it reaches another unit; the dot product is non-finite when any
                 # value is (one cheap call), or on overflow, which the full test clears
                 if not _isfinite(values.dot(values)) and not np.isfinite(values).all():
                     self._raise_non_finite(a, values)
-                row[a.slots] = values
+                row[slots] = values
             else:
-                a.unit.set_real(a.vrs, row[a.slots])
+                call(vrs, row[slots])
         self.ticks_done = self.tick + 1
         self._evaluated = True
         if self.ticks_done - self._flushed >= self.flush_every:
