@@ -41,12 +41,12 @@ from xml.dom import minidom
 from xml.etree.ElementTree import tostring
 
 from components.contract import Component
+from components.fmu.build import HASH_FILE, stored_hash
 from components.fmu.description import guid_for, model_description
 from components.fmu.native.ports_header import ports_header
 
 NATIVE_DIR = Path(__file__).resolve().parent
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-HASH_FILE = "znn_source.sha256"
 GENERATOR = "znn-cosim components.fmu.native (C)"
 LOG_CATEGORIES = {"logStatusError": "Errors, with their reason (always logged)",
                   "logCalls": "FMI calls (with debug logging on)"}
@@ -227,14 +227,6 @@ def source_hash(component_cls: type[Component], platforms: Sequence[str]) -> str
             h.update(f"{f.name}\0{len(data)}\0".encode())
             h.update(data)
         return h.hexdigest()
-
-
-def stored_hash(fmu: Path) -> str | None:
-    try:
-        with zipfile.ZipFile(fmu) as z:
-            return z.read(f"resources/{HASH_FILE}").decode().strip()
-    except (OSError, KeyError, zipfile.BadZipFile):
-        return None
 
 
 def parse_platforms(text: str | Iterable[str] | None) -> list[str]:

@@ -432,26 +432,28 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[])
+static fmi2Status set_int(fmi2Component c, const char *fn, int type,
+                          const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
     if (!c) return fmi2Error;
     Slave *sl = slave_of(c);
-    if (check_set(sl, "fmi2SetInteger", TYPE_INTEGER, vr, nvr, value)) return fmi2Error;
-    for (size_t k = 0; k < nvr; k++) sl->i[vr[k]] = value[k];
+    if (check_set(sl, fn, type, vr, nvr, value)) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++)
+        sl->i[vr[k]] = type == TYPE_BOOLEAN ? (value[k] ? 1 : 0) : value[k];
     sl->dirty = 1;
     return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    return set_int(c, "fmi2SetInteger", TYPE_INTEGER, vr, nvr, value);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
-    if (!c) return fmi2Error;
-    Slave *sl = slave_of(c);
-    if (check_set(sl, "fmi2SetBoolean", TYPE_BOOLEAN, vr, nvr, value)) return fmi2Error;
-    for (size_t k = 0; k < nvr; k++) sl->i[vr[k]] = value[k] ? 1 : 0;
-    sl->dirty = 1;
-    return fmi2OK;
+    return set_int(c, "fmi2SetBoolean", TYPE_BOOLEAN, vr, nvr, value);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
