@@ -7,6 +7,7 @@ covered; ``fmu_dir`` (tests/conftest.py) builds those natively.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import shutil
 import struct
@@ -474,3 +475,24 @@ def test_scenario_names_native_or_pythonfmu():
             runs.append(sim.master.results[:sim.master.ticks_done].copy())
     assert runs[0].shape[0] == 201
     assert_equivalent(runs[0], runs[1])
+
+
+# --- cross-builds through zig ---------------------------------------------------------------
+@pytest.mark.skipif(importlib.util.find_spec("ziglang") is None,
+                    reason="cross-builds need the ziglang package (pip install '.[zig]')")
+def test_cross_build_win64_and_darwin64(tmp_path):
+    """One FMU with Windows and macOS binaries beside the Linux one (the first zig build of
+    a target fills zig's cache and takes minutes; later ones seconds)."""
+    from components.fmu.native.build import build_native_fmu
+
+    fmu = build_native_fmu(DesiredPath, tmp_path, ["linux64", "win64", "darwin64"])
+    with zipfile.ZipFile(fmu) as z:
+        names = set(z.namelist())
+        dll = z.read("binaries/win64/Path.dll")
+        dylib = z.read("binaries/darwin64/Path.dylib")
+    assert {"binaries/linux64/Path.so", "binaries/win64/Path.dll",
+            "binaries/darwin64/Path.dylib"} <= names
+    assert not [n for n in names if n.endswith((".lib", ".pdb"))]
+    assert dll[:2] == b"MZ" and b"fmi2DoStep" in dll
+    assert dylib[:4] == bytes.fromhex("cffaedfe") and b"fmi2DoStep" in dylib  # Mach-O 64
+    assert validate_fmu(str(fmu)) == []
