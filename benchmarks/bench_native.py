@@ -135,13 +135,14 @@ def main() -> None:
                                             for k, v in native_components().items()))
     print(f"paper circle, {args.stop:g} s at 1 ms ({steps} steps), no logging, "
           f"median of {args.repeats}:")
-    print(f"  {'':22}{'wall (s)':>10}{'us/step':>10}{'/ in-process':>14}")
+    print(f"  {'':22}{'wall (s)':>10}{'us/step':>10}{'/ in-process':>14}{'paired':>10}")
     med = {f: statistics.median(v) for f, v in times.items()}
     label = {"native": "native FMUs", "python": "pythonfmu FMUs", "inprocess": "in-process"}
     for f in flavours:
         ratios = [a / b for a, b in zip(times[f], times["inprocess"], strict=True)]
         print(f"  {label[f]:22}{med[f]:10.3f}{med[f] / steps * 1e6:10.1f}"
-              f"{statistics.median(ratios):14.3f}")
+              f"{med[f] / med['inprocess']:14.3f}{statistics.median(ratios):10.3f}")
+    print("  (/ in-process: ratio of the medians; paired: median of the per-round ratios)")
     print("  target: native / in-process <= 0.1")
     oh = [master_overhead_us() for _ in range(args.repeats)]
     print(f"  master loop alone (4 do-nothing units, 24 values): "
