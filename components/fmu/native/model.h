@@ -6,6 +6,16 @@
  * code. Variables live in three arrays indexed by value reference (one value reference per
  * flat element, declaration order, vectors flattened, as components.contract.Component.layout).
  * Units are those of the port declaration (SI: m, rad, s).
+ *
+ * What the plumbing (fmi2_slave.c) guarantees a model file:
+ * - model_check runs at exitInitializationMode, and before outputs are read in
+ *   initialization mode (then model_init too); model_init and model_outputs only run
+ *   after a successful model_check.
+ * - m->step is 0 after initialization and counts fmi2DoStep calls (restored with the FMU
+ *   state); use it with noise.h: noise_gauss(seed, m->step, index).
+ * - m->t is the communication point; after a step it is currentCommunicationPoint + h.
+ * - Local headers a model includes ("x.h" or "../other_model/x.h") are found beside the
+ *   including file or in components/fmu/native/, and ship flattened in the FMU's sources/.
  */
 #ifndef ZNN_MODEL_H
 #define ZNN_MODEL_H
