@@ -7,6 +7,7 @@ covered; ``fmu_dir`` (tests/conftest.py) builds those natively.
 
 from __future__ import annotations
 
+import ctypes
 import importlib.util
 import math
 import shutil
@@ -257,6 +258,47 @@ def test_deserialize_never_accepts_a_damaged_state(unzip, data, cut, flip):
         if not data and not checked:
             return
         _refused(s, bytes(damaged))
+    finally:
+        s.freeInstance()
+
+
+def test_reset_and_status(unzip):
+    """fmi2Reset returns to the start values; the status queries answer as declared."""
+    from fmpy.fmi2 import fmi2Boolean, fmi2Real
+
+    s = _fmpy_slave(unzip["Disturbance"], "Disturbance")
+    md = read_model_description(str(unzip["Disturbance"] / "modelDescription.xml"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    zeta = [vr[f"zeta[{i}]"] for i in range(1, 6)]
+    try:
+        s.terminate()
+        s.reset()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setString([vr["kind"]], ["gaussian"])
+        s.exitInitializationMode()
+        first = [s.getReal(zeta)]
+        for k in range(5):
+            s.doStep(k * H, H)
+            first.append(s.getReal(zeta))
+        t = fmi2Real()
+        s.fmi2GetRealStatus(s.component, 2, ctypes.byref(t))  # fmi2LastSuccessfulTime
+        assert t.value == pytest.approx(5 * H)
+        done = fmi2Boolean(1)
+        s.fmi2GetBooleanStatus(s.component, 3, ctypes.byref(done))  # fmi2Terminated
+        assert done.value == 0
+        s.terminate()
+        s.reset()
+        assert s.getString([vr["kind"]]) == [b"none"]  # start value again
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setString([vr["kind"]], ["gaussian"])
+        s.exitInitializationMode()
+        again = [s.getReal(zeta)]
+        for k in range(5):
+            s.doStep(k * H, H)
+            again.append(s.getReal(zeta))
+        assert again == first and np.ptp(first) > 0
     finally:
         s.freeInstance()
 
