@@ -538,3 +538,32 @@ def test_cross_build_win64_and_darwin64(tmp_path):
     assert dll[:2] == b"MZ" and b"fmi2DoStep" in dll
     assert dylib[:4] == bytes.fromhex("cffaedfe") and b"fmi2DoStep" in dylib  # Mach-O 64
     assert validate_fmu(str(fmu)) == []
+
+
+def test_state_and_error_paths_are_memory_safe(unzip, tmp_path):
+    """tests/native/state_fuzz.c against the Disturbance rebuilt from its sources with
+    AddressSanitizer and UndefinedBehaviorSanitizer (leaks included): 20000 damaged states,
+    bad buffers and value references, reset and free, without one memory error."""
+    folder = unzip["Disturbance"]
+    cc = compiler(HOST)
+    san = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
+           "-fno-sanitize-recover=undefined"]
+    so, host = tmp_path / "D.so", tmp_path / "state_fuzz"
+    try:
+        subprocess.run([*cc, *san, "-fPIC", "-shared", "-I.", "Disturbance.c", "fmi2_slave.c",
+                        "-o", str(so), "-lm"], cwd=folder / "sources", check=True,
+                       capture_output=True)
+        subprocess.run([*cc, *san, f"-I{fmi_headers_dir()}",
+                        str(FsPath(__file__).resolve().parents[1] / "native" / "state_fuzz.c"),
+                        "-o", str(host), "-ldl"], check=True, capture_output=True)
+    except subprocess.CalledProcessError as exc:
+        pytest.skip(f"no sanitizer runtime for this compiler: {exc.stderr[-200:]!r}")
+    md = read_model_description(str(folder / "modelDescription.xml"))
+    kind = next(v.valueReference for v in md.modelVariables if v.name == "kind")
+    proc = subprocess.run([str(host), str(so), md.guid, str(kind)], capture_output=True,
+                          text=True, timeout=300,
+                          env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Sanitizer" not in proc.stderr and "runtime error" not in proc.stderr
+    refused = int(proc.stdout.split()[1])
+    assert 19000 < refused < 20000  # a flipped bit in a value is a valid state
