@@ -52,8 +52,11 @@ def build_fmus(text: str, base: Path | None = None) -> None:
     if not isinstance(comps, dict):
         return
     base = base if base is not None else Path.cwd()
-    names = [f.stem for f in (our_fmu(spec, base) for spec in comps.values()) if f]
-    if names:
+    fmus = [f for f in (our_fmu(spec, base) for spec in comps.values()) if f]
+    if fmus:
         from components.fmu.build import ensure_built
 
-        ensure_built(list(dict.fromkeys(names)), FMU_DIR)
+        for folder in dict.fromkeys(f.parent for f in fmus):
+            names = [f.stem for f in fmus if f.parent == folder]
+            ensure_built(list(dict.fromkeys(names)), folder,
+                         flavour="auto" if folder == FMU_DIR.resolve() else "python")

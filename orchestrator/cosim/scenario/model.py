@@ -63,8 +63,10 @@ def parse_value(text: str) -> Any:
 
 
 def our_fmu(spec: Any, base: Path) -> Path | None:
-    """The FMU path of a component table if it names one of our models under fmus/."""
+    """The FMU path of a component table if it names one of our models under fmus/
+    (native where the model has a C file) or fmus/python/ (pythonfmu)."""
     if not isinstance(spec, dict) or "component" in spec or "fmu" not in spec:
         return None
     fmu = (base / spec["fmu"]).resolve()
-    return fmu if fmu.parent == FMU_DIR.resolve() and fmu.stem in REGISTRY else None
+    ours = fmu.parent in (FMU_DIR.resolve(), (FMU_DIR / "python").resolve())
+    return fmu if ours and fmu.stem in REGISTRY else None
