@@ -160,6 +160,25 @@ def stored_hash(fmu: Path) -> str | None:
         return None
 
 
+def keep_existing(target: Path, digest: str, force: bool,
+                  log: Callable[[str], None] | None = None, flavour: str = "") -> bool:
+    """Whether ``target`` stays as it is: built by us from the same sources (``digest``), or
+    not built by us at all (a user's own FMU under one of our names is never overwritten).
+    ``force`` rebuilds ours and replaces theirs."""
+    if force:
+        return False
+    stored = stored_hash(target)
+    if stored == digest:
+        if log:
+            log(f"{target}: up to date{flavour}")
+        return True
+    if target.exists() and stored is None:
+        if log:
+            log(f"{target}: not ours, left as it is (use force to replace it)")
+        return True
+    return False
+
+
 def _check_name(component_cls: type[Component]) -> str:
     name = component_cls.fmu_name
     if not name or not name.isidentifier():
@@ -177,15 +196,7 @@ def build_fmu(component_cls: type[Component], out_dir: str | Path = "fmus",
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{name}.fmu"
     digest = source_hash(component_cls)
-    stored = stored_hash(target)
-    if not force and stored == digest:
-        if log:
-            log(f"{target}: up to date")
-        return target
-    if not force and target.exists() and stored is None:
-        # not built by us (a user's own FMU under one of our names): never overwrite it
-        if log:
-            log(f"{target}: not ours, left as it is (use force to replace it)")
+    if keep_existing(target, digest, force, log):
         return target
 
     module_name = f"{name.lower()}_slave_{digest[:10]}"

@@ -41,7 +41,7 @@ from xml.dom import minidom
 from xml.etree.ElementTree import tostring
 
 from components.contract import Component
-from components.fmu.build import HASH_FILE, stored_hash
+from components.fmu.build import HASH_FILE, keep_existing
 from components.fmu.description import guid_for, model_description
 from components.fmu.native.ports_header import ports_header
 
@@ -251,14 +251,7 @@ def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{name}.fmu"
     digest = source_hash(component_cls, platforms)
-    stored = stored_hash(target)
-    if not force and stored == digest:
-        if log:
-            log(f"{target}: up to date (native)")
-        return target
-    if not force and target.exists() and stored is None:
-        if log:
-            log(f"{target}: not ours, left as it is (use force to replace it)")
+    if keep_existing(target, digest, force, log, " (native)"):
         return target
     guid = guid_for(component_cls, digest)
     with tempfile.TemporaryDirectory(prefix=f"znn_native_{name}_") as tmp:
