@@ -79,7 +79,9 @@ class CabinRobot(Component):
         check_range(errs, "q_min", lo, lo > 0, "q_min > 0 m")
         check_range(errs, "q_max", hi, hi > lo, f"q_max > q_min = {lo} m")
         q0 = params["q0"]
-        check_range(errs, "q0", list(q0), bool(np.all((q0 >= lo) & (q0 <= hi))),
+        # a list of floats: list(q0) would print each element as np.float64(...)
+        check_range(errs, "q0", np.asarray(q0, dtype=float).tolist(),
+                    bool(np.all((q0 >= lo) & (q0 <= hi))),
                     f"q_min <= q0[i] <= q_max ({lo}..{hi} m)")
         return errs
 

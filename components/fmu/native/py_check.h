@@ -1,0 +1,85 @@
+/* Parameter-check messages worded exactly as the Python components' ``check`` gives them
+ * (components.contract.check_range): "<name> = <value> is out of range: allowed <range>",
+ * with <value> printed as Python's repr would. Header-only: included by model files. */
+#ifndef ZNN_PY_CHECK_H
+#define ZNN_PY_CHECK_H
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "model.h"
+
+#define PY_REPR_LEN 32  /* enough for any double's repr */
+
+/* repr(float(v)): the shortest digits that read back as v, fixed notation for decimal
+ * exponents -4..15 (with ".0" on whole numbers), else d.ddde+XX. */
+static const char *py_repr(double v, char out[PY_REPR_LEN]) {
+    if (isnan(v)) return strcpy(out, "nan");
+    if (isinf(v)) return strcpy(out, v > 0 ? "inf" : "-inf");
+    char sci[40];
+    int prec = 1;
+    for (; prec < 17; prec++) {
+        snprintf(sci, sizeof sci, "%.*e", prec - 1, v);
+        if (strtod(sci, NULL) == v) break;
+    }
+    snprintf(sci, sizeof sci, "%.*e", prec - 1, v);
+    char digits[24];
+    int nd = 0;
+    const char *c = sci;
+    int neg = (*c == '-');
+    if (neg) c++;
+    for (; *c && *c != 'e'; c++)
+        if (*c != '.') digits[nd++] = *c;
+    int exp10 = atoi(c + 1);
+    while (nd > 1 && digits[nd - 1] == '0') nd--;
+    digits[nd] = '\0';
+    char *o = out;
+    if (neg) *o++ = '-';
+    if (exp10 >= -4 && exp10 < 16) {
+        if (exp10 < 0) {
+            o += sprintf(o, "0.");
+            for (int k = 0; k < -exp10 - 1; k++) *o++ = '0';
+            o += sprintf(o, "%s", digits);
+        } else {
+            for (int k = 0; k <= exp10; k++) *o++ = k < nd ? digits[k] : '0';
+            *o++ = '.';
+            if (nd > exp10 + 1) o += sprintf(o, "%s", digits + exp10 + 1);
+            else *o++ = '0';
+        }
+        *o = '\0';
+    } else {
+        *o++ = digits[0];
+        if (nd > 1) o += sprintf(o, ".%s", digits + 1);
+        sprintf(o, "e%c%02d", exp10 < 0 ? '-' : '+', abs(exp10));
+    }
+    return out;
+}
+
+/* repr of a list of floats, "[a, b, ...]", into out (size bytes). */
+static const char *py_list(const double *v, int n, char *out, size_t size) {
+    char item[PY_REPR_LEN];
+    size_t len = (size_t)snprintf(out, size, "[");
+    for (int k = 0; k < n && len < size; k++)
+        len += (size_t)snprintf(out + len, size - len, "%s%s", k ? ", " : "", py_repr(v[k], item));
+    if (len < size) snprintf(out + len, size - len, "]");
+    return out;
+}
+
+/* One check_range: reports and returns 1 unless ok. */
+static int range_error(ModelInstance *m, int ok, const char *name, const char *value,
+                       const char *allowed) {
+    if (ok) return 0;
+    m->error(m, "%s = %s is out of range: allowed %s", name, value, allowed);
+    return 1;
+}
+
+/* check_range for a Real parameter. */
+static int real_range(ModelInstance *m, int ok, const char *name, double value,
+                      const char *allowed) {
+    char repr[PY_REPR_LEN];
+    return ok ? 0 : range_error(m, 0, name, py_repr(value, repr), allowed);
+}
+
+#endif
