@@ -17,6 +17,7 @@ import numpy as np
 
 from components.contract import Component, Kind, Type
 from components.fmu.native.ports_header import ports_header
+from orchestrator.cosim.units import Unit, UnitError, flat_dependencies, flat_variables
 
 ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "components" / "fmu" / "native"
@@ -116,3 +117,62 @@ class NativeModel:
         a, b = ctypes.c_double(), ctypes.c_double()
         self.lib.drv_bench(self.handle, n, h, ctypes.byref(a), ctypes.byref(b))
         return a.value, b.value
+
+
+class NativeUnit(Unit):
+    """A master unit over a :class:`NativeModel` (no FMI): lazy outputs as an FMU has them."""
+
+    def __init__(self, name: str, component: type[Component], lib_path: Path) -> None:
+        self.name, self.model_name = name, component.fmu_name
+        self.component_cls = component
+        self.model = NativeModel(component, lib_path)
+        self.variables = flat_variables(component)
+        self.dependencies = flat_dependencies(component)
+        self._dirty = True
+
+    def setup(self, start_time, parameters):
+        for name, value in parameters.items():
+            var = self.variables[name]
+            if var.type == "Real":
+                self.model.r[var.vr] = float(value)
+            else:
+                self.model.set(var.port, value)
+        errors = self.model.check()
+        if errors:
+            raise UnitError(self.name, "exitInitializationMode", "fmi2Error", start_time,
+                            "; ".join(errors))
+        self.model.init()
+        self._dirty = True
+
+    def get_real(self, vrs):
+        if self._dirty:
+            self.model.lib.drv_outputs(self.model.handle)
+            self._dirty = False
+        return self.model.r[vrs]
+
+    def set_real(self, vrs, values):
+        self.model.r[vrs] = values
+        self._dirty = True
+
+    def do_step(self, t, h):
+        if self.model.advance(h):
+            raise UnitError(self.name, "fmi2DoStep", "fmi2Error", t,
+                            self.model.lib.drv_errors(self.model.handle).decode())
+        self._dirty = True
+
+    def get_values(self, names):
+        return {n: float(self.get_real(np.array([self.variables[n].vr]))[0]) for n in names}
+
+    def set_values(self, values):
+        for name, value in values.items():
+            self.set_real(np.array([self.variables[name].vr]), np.array([float(value)]))
+
+    def get_state(self):
+        return self.model.x.copy(), self.model.r.copy()
+
+    def set_state(self, state):
+        self.model.x[:], self.model.r[:] = state
+        self._dirty = True
+
+    def close(self):
+        self.model.close()

@@ -67,6 +67,33 @@ static const char *py_list(const double *v, int n, char *out, size_t size) {
     return out;
 }
 
+/* repr(str): single quotes unless the text holds a ' and no ", backslash escapes. */
+static const char *py_str_repr(const char *text, char *out, size_t size) {
+    char quote = (strchr(text, '\'') && !strchr(text, '"')) ? '"' : '\'';
+    size_t len = 0;
+    if (size < 8) return "";
+    out[len++] = quote;
+    for (const unsigned char *c = (const unsigned char *)text; *c && len + 6 < size; c++) {
+        if (*c == '\\' || *c == (unsigned char)quote) {
+            out[len++] = '\\';
+            out[len++] = (char)*c;
+        } else if (*c == '\n') {
+            len += (size_t)sprintf(out + len, "\\n");
+        } else if (*c == '\t') {
+            len += (size_t)sprintf(out + len, "\\t");
+        } else if (*c == '\r') {
+            len += (size_t)sprintf(out + len, "\\r");
+        } else if (*c < 0x20 || *c == 0x7f) {
+            len += (size_t)sprintf(out + len, "\\x%02x", *c);
+        } else {
+            out[len++] = (char)*c;
+        }
+    }
+    out[len++] = quote;
+    out[len] = '\0';
+    return out;
+}
+
 /* One check_range: reports and returns 1 unless ok. */
 static int range_error(ModelInstance *m, int ok, const char *name, const char *value,
                        const char *allowed) {

@@ -1,0 +1,255 @@
+"""The native (C) model files against their Python components, without the FMI plumbing.
+
+Each model file is compiled with the test driver (``tests/native/model_driver.c``) and
+stepped beside the in-process component on random parameters, inputs and step sizes
+(hypothesis). Every output must agree within 1e-9 of the signal's range over the
+trajectory: its span, at least 1e-6 of the port's largest magnitude (a short random
+trajectory leaves some signals nearly still, or at roundoff around 0, e.g. Pa_dot's x of a
+straight arm), and at least FLOOR (SI units) for a port that is only roundoff. The
+parameter checks must give the Python messages word for word. Skipped when there is no C
+compiler.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from components import CabinRobot, ZnnController
+from components.cabin_robot.component import Q0_PAPER
+from components.contract import Kind
+from components.znn_controller.component import J0_DEFAULT
+from orchestrator.cosim.units import InProcessUnit
+from tests.native_model import NativeModel, NativeUnit, c_compiler, compile_model
+from tests.paper_loop import paper_loop
+
+pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
+
+NATIVE = (CabinRobot, ZnnController)
+TOL = 1e-9
+FLOOR = 1e-12
+SETTINGS = settings(max_examples=40, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@pytest.fixture(scope="module")
+def libs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("native")
+    return {cls: compile_model(cls, out) for cls in NATIVE}
+
+
+def output_ports(cls):
+    return [p.name for p in cls.ports_of(Kind.OUTPUT)]
+
+
+def run_both(cls, lib, params, inputs_seq, steps):
+    """Step the Python component and the C model through the same inputs and step sizes;
+    returns per output port the (steps + 1, width) trajectories (python, native)."""
+    py = cls()
+    params = cls.make_params(params)
+    assert py.check(params) == []
+    native = NativeModel(cls, lib)
+    try:
+        native.set_all(params)
+        assert native.check() == []
+        native.init()
+        state = py.initial_state(params)
+        rows_py, rows_c = [], []
+        for k, h in enumerate([*steps, None]):
+            inputs = {**cls.default_inputs(), **inputs_seq[k]}
+            native.set_all(inputs)
+            rows_c.append(native.outputs())
+            rows_py.append({n: np.atleast_1d(np.asarray(v, dtype=float))
+                            for n, v in py.outputs(0.0, state, inputs, params).items()})
+            if h is not None:
+                assert native.advance(h) == 0
+                state = py.advance(0.0, h, state, inputs, params)
+        return {n: (np.array([r[n] for r in rows_py]), np.array([r[n] for r in rows_c]))
+                for n in output_ports(cls)}
+    finally:
+        native.close()
+
+
+def worst_relative_error(trajectories) -> tuple[float, str]:
+    """max over flat signals of |C - Python| / range, and where."""
+    worst, where = 0.0, ""
+    for name, (a, b) in trajectories.items():
+        assert a.shape == b.shape, name
+        assert np.array_equal(np.isfinite(a), np.isfinite(b)), name
+        span = np.ptp(a, axis=0)
+        scale = np.maximum(span, max(1e-6 * np.abs(a).max(), FLOOR))
+        rel = np.nan_to_num(np.abs(a - b)) / scale
+        if rel.max() > worst:
+            worst, where = float(rel.max()), f"{name}[{int(rel.max(axis=0).argmax()) + 1}]"
+    return worst, where
+
+
+def vec(n, lo, hi):
+    return st.lists(st.floats(lo, hi), min_size=n, max_size=n).map(np.array)
+
+
+steps_st = st.lists(st.floats(1e-4, 1e-2), min_size=6, max_size=6)
+
+
+@st.composite
+def plant_case(draw):
+    params = {
+        "d": draw(st.floats(0.03, 0.08)),
+        "m0": draw(st.floats(0.5, 10)), "m1": draw(st.floats(0.1, 2)),
+        "m2": draw(st.floats(0.1, 2)),
+        "b0": draw(vec(3, -0.2, 0.2)),
+        "q0": np.array(Q0_PAPER) + draw(vec(6, -0.03, 0.03)),
+        "q_min": 0.12, "q_max": 0.28,
+    }
+    rate = draw(st.sampled_from([0.01, 0.1, 5.0]))  # 5 m/s saturates within a step
+    inputs = [{"qdot": draw(vec(6, -rate, rate)), "attitude": draw(vec(3, -0.6, 0.6))}
+              for _ in range(7)]
+    return params, inputs, draw(steps_st)
+
+
+# straight arm, vertical n (the Taylor and the vertical-n branches), an accelerating command
+STRAIGHT = ({"q0": [0.2] * 6},
+            [{"qdot": np.full(6, 0.01 * (1 + k)), "attitude": np.zeros(3)} for k in range(7)],
+            [1e-3] * 6)
+
+
+@pytest.mark.parametrize("cls", [CabinRobot])
+@SETTINGS
+@example(case=STRAIGHT)
+@given(case=plant_case())
+def test_plant_matches_python(libs, cls, case):
+    params, inputs, steps = case
+    worst, where = worst_relative_error(run_both(cls, libs[cls], params, inputs, steps))
+    assert worst < TOL, where
+
+
+@st.composite
+def controller_case(draw):
+    J0 = np.array(J0_DEFAULT) * (1 + draw(vec(30, -0.2, 0.2)))
+    smin = np.linalg.svd(J0.reshape(5, 6), compute_uv=False)[-1]
+    params = {
+        "J0": J0, "gamma": draw(st.floats(0.5, 20)),
+        "activation": draw(st.sampled_from(["laf", "psaf"])),
+        "p": draw(st.sampled_from([3, 5, 7])), "xi": draw(st.floats(2, 6)),
+        "update_jacobian": draw(st.booleans()),
+        "qdot_eps": draw(st.sampled_from([1e-6, 1e-3])),
+        # below and above s_min: the exact and the damped inverse
+        "sigma_min": smin * draw(st.sampled_from([0.5, 1.5, 3.0])),
+        "damping": draw(st.sampled_from([0.0, 1e-3, 0.5])),
+    }
+    err = draw(st.sampled_from([1e-3, 2.0]))  # 2: |e| >= 1 reaches PSAF's power branch
+    inputs = []
+    for _ in range(7):
+        pa = draw(vec(5, -0.5, 0.5))
+        inputs.append({"Pa": pa, "Pd": pa + draw(vec(5, -err, err)),
+                       **{n: draw(vec(5, -0.01, 0.01))
+                          for n in ("Pd_dot", "Pa_dot", "Pa_ddot", "zeta")}})
+    return params, inputs, draw(steps_st)
+
+
+@SETTINGS
+@given(case=controller_case())
+def test_controller_matches_python(libs, case):
+    params, inputs, steps = case
+    worst, where = worst_relative_error(run_both(ZnnController, libs[ZnnController], params,
+                                                 inputs, steps))
+    assert worst < TOL, where
+
+
+def test_pinv_is_numpy_damped_pinv(libs):
+    """The state's J^+ (one-sided Jacobi in C) equals numpy's SVD route, both branches."""
+    from components.znn_controller.component import damped_pinv
+    rng = np.random.default_rng(7)
+    J = np.array(J0_DEFAULT).reshape(5, 6)
+    for sigma_min in (1e-3, 1.0, 3.0):
+        for J_case in (J, J * (1 + 0.3 * rng.standard_normal(J.shape))):
+            m = NativeModel(ZnnController, libs[ZnnController])
+            m.set_all({"J0": J_case.reshape(-1), "sigma_min": sigma_min, "damping": 0.2})
+            m.init()
+            want = damped_pinv(J_case, sigma_min, 0.2)
+            got = m.x[37:67].reshape(6, 5).copy()  # the pinv slot of the state
+            m.close()
+            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def messages_match(cls, lib, overrides):
+    py = cls()
+    native = NativeModel(cls, lib)
+    try:
+        params = cls.make_params(overrides)
+        native.set_all(params)
+        assert native.check() == py.check(params)
+        return len(py.check(params))
+    finally:
+        native.close()
+
+
+bad = st.sampled_from([-1.0, 0.0, math.nan, 1e-7, 123456789012345678.0])
+
+
+@SETTINGS
+@given(d=bad | st.just(0.05), m0=bad | st.just(5.0), q_min=bad | st.just(0.12),
+       q_max=st.sampled_from([0.1, 0.28, math.nan]), q0_bad=st.booleans())
+def test_plant_check_messages(libs, d, m0, q_min, q_max, q0_bad):
+    q0 = np.array(Q0_PAPER) * (2.0 if q0_bad else 1.0)
+    messages_match(CabinRobot, libs[CabinRobot],
+                   {"d": d, "m0": m0, "m2": d, "q_min": q_min, "q_max": q_max, "q0": q0})
+
+
+@SETTINGS
+@given(activation=st.sampled_from(["laf", "psaf", "tanh", "it's", ""]),
+       gamma=bad | st.just(5.0), p=st.sampled_from([-3, 1, 3, 4, 5]),
+       xi=st.sampled_from([1.0, 2.0, math.nan]), small=bad, J0_zero=st.booleans())
+def test_controller_check_messages(libs, activation, gamma, p, xi, small, J0_zero):
+    messages_match(ZnnController, libs[ZnnController],
+                   {"activation": activation, "gamma": gamma, "p": p, "xi": xi,
+                    "qdot_eps": small, "sigma_min": small, "damping": small,
+                    "J0": np.zeros(30) if J0_zero else J0_DEFAULT})
+
+
+def test_check_messages_can_fail(libs):
+    """The message comparison sees a problem: every parameter wrong at once."""
+    assert messages_match(ZnnController, libs[ZnnController],
+                          {"activation": "x", "gamma": -1, "p": 2, "xi": 0, "qdot_eps": 0,
+                           "sigma_min": 0, "damping": -1, "J0": np.zeros(30)}) == 8
+
+
+def closed_loop(native_libs, activation, stop):
+    def make(name, cls):
+        lib = native_libs.get(cls)
+        return NativeUnit(name, cls, lib) if lib else InProcessUnit(name, cls)
+    master = paper_loop(stop, params={"controller": {"activation": activation}}, make=make)
+    master.run()
+    return master
+
+
+def worst_quantity_error(ref, ours) -> tuple[float, tuple[str, str]]:
+    """max over recorded signals of |C - Python| / the range of its physical quantity over
+    the run: the largest span among the recorded signals with the same unit. A signal's
+    own span can be far below the arithmetic's scale: alpha1 stays within 1e-8 rad of 0 on
+    the paper circle while J (~30 rad/m) maps a 1-ulp change of q (3e-17 m) to 1e-15 rad;
+    eps is the 1e-6 m/s residual of two 1e-2 m/s terms."""
+    assert ours.plan.signals == ref.plan.signals
+    a, b = ref.results[:ref.ticks_done], ours.results[:ours.ticks_done]
+    units = {u.name: u for u in ref.units}
+    unit_of = [units[u].variables[n].unit for u, n in ref.plan.signals]
+    span = np.ptp(a, axis=0)
+    scale = np.array([span[[k for k, v in enumerate(unit_of) if v == unit]].max()
+                      for unit in unit_of])
+    err = np.abs(a - b).max(axis=0)
+    assert np.all(err[scale == 0] == 0)
+    rel = np.where(scale > 0, err / np.where(scale > 0, scale, 1.0), 0.0)
+    return float(rel.max()), ref.plan.signals[int(rel.argmax())]
+
+
+@pytest.mark.parametrize("activation", ["psaf", "laf"])
+def test_paper_circle_closed_loop(libs, activation):
+    """The first 4 s of the paper circle with plant and controller in C (path and noise in
+    Python): every recorded signal within 1e-9 of its quantity's range over the run."""
+    worst, where = worst_quantity_error(closed_loop({}, activation, 4.0),
+                                    closed_loop(libs, activation, 4.0))
+    assert worst < TOL, where
