@@ -16,11 +16,11 @@ import math
 
 import numpy as np
 
-from components.cabin_robot.component import PA_DOT_UNITS, PA_UNITS
 from components.contract import Component, Type, check_range, out, param
+from components.pose import PA_DOT_UNITS, PA_UNITS
 
 
-class Path(Component):
+class DesiredPath(Component):
     fmu_name = "Path"
     fmu_description = "Desired end-effector pose: the paper's circle or clover, analytic rate"
     ports = (
