@@ -17,7 +17,7 @@ import numpy as np
 
 from components.contract import Component, Kind, Type
 from components.fmu.native.ports_header import ports_header
-from orchestrator.cosim.units import Unit, UnitError, flat_dependencies, flat_variables
+from orchestrator.cosim.units import Unit, UnitError, flat_variables
 
 ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "components" / "fmu" / "native"
@@ -127,7 +127,7 @@ class NativeUnit(Unit):
         self.component_cls = component
         self.model = NativeModel(component, lib_path)
         self.variables = flat_variables(component)
-        self.dependencies = flat_dependencies(component)
+        self.dependencies = component.feedthrough()
         self._dirty = True
 
     def setup(self, start_time, parameters):

@@ -1,114 +1,22 @@
 /* ZnnController: the C twin of component.py and activation.py (Wang et al. 2023, Eqs.
  * 21-28; see README.md). Control law (Eq. 28) qdot = J^+ (Pd_dot + gamma F(Pd - Pa) + zeta)
- * with the damped pseudo-inverse of the 5x6 J through its SVD (one-sided Jacobi here), and
- * the Eq. 26 Jacobian update by forward Euler. No FMI code. */
-#include <float.h>
-#include <math.h>
+ * with the damped pseudo-inverse of the 5x6 J through its SVD (one-sided Jacobi, znn.h),
+ * and the Eq. 26 Jacobian update by forward Euler. No FMI code. */
 #include <string.h>
 
 #include "model.h"
-#include "py_check.h"
 #include "ZnnController_ports.h"
-
-#define NP 5  /* task-space dimension (rows of J) */
-#define NQ 6  /* bellows (columns of J) */
+#include "znn.h"
 
 /* state: J (5x6 row-major), qdot_prev (6, m/s), h_prev (s), and J^+ (6x5 row-major), a
  * function of J and the parameters kept with it: it changes only when J does */
 enum { X_J = 0, X_QDOT_PREV = 30, X_H_PREV = 36, X_PINV = 37, X_N = 67 };
 const size_t MODEL_N_STATE = X_N;
 
-/* Damped Moore-Penrose inverse (6x5 row-major) of J (5x6 row-major): V diag(s / (s^2 +
- * lambda^2)) U^T, lambda^2 = damping^2 (1 - (s_min / sigma_min)^2) only when the smallest
- * singular value s_min < sigma_min. One-sided Jacobi on A = J^T: rotations V make the
- * columns b_i of A V orthogonal, |b_i| = s_i, and J = V diag(s) (b_i / s_i)^T, so J^+ =
- * sum_i b_i v_i^T / (s_i^2 + lambda^2) (no division by a vanishing s_i). */
-static void damped_pinv(const double *J, double sigma_min, double damping, double *P) {
-    double b[NP][NQ], V[NP][NP];
-    for (int i = 0; i < NP; i++) {
-        for (int k = 0; k < NQ; k++) b[i][k] = J[NQ * i + k];
-        for (int k = 0; k < NP; k++) V[k][i] = i == k;  /* V[row][column] */
-    }
-    for (int sweep = 0; sweep < 60; sweep++) {
-        int rotated = 0;
-        for (int p = 0; p < NP - 1; p++)
-            for (int q = p + 1; q < NP; q++) {
-                double alpha = 0.0, beta = 0.0, gamma = 0.0;
-                for (int k = 0; k < NQ; k++) {
-                    alpha += b[p][k] * b[p][k];
-                    beta += b[q][k] * b[q][k];
-                    gamma += b[p][k] * b[q][k];
-                }
-                if (gamma == 0.0 || fabs(gamma) <= DBL_EPSILON * sqrt(alpha * beta)) continue;
-                rotated = 1;
-                double zeta = (beta - alpha) / (2.0 * gamma);
-                double t = (zeta >= 0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
-                double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
-                for (int k = 0; k < NQ; k++) {
-                    double x = b[p][k], y = b[q][k];
-                    b[p][k] = c * x - s * y;
-                    b[q][k] = s * x + c * y;
-                }
-                for (int k = 0; k < NP; k++) {
-                    double x = V[k][p], y = V[k][q];
-                    V[k][p] = c * x - s * y;
-                    V[k][q] = s * x + c * y;
-                }
-            }
-        if (!rotated) break;
-    }
-    double s2[NP], s2min = INFINITY;
-    for (int i = 0; i < NP; i++) {
-        double acc = 0.0;
-        for (int k = 0; k < NQ; k++) acc += b[i][k] * b[i][k];
-        s2[i] = acc;
-        if (acc < s2min) s2min = acc;
-    }
-    double smin = sqrt(s2min), lam2 = 0.0;
-    if (smin < sigma_min) {
-        double ratio = smin / sigma_min;
-        lam2 = damping * damping * (1.0 - ratio * ratio);
-    }
-    double g[NP];
-    for (int i = 0; i < NP; i++) g[i] = 1.0 / (s2[i] + lam2);
-    for (int k = 0; k < NQ; k++)
-        for (int j = 0; j < NP; j++) {
-            double acc = 0.0;
-            for (int i = 0; i < NP; i++) acc += b[i][k] * g[i] * V[j][i];
-            P[NP * k + j] = acc;
-        }
-}
-
-int model_check(ModelInstance *m) {
-    const double *r = m->r;
-    const char *act = m->s[VR_activation];
-    char buf[128];
-    int n = 0;
-    if (!act || (strcmp(act, "laf") != 0 && strcmp(act, "psaf") != 0)) {
-        m->error(m, "activation = %s must be one of ['laf', 'psaf']",
-                 act ? py_str_repr(act, buf, sizeof buf) : "None");
-        n++;
-    }
-    n += real_range(m, r[VR_gamma] > 0, "gamma", r[VR_gamma], "gamma > 0");
-    int p = m->i[VR_p];
-    snprintf(buf, sizeof buf, "%d", p);
-    n += range_error(m, p >= 3 && p % 2 == 1, "p", buf, "odd integer p >= 3");
-    n += real_range(m, r[VR_xi] >= 2, "xi", r[VR_xi], "xi >= 2");
-    n += real_range(m, r[VR_qdot_eps] > 0, "qdot_eps", r[VR_qdot_eps], "> 0 m/s");
-    n += real_range(m, r[VR_sigma_min] > 0, "sigma_min", r[VR_sigma_min], "> 0");
-    n += real_range(m, r[VR_damping] >= 0, "damping", r[VR_damping], ">= 0");
-    int any = 0, finite = 1;
-    for (int k = 0; k < N_J0; k++) {
-        any |= r[VR_J0 + k] != 0;
-        finite &= isfinite(r[VR_J0 + k]) != 0;
-    }
-    n += range_error(m, any && finite, "J0", "'all zero'",
-                     "finite and not all zero (give it or calibrate it from the plant)");
-    return n;
-}
+int model_check(ModelInstance *m) { return znn_check(m); }
 
 static void update_pinv(ModelInstance *m) {
-    damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
+    znn_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
 }
 
 void model_init(ModelInstance *m) {
@@ -119,38 +27,12 @@ void model_init(ModelInstance *m) {
     update_pinv(m);
 }
 
-/* Eq. 28: qdot (m/s) from the state's J^+ and the law's inputs. */
-static void law(const ModelInstance *m, double qdot[NQ]) {
-    const double *r = m->r, *P = m->x + X_PINV;
-    double gamma = r[VR_gamma], v[NP];
-    int psaf = strcmp(m->s[VR_activation], "psaf") == 0;
-    double xi = r[VR_xi], p = (double)m->i[VR_p], norm = tanh(0.5 * xi);
-    for (int j = 0; j < NP; j++) {
-        double e = r[VR_Pd + j] - r[VR_Pa + j], F = e;
-        if (psaf) F = fabs(e) >= 1.0 ? pow(e, p) : tanh(0.5 * xi * e) / norm;  /* Eq. 23 */
-        v[j] = r[VR_Pd_dot + j] + gamma * F + r[VR_zeta + j];
-    }
-    for (int k = 0; k < NQ; k++) {
-        double acc = 0.0;
-        for (int j = 0; j < NP; j++) acc += P[NP * k + j] * v[j];
-        qdot[k] = acc;
-    }
-}
-
-static void mat_vec(const double *J, const double *v, double out[NP]) {
-    for (int i = 0; i < NP; i++) {
-        double acc = 0.0;
-        for (int k = 0; k < NQ; k++) acc += J[NQ * i + k] * v[k];
-        out[i] = acc;
-    }
-}
-
 void model_outputs(ModelInstance *m) {
     double *r = m->r;
     const double *J = m->x + X_J;
     double *qdot = r + VR_qdot, Jq[NP];
-    law(m, qdot);
-    mat_vec(J, qdot, Jq);
+    znn_law(m, m->x + X_PINV, qdot);
+    znn_mat_vec(J, qdot, Jq);
     for (int j = 0; j < NP; j++) {
         r[VR_e + j] = r[VR_Pd + j] - r[VR_Pa + j];
         r[VR_eps + j] = r[VR_Pa_dot + j] - Jq[j];
@@ -160,21 +42,13 @@ void model_outputs(ModelInstance *m) {
 
 int model_advance(ModelInstance *m, double h) {
     const double *r = m->r;
-    double *x = m->x, *J = x + X_J, *qdot_prev = x + X_QDOT_PREV;
-    double qdot[NQ];
-    law(m, qdot);
-    if (m->i[VR_update_jacobian]) {  /* Eq. 26, forward Euler */
-        double h_prev = x[X_H_PREV], qddot[NQ], Jqdd[NP], Jq[NP], res[NP], pinv_row[NQ];
-        for (int k = 0; k < NQ; k++) qddot[k] = h_prev > 0 ? (qdot[k] - qdot_prev[k]) / h_prev : 0.0;
-        mat_vec(J, qddot, Jqdd);
-        mat_vec(J, qdot, Jq);
-        double gamma = r[VR_gamma], eps = r[VR_qdot_eps], qq = 0.0;
-        for (int j = 0; j < NP; j++)
-            res[j] = r[VR_Pa_ddot + j] - Jqdd[j] + gamma * (r[VR_Pa_dot + j] - Jq[j]);
-        for (int k = 0; k < NQ; k++) qq += qdot[k] * qdot[k];
-        for (int k = 0; k < NQ; k++) pinv_row[k] = qdot[k] / (qq + eps * eps);
-        for (int j = 0; j < NP; j++)
-            for (int k = 0; k < NQ; k++) J[NQ * j + k] += h * (res[j] * pinv_row[k]);
+    double *x = m->x, *qdot_prev = x + X_QDOT_PREV, qdot[NQ];
+    znn_law(m, x + X_PINV, qdot);
+    if (m->i[VR_update_jacobian]) {  /* Eq. 26 with the backward-difference qddot */
+        double h_prev = x[X_H_PREV], qddot[NQ];
+        for (int k = 0; k < NQ; k++)
+            qddot[k] = h_prev > 0 ? (qdot[k] - qdot_prev[k]) / h_prev : 0.0;
+        znn_eq26_step(m, x + X_J, h, r + VR_Pa_dot, r + VR_Pa_ddot, qdot, qddot);
         update_pinv(m);
     }
     memcpy(qdot_prev, qdot, sizeof qdot);

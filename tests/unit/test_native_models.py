@@ -20,17 +20,17 @@ import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
-from components import CabinRobot, PneumaticCabinRobot, ZnnController
+from components import CabinRobot, CausalZnnController, PneumaticCabinRobot, ZnnController
 from components.cabin_robot.component import Q0_PAPER
 from components.contract import Kind
-from components.znn_controller.component import J0_DEFAULT
+from components.controllers import J0_DEFAULT
 from orchestrator.cosim.units import InProcessUnit
 from tests.native_model import NativeModel, NativeUnit, c_compiler, compile_model
-from tests.paper_loop import paper_loop
+from tests.paper_loop import CAUSAL_WIRING, paper_loop
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
 
-NATIVE = (CabinRobot, ZnnController, PneumaticCabinRobot)
+NATIVE = (CabinRobot, ZnnController, PneumaticCabinRobot, CausalZnnController)
 TOL = 1e-9
 FLOOR = 1e-12
 SETTINGS = settings(max_examples=40, deadline=None,
@@ -91,6 +91,12 @@ def worst_relative_error(trajectories) -> tuple[float, str]:
 
 def vec(n, lo, hi):
     return st.lists(st.floats(lo, hi), min_size=n, max_size=n).map(np.array)
+
+
+def moving(n, hi):
+    """n rates of magnitude hi / 10 .. hi, either sign."""
+    return st.tuples(vec(n, 0.1 * hi, hi), st.lists(st.booleans(), min_size=n, max_size=n)).map(
+        lambda a: np.where(a[1], a[0], -a[0]))
 
 
 steps_st = st.lists(st.floats(1e-4, 1e-2), min_size=6, max_size=6)
@@ -180,9 +186,96 @@ def test_controller_matches_python(libs, case):
     assert worst < TOL, where
 
 
+@st.composite
+def causal_case(draw):
+    params, inputs, steps = draw(controller_case())  # filter off: see test_causal_filter
+    # smooth sampled Pa and q (quadratic in t, moving: a still arm gives rates that are
+    # only roundoff) with a little sensor noise
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    pa0, pa1, pa2 = draw(vec(5, -0.5, 0.5)), draw(moving(5, 0.05)), draw(vec(5, -0.5, 0.5))
+    q0 = np.array(Q0_PAPER) + draw(vec(6, -0.02, 0.02))
+    q1, q2 = draw(moving(6, 0.01)), draw(vec(6, -0.1, 0.1))
+    noise = draw(st.sampled_from([0.0, 1e-7]))
+    for k, inp in enumerate(inputs):
+        inp.pop("Pa_dot")
+        inp.pop("Pa_ddot")
+        pa = pa0 + pa1 * t[k] + pa2 * t[k] ** 2 + noise * draw(vec(5, -1, 1))
+        inp["Pd"] = inp["Pd"] - inp["Pa"] + pa
+        inp["Pa"] = pa
+        inp["q"] = q0 + q1 * t[k] + q2 * t[k] ** 2 + noise * draw(vec(6, -1, 1))
+    return params, inputs, steps
+
+
+@SETTINGS
+@given(case=causal_case())
+def test_causal_controller_matches_python(libs, case):
+    params, inputs, steps = case
+    cls = CausalZnnController
+    trajectories = run_both(cls, libs[cls], params, inputs, steps)
+    assume(max(np.linalg.cond(J.reshape(5, 6)) for J in trajectories["J"][0]) < 1e4)
+    worst, where = worst_relative_error(trajectories)
+    assert worst < TOL, where
+
+
+@settings(max_examples=30, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(order=st.integers(1, 8), cutoff_h=st.floats(0.02, 0.45), h=st.sampled_from([1e-3, 1e-2]),
+       noise=st.sampled_from([0.0, 1e-5]))
+def test_causal_filter_matches_scipy(libs, order, cutoff_h, h, noise):
+    """The low-passed samples y (the state's y1) follow scipy's butter/sosfilt within 1e-12
+    of their magnitude, for cutoffs of 2 % to 45 % of the sample rate. (Narrower filters
+    have poles so close to 1 that the section coefficients' rounding shows in both: at 2 Hz
+    and 1 ms, order 8, the two differ by 1e-7 of the range.)"""
+    cls = CausalZnnController
+    params = cls.make_params({"filter_cutoff": cutoff_h / h, "filter_order": order,
+                              "update_jacobian": False})
+    py, native = cls(), NativeModel(cls, libs[cls])
+    native.set_all(params)
+    native.init()
+    state = py.initial_state(params)
+    rng = np.random.default_rng(order)
+    ys, yc = [], []
+    for k in range(200):
+        t = k * h
+        inputs = {**cls.default_inputs(),
+                  "Pa": 0.3 + 0.01 * np.sin(7 * t + np.arange(5)) + noise * rng.standard_normal(5),
+                  "q": 0.2 + 0.01 * np.cos(3 * t + np.arange(6))}
+        native.set_all(inputs)
+        state = py.advance(t, h, state, inputs, params)
+        assert native.advance(h) == 0
+        ys.append(state["y1"].copy())
+        yc.append(native.x[61:72].copy())  # y1 in the native state
+    native.close()
+    ys, yc = np.array(ys), np.array(yc)
+    # the recursion's roundoff scales with the signal, not with its (here small) swing
+    assert np.abs(ys - yc).max() < 1e-12 * np.abs(ys).max()
+
+
+def test_causal_filter_step_errors(libs):
+    """A cutoff above Nyquist and a changed step are refused with Python's message."""
+    cls = CausalZnnController
+    for cutoff, steps in ((600.0, (1e-3,)), (10.0, (1e-3, 2e-3))):
+        params = cls.make_params({"filter_cutoff": cutoff})
+        py, state = cls(), None
+        native = NativeModel(cls, libs[cls])
+        native.set_all(params)
+        native.init()
+        state = py.initial_state(params)
+        inputs = cls.default_inputs()
+        for h in steps:
+            try:
+                state = py.advance(0.0, h, state, inputs, params)
+                expected = None
+            except ValueError as exc:
+                expected = str(exc)
+            assert (native.advance(h) != 0) == (expected is not None)
+        assert native.lib.drv_errors(native.handle).decode().strip() == expected
+        native.close()
+
+
 def test_pinv_is_numpy_damped_pinv(libs):
     """The state's J^+ (one-sided Jacobi in C) equals numpy's SVD route, both branches."""
-    from components.znn_controller.component import damped_pinv
+    from components.controllers import damped_pinv
     rng = np.random.default_rng(7)
     J = np.array(J0_DEFAULT).reshape(5, 6)
     for sigma_min in (1e-3, 1.0, 3.0):
@@ -231,6 +324,14 @@ def test_controller_check_messages(libs, activation, gamma, p, xi, small, J0_zer
                     "J0": np.zeros(30) if J0_zero else J0_DEFAULT})
 
 
+@SETTINGS
+@given(cutoff=st.sampled_from([-1.0, 0.0, 5.0, math.inf, math.nan]),
+       order=st.integers(-1, 10), gamma=bad | st.just(5.0))
+def test_causal_check_messages(libs, cutoff, order, gamma):
+    messages_match(CausalZnnController, libs[CausalZnnController],
+                   {"filter_cutoff": cutoff, "filter_order": order, "gamma": gamma})
+
+
 def test_check_messages_can_fail(libs):
     """The message comparison sees a problem: every parameter wrong at once."""
     assert messages_match(ZnnController, libs[ZnnController],
@@ -238,11 +339,14 @@ def test_check_messages_can_fail(libs):
                            "sigma_min": 0, "damping": -1, "J0": np.zeros(30)}) == 8
 
 
-def closed_loop(native_libs, activation, stop):
+def closed_loop(native_libs, activation, stop, causal=False):
     def make(name, cls):
         lib = native_libs.get(cls)
         return NativeUnit(name, cls, lib) if lib else InProcessUnit(name, cls)
-    master = paper_loop(stop, params={"controller": {"activation": activation}}, make=make)
+    extra = {"models": {"controller": CausalZnnController}, "wiring": CAUSAL_WIRING} \
+        if causal else {}
+    master = paper_loop(stop, params={"controller": {"activation": activation}}, make=make,
+                        **extra)
     master.run()
     return master
 
@@ -256,7 +360,7 @@ def worst_quantity_error(ref, ours) -> tuple[float, tuple[str, str]]:
     assert ours.plan.signals == ref.plan.signals
     a, b = ref.results[:ref.ticks_done], ours.results[:ours.ticks_done]
     units = {u.name: u for u in ref.units}
-    unit_of = [units[u].variables[n].unit for u, n in ref.plan.signals]
+    unit_of = [units[u].variables[n].physical_unit for u, n in ref.plan.signals]
     span = np.ptp(a, axis=0)
     scale = np.array([span[[k for k, v in enumerate(unit_of) if v == unit]].max()
                       for unit in unit_of])
@@ -273,3 +377,17 @@ def test_paper_circle_closed_loop(libs, activation):
     worst, where = worst_quantity_error(closed_loop({}, activation, 4.0),
                                     closed_loop(libs, activation, 4.0))
     assert worst < TOL, where
+
+
+CAUSAL_TOL = 1e-7
+
+
+def test_causal_paper_circle_closed_loop(libs):
+    """The same for the causal controller (it reads only the sampled Pa and q), within
+    CAUSAL_TOL: its update takes the second difference of the sampled q, so the first
+    1-ulp difference of q (3e-17 m, from a 1e-16 relative difference of qdot) enters as
+    3e-11 m/s^2 at h = 1 ms; measured 1.5e-8 of Pa_ddot's range over these 4 s (1e-9 is
+    below what the formulation resolves in any two implementations)."""
+    worst, where = worst_quantity_error(closed_loop({}, "psaf", 4.0, causal=True),
+                                        closed_loop(libs, "psaf", 4.0, causal=True))
+    assert worst < CAUSAL_TOL, where
