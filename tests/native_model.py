@@ -40,7 +40,8 @@ def compile_model(component: type[Component], out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / f"{name}_ports.h").write_text(ports_header(component, "test"))
     lib = out_dir / f"lib{name}_driver.so"
-    cmd = [c_compiler(), "-O2", "-shared", "-fPIC", "-Wall", "-Werror", "-Wno-unused-variable",
+    cmd = [c_compiler(), "-O2", "-shared", "-fPIC", "-ffp-contract=off", "-Wall", "-Werror",
+           "-Wno-unused-variable",
            "-Wno-unused-function", f"-I{NATIVE}", f"-I{out_dir}",
            f"-DPORTS_HEADER=\"{name}_ports.h\"", str(DRIVER), str(model_source(component)),
            "-o", str(lib), "-lm"]

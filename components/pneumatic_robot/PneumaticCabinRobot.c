@@ -4,6 +4,7 @@
 #include <math.h>
 
 #include "model.h"
+#include "noise.h"
 #include "PneumaticCabinRobot_ports.h"
 #include "../cabin_robot/cabin_robot.h"
 
@@ -19,11 +20,12 @@ static int noise_on(const ModelInstance *m) {
     return 0;
 }
 
-/* The N(0, 1) sample (5) of step index `step`; zeros when the noise is off. */
+/* The N(0, 1) sample (5) of step index `step` (components.noise.gauss_vector); zeros
+ * when the noise is off. */
 static void draw(const ModelInstance *m, unsigned long long step, double *out) {
-    (void)step;
-    for (int j = 0; j < N_Pa; j++) out[j] = 0.0;
-    if (!noise_on(m)) return;
+    int on = noise_on(m);
+    for (int j = 0; j < N_Pa; j++)
+        out[j] = on ? noise_gauss((uint64_t)m->i[VR_seed], step, (uint64_t)j) : 0.0;
 }
 
 int model_check(ModelInstance *m) {

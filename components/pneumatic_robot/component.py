@@ -10,8 +10,9 @@ parameters. Per bellow j, with the command held over a step ``[t_k, t_k + h]``:
   (``v = u``, ``q_{k+1} = q_k + h u``, exactly CabinRobot's arithmetic);
 - length limits: ``q_{k+1}`` is clipped to ``[q_min, q_max]``; a clipped bellow has hit its
   stop, so its actual rate is set to 0 (for ``tau > 0``);
-- sensor noise: ``Pa = FK(q) + sigma_Pa * n_k``, with ``n_k ~ N(0, I5)`` drawn from a
-  generator keyed by ``(seed, step index k)``, so runs and restored states repeat exactly.
+- sensor noise: ``Pa = FK(q) + sigma_Pa * n_k``, with ``n_k ~ N(0, I5)`` drawn from the
+  counter-based generator ``components.noise`` keyed by ``(seed, step index k, element)``,
+  so runs and restored states repeat exactly, and the C twin draws the same numbers.
   Only ``Pa`` is noisy; ``Pa_dot``, ``Pa_ddot``, ``q``, ``r0``, the backbone and the section
   configuration are true values.
 
@@ -35,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from components import noise
 from components.cabin_robot.component import CabinRobot
 from components.contract import State, Type, check_range, param
 from components.pose import PA_UNITS
@@ -78,7 +80,7 @@ class PneumaticCabinRobot(CabinRobot):
         """Standard normal sample (5,) for step index ``step``; zeros when noise is off."""
         if not np.any(np.asarray(params["sigma_Pa"]) > 0):
             return np.zeros(5)
-        return np.random.default_rng([int(params["seed"]), int(step)]).standard_normal(5)
+        return noise.gauss_vector(int(params["seed"]), int(step), 5)
 
     @staticmethod
     def command(inputs: Mapping[str, Any], params: Mapping[str, Any]) -> np.ndarray:

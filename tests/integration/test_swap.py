@@ -248,9 +248,11 @@ def test_swap_in_fmu_validates(fmu_dir, name):
 
 
 @pytest.mark.parametrize("name", SWAP_IN)
-def test_swap_in_fmu_in_the_loop_equals_in_process_bitwise(fmu_dir, name):
+def test_swap_in_fmu_in_the_loop_equals_in_process_bitwise(python_fmu_dir, name):
+    # the pythonfmu FMUs run the Python components themselves: bitwise (the native ones
+    # are compared within 1e-9 in tests/unit/test_native_models.py)
     ref = _loop(name, lambda n, cls: InProcessUnit(n, cls))
-    fmus = _loop(name, _fmu(fmu_dir))
+    fmus = _loop(name, _fmu(python_fmu_dir))
     try:
         assert fmus.plan.order == ref.plan.order and fmus.plan.signals == ref.plan.signals
         ref.run()

@@ -135,16 +135,18 @@ def test_plant_matches_python(libs, case):
 
 
 @SETTINGS
-@example(case=STRAIGHT, bellows=(0.0, 1.0))
+@example(case=STRAIGHT, bellows=(0.0, 1.0), sensor=(0.0, 0))
 @given(case=plant_case(),
        bellows=st.tuples(st.sampled_from([0.0, 1e-3, 0.02, 1e3]),
-                         st.sampled_from([1.0, 0.05, 1e-3])))
-def test_pneumatic_plant_matches_python(libs, case, bellows):
+                         st.sampled_from([1.0, 0.05, 1e-3])),
+       sensor=st.tuples(st.sampled_from([0.0, 1e-4, 0.01]), st.integers(0, 2**31 - 1)))
+def test_pneumatic_plant_matches_python(libs, case, bellows, sensor):
     """tau (s) from the ideal 0 to far above the step, rate_max (m/s) from above every
-    command to well below it."""
+    command to well below it, sensor noise off or on (the shared generator)."""
     params, inputs, steps = case
     cls = PneumaticCabinRobot
-    params = {**params, "tau": bellows[0], "rate_max": bellows[1]}
+    params = {**params, "tau": bellows[0], "rate_max": bellows[1],
+              "sigma_Pa": np.full(5, sensor[0]), "seed": sensor[1]}
     worst, where = worst_relative_error(run_both(cls, libs[cls], params, inputs, steps))
     assert worst < TOL, where
 
