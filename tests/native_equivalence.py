@@ -59,9 +59,27 @@ def scale(reference: np.ndarray) -> np.ndarray:
     return np.where(ptp > 0, ptp, np.where(big > 0, big, 1e-300))
 
 
-def worst(reference: np.ndarray, other: np.ndarray) -> tuple[float, int]:
-    """The largest |other - reference| / scale over the run, and its column."""
-    err = np.abs(other - reference) / scale(reference)
+def quantity_scale(reference: np.ndarray, units: Sequence[str]) -> np.ndarray:
+    """Per column: the range of its physical quantity over the run, the largest range among
+    the columns with the same unit (``units``, one per column); ``scale`` where that is 0.
+
+    For a closed loop the per-signal range can sit far below the arithmetic's own scale:
+    on the paper circle alpha1 stays within 1e-8 rad of 0 while the plant's J (~30 rad/m)
+    turns a 1-ulp difference of q (3e-17 m) into 1e-15 rad, and Pa_ddot = dPa_dot/h
+    multiplies that by 1/h; no two implementations of the SVD-based law agree closer."""
+    ptp = np.ptp(reference, axis=0)
+    by_unit: dict[str, float] = {}
+    for unit, span in zip(units, ptp, strict=True):
+        by_unit[unit] = max(by_unit.get(unit, 0.0), float(span))
+    q = np.array([by_unit[u] for u in units])
+    return np.where(q > 0, q, scale(reference))
+
+
+def worst(reference: np.ndarray, other: np.ndarray,
+          scales: np.ndarray | None = None) -> tuple[float, int]:
+    """The largest |other - reference| / scale over the run (``scales`` per column, else
+    ``scale(reference)``), and its column."""
+    err = np.abs(other - reference) / (scale(reference) if scales is None else scales)
     err = np.where(np.isnan(other) & np.isnan(reference), 0.0, err)
     per_col = np.max(err, axis=0) if err.size else np.zeros(0)
     col = int(np.argmax(per_col)) if per_col.size else 0
@@ -70,9 +88,11 @@ def worst(reference: np.ndarray, other: np.ndarray) -> tuple[float, int]:
 
 def assert_equivalent(reference: tuple[Sequence[str], np.ndarray] | np.ndarray,
                       other: tuple[Sequence[str], np.ndarray] | np.ndarray,
-                      names: Sequence[str] | None = None, rel: float = 1e-9) -> float:
+                      names: Sequence[str] | None = None, rel: float = 1e-9,
+                      scales: np.ndarray | None = None) -> float:
     """Fail naming the worst signal when ``other`` differs from ``reference`` by more
-    than ``rel`` of that signal's range anywhere in the run; returns the worst ratio."""
+    than ``rel`` of that signal's range (or of ``scales``, per column) anywhere in the run;
+    returns the worst ratio."""
     if isinstance(reference, tuple):
         names, reference = reference[0], reference[1]
     if isinstance(other, tuple):
@@ -80,7 +100,7 @@ def assert_equivalent(reference: tuple[Sequence[str], np.ndarray] | np.ndarray,
         other = other[1]
     assert reference.shape == other.shape, (reference.shape, other.shape)
     assert np.all(np.isfinite(reference)), "the reference run has non-finite values"
-    err, col = worst(reference, other)
+    err, col = worst(reference, other, scales)
     label = names[col] if names is not None and len(names) > col else f"column {col}"
     assert err <= rel, (f"{label}: native differs from Python by {err:.3g} of its range "
                         f"(allowed {rel:g})")

@@ -36,7 +36,7 @@ from components.fmu.native.build import (
 )
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.units import InProcessUnit, UnitError
-from tests.native_equivalence import assert_equivalent, step_alone, unzipped
+from tests.native_equivalence import assert_equivalent, quantity_scale, step_alone, unzipped
 from tests.paper_loop import paper_loop
 
 NATIVE = [n for n, cls in components.REGISTRY.items() if has_native(cls)]
@@ -421,10 +421,13 @@ def test_paper_loop_with_native_units_equals_python(unzip, noise_params):
             m.run()
             runs.append(m.results[:m.ticks_done].copy())
             names = [f"{unit}.{name}" for unit, name in m.plan.signals]
+            units = {u.name: u for u in m.units}
+            physical = [units[u].variables[n].physical_unit for u, n in m.plan.signals]
         finally:
             for u in m.units:
                 u.close()
-    assert_equivalent(runs[0], runs[1], names)
+    # the plant and the controller are native too: each signal against its quantity's range
+    assert_equivalent(runs[0], runs[1], names, scales=quantity_scale(runs[0], physical))
 
 
 def test_equivalence_helper_can_fail(unzip):

@@ -25,6 +25,7 @@ from components.cabin_robot.component import Q0_PAPER
 from components.contract import Kind
 from components.controllers import J0_DEFAULT
 from orchestrator.cosim.units import InProcessUnit
+from tests.native_equivalence import quantity_scale, worst
 from tests.native_model import NativeModel, NativeUnit, c_compiler, compile_model
 from tests.paper_loop import CAUSAL_WIRING, paper_loop
 
@@ -355,21 +356,13 @@ def closed_loop(native_libs, activation, stop, causal=False):
 
 def worst_quantity_error(ref, ours) -> tuple[float, tuple[str, str]]:
     """max over recorded signals of |C - Python| / the range of its physical quantity over
-    the run: the largest span among the recorded signals with the same unit. A signal's
-    own span can be far below the arithmetic's scale: alpha1 stays within 1e-8 rad of 0 on
-    the paper circle while J (~30 rad/m) maps a 1-ulp change of q (3e-17 m) to 1e-15 rad;
-    eps is the 1e-6 m/s residual of two 1e-2 m/s terms."""
+    the run (tests.native_equivalence.quantity_scale says why not its own range)."""
     assert ours.plan.signals == ref.plan.signals
     a, b = ref.results[:ref.ticks_done], ours.results[:ours.ticks_done]
     units = {u.name: u for u in ref.units}
-    unit_of = [units[u].variables[n].physical_unit for u, n in ref.plan.signals]
-    span = np.ptp(a, axis=0)
-    scale = np.array([span[[k for k, v in enumerate(unit_of) if v == unit]].max()
-                      for unit in unit_of])
-    err = np.abs(a - b).max(axis=0)
-    assert np.all(err[scale == 0] == 0)
-    rel = np.where(scale > 0, err / np.where(scale > 0, scale, 1.0), 0.0)
-    return float(rel.max()), ref.plan.signals[int(rel.argmax())]
+    physical = [units[u].variables[n].physical_unit for u, n in ref.plan.signals]
+    err, col = worst(a, b, quantity_scale(a, physical))
+    return err, ref.plan.signals[col]
 
 
 @pytest.mark.parametrize("activation", ["psaf", "laf"])
