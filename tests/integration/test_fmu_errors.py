@@ -50,7 +50,9 @@ def test_invalid_parameter_fails_exit_initialization(fmu_dir, capfd, model, para
     ref = InProcessUnit("u", REGISTRY[model])
     with pytest.raises(UnitError) as ref_info:
         ref.setup(0.0, params)
-    assert ref_info.value.log_message in err.log_message
+    # (a native FMU logs one message per problem, the in-process unit joins them with "; ")
+    for message in ref_info.value.log_message.split("; "):
+        assert message in err.log_message
     # after the error nothing but fmi2FreeInstance reaches the FMU
     assert unit.failed
     with pytest.raises(UnitError, match="only fmi2FreeInstance"):

@@ -130,7 +130,10 @@ def _quiet_callbacks(messages: list):
 
 
 @pytest.mark.parametrize("name", PAPER)
-def test_fmu_stepped_by_fmpy_equals_in_process(fmu_dir, name, capfd):
+def test_fmu_stepped_by_fmpy_equals_in_process(python_fmu_dir, name, capfd):
+    """The pythonfmu FMU runs the component itself: bitwise. (The native FMUs are compared
+    within 1e-9 in test_native_fmus.py and tests/unit/test_native_models.py.)"""
+    fmu_dir = python_fmu_dir
     cls = PAPER[name]
     ref = InProcessUnit(name, cls)
     ref.setup(0.0, PARAMS[name])

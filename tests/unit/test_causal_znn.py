@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components import CabinRobot, Disturbance, Path, PneumaticCabinRobot, ZnnController
+from components import CabinRobot, DesiredPath, Disturbance, PneumaticCabinRobot, ZnnController
 from components.causal_znn_controller import CausalZnnController
 from components.causal_znn_controller.estimator import (
     backward_difference,
@@ -250,7 +250,7 @@ def test_filter_state_is_explicit_and_restores():
 
 # --- closed loop -------------------------------------------------------------------------
 def _rmse(controller, wiring, stop=2.0, plant=CabinRobot, plant_params=None, delayed=False):
-    models = {"path": Path, "plant": plant, "noise": Disturbance, "controller": controller}
+    models = {"path": DesiredPath, "plant": plant, "noise": Disturbance, "controller": controller}
     params = {"path": {"shape": "circle", "size": 0.05, "duration": 20.0},
               "noise": {"kind": "none"}, "plant": plant_params or {}}
     units = {n: InProcessUnit(n, c) for n, c in models.items()}
