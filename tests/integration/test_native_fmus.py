@@ -137,8 +137,12 @@ def test_model_description_is_native(unzip, name):
 
 
 # --- (d) the sources in the FMU rebuild it ------------------------------------------------
-def test_rebuild_from_own_sources(unzip, tmp_path):
-    name = "Disturbance"
+@pytest.mark.parametrize(("name", "params"), [
+    ("Disturbance", {"kind": "gaussian", "seed": 3, "sigma": 0.1}),
+    # its C file includes headers from another model's folder (../cabin_robot/)
+    ("PneumaticCabinRobot", {"tau": 0.02, "seed": 3, **{f"sigma_Pa[{i}]": 1e-3
+                                                          for i in range(1, 6)}})])
+def test_rebuild_from_own_sources(unzip, tmp_path, name, params):
     folder = tmp_path / name
     shutil.copytree(unzip[name], folder)
     so = binary(folder, name)
@@ -146,7 +150,6 @@ def test_rebuild_from_own_sources(unzip, tmp_path):
     cmd = compile_command(compiler(HOST), name, HOST, so)
     subprocess.run(cmd, cwd=folder / "sources", check=True, capture_output=True)
     assert so.is_file()
-    params = {"kind": "gaussian", "seed": 3, "sigma": 0.1}
     rebuilt = step_alone(FmuUnit("r", folder), params, None, 200, H)
     original = step_alone(FmuUnit("o", unzip[name]), params, None, 200, H)
     np.testing.assert_array_equal(rebuilt[1], original[1])
