@@ -6,7 +6,8 @@
 #include "cabin_robot.h"
 
 /* state: q (6, m), Pa_dot_prev (5), h_prev (s), saturated (0/1) */
-enum { X_Q = 0, X_PA_DOT_PREV = 6, X_H_PREV = 11, X_SATURATED = 12, X_N = 13 };
+enum { X_Q = 0, X_PA_DOT_PREV = X_Q + N_q, X_H_PREV = X_PA_DOT_PREV + N_Pa_dot,
+       X_SATURATED = X_H_PREV + 1, X_N = X_SATURATED + 1 };
 const size_t MODEL_N_STATE = X_N;
 
 int model_check(ModelInstance *m) { return cabin_check(m); }

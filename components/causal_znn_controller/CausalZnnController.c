@@ -19,8 +19,8 @@
  * (s), filter_h (s, 0 until designed), zi_started, the filter delay line zi (sections x 2
  * x NY, DF-II transposed) and its sections (b0, b1, b2, a1, a2), designed for filter_h */
 enum {
-    X_J = 0, X_PINV = 30, X_SAMPLES = 60, X_Y1 = 61, X_Y2 = X_Y1 + NY, X_H1 = X_Y2 + NY,
-    X_H2, X_FILTER_H, X_ZI_STARTED, X_ZI, X_SOS = X_ZI + MAX_SECTIONS * 2 * NY,
+    X_J = 0, X_PINV = X_J + N_J, X_SAMPLES = X_PINV + N_J, X_Y1 = X_SAMPLES + 1,
+    X_Y2 = X_Y1 + NY, X_H1 = X_Y2 + NY, X_H2, X_FILTER_H, X_ZI_STARTED, X_ZI, X_SOS = X_ZI + MAX_SECTIONS * 2 * NY,
     X_N = X_SOS + MAX_SECTIONS * 5
 };
 const size_t MODEL_N_STATE = X_N;

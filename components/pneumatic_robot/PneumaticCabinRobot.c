@@ -10,8 +10,8 @@
 
 /* state: q (6, m), v (6, m/s: the actual rates), Pa_dot_prev (5), h_prev (s), saturated,
  * noise (5: this step's N(0, 1) sample); the step index is m->step */
-enum { X_Q = 0, X_V = 6, X_PA_DOT_PREV = 12, X_H_PREV = 17, X_SATURATED = 18, X_NOISE = 19,
-       X_N = 24 };
+enum { X_Q = 0, X_V = X_Q + N_q, X_PA_DOT_PREV = X_V + N_q, X_H_PREV = X_PA_DOT_PREV + N_Pa_dot,
+       X_SATURATED = X_H_PREV + 1, X_NOISE = X_SATURATED + 1, X_N = X_NOISE + N_Pa };
 const size_t MODEL_N_STATE = X_N;
 
 static int noise_on(const ModelInstance *m) {
@@ -59,23 +59,23 @@ void model_init(ModelInstance *m) {
 }
 
 /* u = clip(qdot_cmd, -rate_max, rate_max) (m/s) */
-static void command(const ModelInstance *m, double u[6]) {
+static void command(const ModelInstance *m, double u[N_qdot]) {
     double r = m->r[VR_rate_max];
-    for (int i = 0; i < 6; i++) u[i] = cabin_clip(m->r[VR_qdot + i], -r, r);
+    for (int i = 0; i < N_qdot; i++) u[i] = cabin_clip(m->r[VR_qdot + i], -r, r);
 }
 
 /* the actual bellow rates at t_k (right limit), m/s: u for tau = 0, else the state v */
-static void actual_rate(const ModelInstance *m, double rate[6]) {
+static void actual_rate(const ModelInstance *m, double rate[N_qdot]) {
     if (m->r[VR_tau] == 0) {
         command(m, rate);
     } else {
-        for (int i = 0; i < 6; i++) rate[i] = m->x[X_V + i];
+        for (int i = 0; i < N_qdot; i++) rate[i] = m->x[X_V + i];
     }
 }
 
 void model_outputs(ModelInstance *m) {
     const double *x = m->x;
-    double rate[6];
+    double rate[N_qdot];
     actual_rate(m, rate);
     cabin_outputs(m, x + X_Q, rate, x + X_PA_DOT_PREV, x[X_H_PREV], x[X_SATURATED]);
     if (noise_on(m))
@@ -84,7 +84,7 @@ void model_outputs(ModelInstance *m) {
 
 int model_advance(ModelInstance *m, double h) {
     const double *r = m->r;
-    double *x = m->x, rate[6], u[6];
+    double *x = m->x, rate[N_qdot], u[N_qdot];
     actual_rate(m, rate);
     command(m, u);
     cabin_pa_dot(m, x + X_Q, rate, x + X_PA_DOT_PREV);

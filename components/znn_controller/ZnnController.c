@@ -10,7 +10,8 @@
 
 /* state: J (5x6 row-major), qdot_prev (6, m/s), h_prev (s), and J^+ (6x5 row-major), a
  * function of J and the parameters kept with it: it changes only when J does */
-enum { X_J = 0, X_QDOT_PREV = 30, X_H_PREV = 36, X_PINV = 37, X_N = 67 };
+enum { X_J = 0, X_QDOT_PREV = X_J + N_J, X_H_PREV = X_QDOT_PREV + NQ, X_PINV = X_H_PREV + 1,
+       X_N = X_PINV + N_J };
 const size_t MODEL_N_STATE = X_N;
 
 int model_check(ModelInstance *m) { return znn_check(m); }

@@ -12,8 +12,8 @@
 #include "model.h"
 #include "py_check.h"
 
-#define NP 5  /* task-space dimension (rows of J) */
-#define NQ 6  /* bellows (columns of J) */
+#define NP N_Pd    /* task-space dimension (rows of J) */
+#define NQ N_qdot  /* bellows (columns of J) */
 
 /* Damped Moore-Penrose inverse (6x5 row-major) of J (5x6 row-major): V diag(s / (s^2 +
  * lambda^2)) U^T, lambda^2 = damping^2 (1 - (s_min / sigma_min)^2) only when the smallest
