@@ -7,6 +7,8 @@ covered; ``fmu_dir`` (tests/conftest.py) builds those natively.
 
 from __future__ import annotations
 
+import ctypes
+import importlib.util
 import math
 import shutil
 import struct
@@ -263,6 +265,47 @@ def test_deserialize_never_accepts_a_damaged_state(unzip, data, cut, flip):
         s.freeInstance()
 
 
+def test_reset_and_status(unzip):
+    """fmi2Reset returns to the start values; the status queries answer as declared."""
+    from fmpy.fmi2 import fmi2Boolean, fmi2Real
+
+    s = _fmpy_slave(unzip["Disturbance"], "Disturbance")
+    md = read_model_description(str(unzip["Disturbance"] / "modelDescription.xml"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    zeta = [vr[f"zeta[{i}]"] for i in range(1, 6)]
+    try:
+        s.terminate()
+        s.reset()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setString([vr["kind"]], ["gaussian"])
+        s.exitInitializationMode()
+        first = [s.getReal(zeta)]
+        for k in range(5):
+            s.doStep(k * H, H)
+            first.append(s.getReal(zeta))
+        t = fmi2Real()
+        s.fmi2GetRealStatus(s.component, 2, ctypes.byref(t))  # fmi2LastSuccessfulTime
+        assert t.value == pytest.approx(5 * H)
+        done = fmi2Boolean(1)
+        s.fmi2GetBooleanStatus(s.component, 3, ctypes.byref(done))  # fmi2Terminated
+        assert done.value == 0
+        s.terminate()
+        s.reset()
+        assert s.getString([vr["kind"]]) == [b"none"]  # start value again
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setString([vr["kind"]], ["gaussian"])
+        s.exitInitializationMode()
+        again = [s.getReal(zeta)]
+        for k in range(5):
+            s.doStep(k * H, H)
+            again.append(s.getReal(zeta))
+        assert again == first and np.ptp(first) > 0
+    finally:
+        s.freeInstance()
+
+
 # --- errors reach the logger, with the reason ----------------------------------------------
 def test_invalid_parameters_are_fmi2error_with_every_reason(unzip):
     u = FmuUnit("p", unzip["Path"], logging_on=False)
@@ -480,3 +523,53 @@ def test_scenario_names_native_or_pythonfmu():
             runs.append(sim.master.results[:sim.master.ticks_done].copy())
     assert runs[0].shape[0] == 201
     assert_equivalent(runs[0], runs[1])
+
+
+# --- cross-builds through zig ---------------------------------------------------------------
+@pytest.mark.skipif(importlib.util.find_spec("ziglang") is None,
+                    reason="cross-builds need the ziglang package (pip install '.[zig]')")
+def test_cross_build_win64_and_darwin64(tmp_path):
+    """One FMU with Windows and macOS binaries beside the Linux one (the first zig build of
+    a target fills zig's cache and takes minutes; later ones seconds)."""
+    from components.fmu.native.build import build_native_fmu
+
+    fmu = build_native_fmu(DesiredPath, tmp_path, ["linux64", "win64", "darwin64"])
+    with zipfile.ZipFile(fmu) as z:
+        names = set(z.namelist())
+        dll = z.read("binaries/win64/Path.dll")
+        dylib = z.read("binaries/darwin64/Path.dylib")
+    assert {"binaries/linux64/Path.so", "binaries/win64/Path.dll",
+            "binaries/darwin64/Path.dylib"} <= names
+    assert not [n for n in names if n.endswith((".lib", ".pdb"))]
+    assert dll[:2] == b"MZ" and b"fmi2DoStep" in dll
+    assert dylib[:4] == bytes.fromhex("cffaedfe") and b"fmi2DoStep" in dylib  # Mach-O 64
+    assert validate_fmu(str(fmu)) == []
+
+
+def test_state_and_error_paths_are_memory_safe(unzip, tmp_path):
+    """tests/native/state_fuzz.c against the Disturbance rebuilt from its sources with
+    AddressSanitizer and UndefinedBehaviorSanitizer (leaks included): 20000 damaged states,
+    bad buffers and value references, reset and free, without one memory error."""
+    folder = unzip["Disturbance"]
+    cc = compiler(HOST)
+    san = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
+           "-fno-sanitize-recover=undefined"]
+    so, host = tmp_path / "D.so", tmp_path / "state_fuzz"
+    try:
+        subprocess.run([*cc, *san, "-fPIC", "-shared", "-I.", "Disturbance.c", "fmi2_slave.c",
+                        "-o", str(so), "-lm"], cwd=folder / "sources", check=True,
+                       capture_output=True)
+        subprocess.run([*cc, *san, f"-I{fmi_headers_dir()}",
+                        str(FsPath(__file__).resolve().parents[1] / "native" / "state_fuzz.c"),
+                        "-o", str(host), "-ldl"], check=True, capture_output=True)
+    except subprocess.CalledProcessError as exc:
+        pytest.skip(f"no sanitizer runtime for this compiler: {exc.stderr[-200:]!r}")
+    md = read_model_description(str(folder / "modelDescription.xml"))
+    kind = next(v.valueReference for v in md.modelVariables if v.name == "kind")
+    proc = subprocess.run([str(host), str(so), md.guid, str(kind)], capture_output=True,
+                          text=True, timeout=300,
+                          env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Sanitizer" not in proc.stderr and "runtime error" not in proc.stderr
+    refused = int(proc.stdout.split()[1])
+    assert 19000 < refused < 20000  # a flipped bit in a value is a valid state
