@@ -1,9 +1,10 @@
-/* CabinRobot: the C twin of component.py (ports, step) and kinematics.py (the maths, in
- * arm_kinematics.h). Floating base + 2-section pneumatic continuum arm with ideal bellow
- * rate control; see README.md. No FMI code: the shared plumbing calls these functions. */
+/* CabinRobot: the C twin of component.py (ports, step) and the arm kinematics (the maths,
+ * in ../robot/arm_kinematics.h; the check and the outputs in ../robot/arm_plant.h).
+ * Floating base + 2-section pneumatic continuum arm with ideal bellow rate control; see
+ * README.md. No FMI code: the shared plumbing calls these functions. */
 #include "model.h"
 #include "CabinRobot_ports.h"
-#include "cabin_robot.h"
+#include "../robot/arm_plant.h"
 
 /* state: q (6, m), Pa_dot_prev (5), h_prev (s), saturated (0/1) */
 enum { X_Q = 0, X_PA_DOT_PREV = X_Q + N_q, X_H_PREV = X_PA_DOT_PREV + N_Pa_dot,

@@ -1,5 +1,5 @@
 /* CausalZnnController: the C twin of component.py and estimator.py. ZnnController's law
- * and guards (../znn_controller/znn.h); the Eq. 26 update from the sampled y = [Pa, q]
+ * and guards (../znn/znn_law.h); the Eq. 26 update from the sampled y = [Pa, q]
  * (backward and second differences, optionally Butterworth low-passed first). See
  * README.md. No FMI code, no allocation. */
 #include <math.h>
@@ -7,7 +7,7 @@
 
 #include "model.h"
 #include "CausalZnnController_ports.h"
-#include "../znn_controller/znn.h"
+#include "../znn/znn_law.h"
 
 #define NY (NP + NQ)   /* one sample y = [Pa (5), q (6)] */
 #define MAX_SECTIONS 4 /* filter_order <= 8 */

@@ -1,12 +1,12 @@
 /* PneumaticCabinRobot: the C twin of component.py. CabinRobot's kinematics and outputs
- * (../cabin_robot/cabin_robot.h) with rate-limited first-order bellows and seeded Gaussian
+ * (../robot/arm_plant.h) with rate-limited first-order bellows and seeded Gaussian
  * noise on Pa; see README.md. No FMI code. */
 #include <math.h>
 
 #include "model.h"
 #include "noise.h"
 #include "PneumaticCabinRobot_ports.h"
-#include "../cabin_robot/cabin_robot.h"
+#include "../robot/arm_plant.h"
 
 /* state: q (6, m), v (6, m/s: the actual rates), Pa_dot_prev (5), h_prev (s), saturated,
  * noise (5: this step's N(0, 1) sample); the step index is m->step */

@@ -1,12 +1,12 @@
 /* ZnnController: the C twin of component.py and activation.py (Wang et al. 2023, Eqs.
  * 21-28; see README.md). Control law (Eq. 28) qdot = J^+ (Pd_dot + gamma F(Pd - Pa) + zeta)
- * with the damped pseudo-inverse of the 5x6 J through its SVD (one-sided Jacobi, znn.h),
- * and the Eq. 26 Jacobian update by forward Euler. No FMI code. */
+ * with the damped pseudo-inverse of the 5x6 J through its SVD (one-sided Jacobi, in
+ * ../znn/znn_law.h), and the Eq. 26 Jacobian update by forward Euler. No FMI code. */
 #include <string.h>
 
 #include "model.h"
 #include "ZnnController_ports.h"
-#include "znn.h"
+#include "../znn/znn_law.h"
 
 /* state: J (5x6 row-major), qdot_prev (6, m/s), h_prev (s), and J^+ (6x5 row-major), a
  * function of J and the parameters kept with it: it changes only when J does */

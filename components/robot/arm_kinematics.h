@@ -1,5 +1,5 @@
 /* Constant-curvature kinematics of the floating base + 2-section, 6-bellow arm: the C twin
- * of kinematics.py (same formulas, same order of operations; see that file and README.md
+ * of the arm kinematics in Python (kinematics.py) (same formulas, same order of operations; see that file and README.md
  * for the maths). Lengths m, angles rad, masses kg. Header-only, no FMI, no allocation:
  * included by CabinRobot.c and PneumaticCabinRobot.c. 3x3 matrices are row-major [9]. */
 #ifndef ZNN_ARM_KINEMATICS_H

@@ -1,8 +1,8 @@
-/* CabinRobot's parameter check and outputs, shared by CabinRobot.c and
+/* The arm plant's parameter check and outputs (CabinRobot's), shared by CabinRobot.c and
  * PneumaticCabinRobot.c (which has CabinRobot's ports plus parameters). Include after the
  * model's generated ports header: it uses its VR_ and N_ macros. */
-#ifndef ZNN_CABIN_ROBOT_H
-#define ZNN_CABIN_ROBOT_H
+#ifndef ZNN_ARM_PLANT_H
+#define ZNN_ARM_PLANT_H
 
 #include "model.h"
 #include "py_check.h"

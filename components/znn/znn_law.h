@@ -2,8 +2,8 @@
  * shared by ZnnController.c and CausalZnnController.c (which has the same law and
  * parameters). Include after the model's generated ports header: it uses its VR_ macros.
  * No allocation. */
-#ifndef ZNN_ZNN_H
-#define ZNN_ZNN_H
+#ifndef ZNN_ZNN_LAW_H
+#define ZNN_ZNN_LAW_H
 
 #include <float.h>
 #include <math.h>
