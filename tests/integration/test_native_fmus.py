@@ -38,7 +38,7 @@ from components.fmu.native.build import (
 )
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.units import InProcessUnit, UnitError
-from tests.native_equivalence import assert_equivalent, step_alone, unzipped
+from tests.native_equivalence import assert_equivalent, quantity_scale, step_alone, unzipped
 from tests.paper_loop import paper_loop
 
 NATIVE = [n for n, cls in components.REGISTRY.items() if has_native(cls)]
@@ -139,8 +139,12 @@ def test_model_description_is_native(unzip, name):
 
 
 # --- (d) the sources in the FMU rebuild it ------------------------------------------------
-def test_rebuild_from_own_sources(unzip, tmp_path):
-    name = "Disturbance"
+@pytest.mark.parametrize(("name", "params"), [
+    ("Disturbance", {"kind": "gaussian", "seed": 3, "sigma": 0.1}),
+    # its C file includes headers from another model's folder (../cabin_robot/)
+    ("PneumaticCabinRobot", {"tau": 0.02, "seed": 3, **{f"sigma_Pa[{i}]": 1e-3
+                                                          for i in range(1, 6)}})])
+def test_rebuild_from_own_sources(unzip, tmp_path, name, params):
     folder = tmp_path / name
     shutil.copytree(unzip[name], folder)
     so = binary(folder, name)
@@ -148,7 +152,6 @@ def test_rebuild_from_own_sources(unzip, tmp_path):
     cmd = compile_command(compiler(HOST), name, HOST, so)
     subprocess.run(cmd, cwd=folder / "sources", check=True, capture_output=True)
     assert so.is_file()
-    params = {"kind": "gaussian", "seed": 3, "sigma": 0.1}
     rebuilt = step_alone(FmuUnit("r", folder), params, None, 200, H)
     original = step_alone(FmuUnit("o", unzip[name]), params, None, 200, H)
     np.testing.assert_array_equal(rebuilt[1], original[1])
@@ -464,10 +467,13 @@ def test_paper_loop_with_native_units_equals_python(unzip, noise_params):
             m.run()
             runs.append(m.results[:m.ticks_done].copy())
             names = [f"{unit}.{name}" for unit, name in m.plan.signals]
+            units = {u.name: u for u in m.units}
+            physical = [units[u].variables[n].physical_unit for u, n in m.plan.signals]
         finally:
             for u in m.units:
                 u.close()
-    assert_equivalent(runs[0], runs[1], names)
+    # the plant and the controller are native too: each signal against its quantity's range
+    assert_equivalent(runs[0], runs[1], names, scales=quantity_scale(runs[0], physical))
 
 
 def test_equivalence_helper_can_fail(unzip):
