@@ -26,15 +26,14 @@ import os
 import shutil
 import sys
 import tempfile
-import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 import components
 from components.contract import Component
+from components.fmu.stamp import HASH_FILE, keep_existing
 
 BUNDLE = "znn_bundle"
-HASH_FILE = "znn_source.sha256"
 _PACKAGE_DIR = Path(components.__file__).resolve().parent
 
 _SCRIPT = '''\
@@ -149,34 +148,6 @@ def source_hash(component_cls: type[Component]) -> str:
         h.update(f"{rel}\0{len(data)}\0".encode())
         h.update(data)
     return h.hexdigest()
-
-
-def stored_hash(fmu: Path) -> str | None:
-    """The source hash inside a built FMU, or None (missing, not ours, unreadable)."""
-    try:
-        with zipfile.ZipFile(fmu) as z:
-            return z.read(f"resources/{HASH_FILE}").decode().strip()
-    except (OSError, KeyError, zipfile.BadZipFile):
-        return None
-
-
-def keep_existing(target: Path, digest: str, force: bool,
-                  log: Callable[[str], None] | None = None, flavour: str = "") -> bool:
-    """Whether ``target`` stays as it is: built by us from the same sources (``digest``), or
-    not built by us at all (a user's own FMU under one of our names is never overwritten).
-    ``force`` rebuilds ours and replaces theirs."""
-    if force:
-        return False
-    stored = stored_hash(target)
-    if stored == digest:
-        if log:
-            log(f"{target}: up to date{flavour}")
-        return True
-    if target.exists() and stored is None:
-        if log:
-            log(f"{target}: not ours, left as it is (use force to replace it)")
-        return True
-    return False
 
 
 def _check_name(component_cls: type[Component]) -> str:

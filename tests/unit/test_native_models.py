@@ -21,9 +21,9 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from components import CabinRobot, CausalZnnController, PneumaticCabinRobot, ZnnController
-from components.robot.plant import Q0_PAPER
 from components.contract import Kind
 from components.controllers import J0_DEFAULT
+from components.robot.plant import Q0_PAPER
 from orchestrator.cosim.units import InProcessUnit
 from tests.native_equivalence import quantity_scale, worst
 from tests.native_model import NativeModel, NativeUnit, c_compiler, compile_model

@@ -41,9 +41,9 @@ from xml.dom import minidom
 from xml.etree.ElementTree import tostring
 
 from components.contract import Component
-from components.fmu.build import HASH_FILE, keep_existing
 from components.fmu.description import guid_for, model_description
 from components.fmu.native.ports_header import ports_header
+from components.fmu.stamp import HASH_FILE, keep_existing
 
 NATIVE_DIR = Path(__file__).resolve().parent
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
