@@ -195,9 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     # the studies register their own subcommands; imported directly so a broken module
     # fails loudly instead of its command vanishing
+    from orchestrator.run import export
     from orchestrator.studies import compare, paper, sweep
 
-    for study in (paper, compare, sweep):
+    for study in (export, paper, compare, sweep):
         study.add_command(sub)
     return parser
 

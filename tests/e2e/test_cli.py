@@ -17,7 +17,8 @@ from orchestrator.cosim.scenario import FMU_DIR
 
 ROOT = Path(__file__).resolve().parents[2]
 BROKEN = ROOT / "tests" / "scenarios" / "broken"
-COMMANDS = ("run", "validate", "info", "build", "replay", "paper", "sweep", "compare")
+COMMANDS = ("run", "validate", "info", "build", "replay", "export", "paper", "sweep",
+            "compare")
 
 
 def cli(*args: str, timeout: float = 300, **kw) -> subprocess.CompletedProcess:

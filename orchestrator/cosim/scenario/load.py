@@ -20,7 +20,8 @@ from orchestrator.cosim.scenario.model import (
 def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
                   stop_time: float | None = None, inprocess: bool = False,
                   build: bool = True, step: float | None = None) -> Scenario:
-    """Read and check a scenario file (default: the bundled paper circle).
+    """Read and check a scenario file, TOML or an SSP archive (``.ssp``, see
+    :mod:`orchestrator.cosim.scenario.ssp`); default: the bundled paper circle.
 
     ``overrides`` maps ``component.parameter`` to values (as with ``--set``);
     ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
@@ -35,6 +36,10 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
         path = SCENARIO_DIR / f"{path}.toml"
     if not path.exists():
         raise ScenarioError([f"scenario file not found: {source}"], str(source))
+    if path.suffix == ".ssp":  # an SSP archive: its own FMUs, the same checks
+        from orchestrator.cosim.scenario.ssp import ssp_to_toml
+
+        return check_scenario(ssp_to_toml(path), path, overrides, stop_time, inprocess, step)
     text = path.read_text()
     if build and not inprocess:
         build_fmus(text, path.parent)

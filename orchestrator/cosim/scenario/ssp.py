@@ -1,0 +1,316 @@
+"""SSP 1.0 archives (System Structure and Parameterization) in and out, via pyssp-standard.
+
+Out (:func:`write_ssp`): ``resources/<Model>.fmu`` for every FMU, ``SystemStructure.ssd``
+(one Component per unit with its input, output and set-parameter connectors, Real ones with
+their unit; one Connection per connected scalar) and ``resources/<component>.ssv`` per
+component, bound to it by a ParameterBinding. The time grid is the DefaultExperiment
+(start, stop); SSP 1.0 has no step size, so it travels in an annotation of type
+``org.znn-cosim.experiment`` (with the logging options); a foreign archive without it gets
+the checks' "missing step" problem. SSP 1.0 has no delayed connections either: a scenario
+with one is refused rather than silently changed.
+
+In (:func:`ssp_to_toml`): the archive is unpacked into a cache folder keyed by its hash and
+turned into the scenario document the TOML loader reads (FMU paths absolute), so an archive
+goes through the same :func:`check_scenario` with the same messages.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from orchestrator.cosim.scenario.model import Scenario, ScenarioError
+
+ANNOTATION = "org.znn-cosim.experiment"
+FMU_MIME = "application/x-fmu-sharedlibrary"
+_SSD = "SystemStructure.ssd"
+_BASE = ("kg", "m", "s", "rad")
+
+
+def base_unit(unit: str) -> dict[str, int | float]:
+    """SI exponents of our unit strings (``m/s2`` -> {m: 1, s: -2}; ``Hz`` -> {s: -1};
+    ``1`` -> {}), the BaseUnit an SSP Unit definition requires."""
+    result: dict[str, int | float] = {}
+    num, _, den = unit.partition("/")
+    for part, sign in ((num, 1), (den, -1)):
+        for token in part.split("*"):
+            token = token.strip()
+            if token in ("", "1"):
+                continue
+            if token == "Hz":
+                result["s"] = result.get("s", 0) - sign
+                continue
+            m = re.fullmatch(r"(kg|m|s|rad)(\d*)", token)
+            if m is None:
+                raise ValueError(f"unit {unit!r}: cannot express {token!r} in SI base units")
+            result[m[1]] = result.get(m[1], 0) + sign * int(m[2] or 1)
+    return {k: v for k, v in result.items() if v}
+
+
+def _ssv_value(typ: str, value: Any) -> str:
+    if typ == "Boolean":
+        return "true" if value else "false"
+    if typ == "Real":
+        return repr(float(value))
+    return str(value)
+
+
+def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Path) -> Path:
+    """Write ``scenario`` with ``parameters`` (component -> flat name -> value, e.g. the
+    session's, with the calibrated ``J0[i]``) as the SSP archive ``out``."""
+    from pyssp_standard import SSP, SSV, Annotation
+    from pyssp_standard.common_content_ssc import (
+        TypeBoolean,
+        TypeInteger,
+        TypeReal,
+        TypeString,
+    )
+    from pyssp_standard.ssd import (
+        Component,
+        Connection,
+        Connector,
+        DefaultExperiment,
+        ParameterBinding,
+        System,
+    )
+    from pyssp_standard.unit import BaseUnit, Unit
+
+    problems = [f"connection {c.source}.{c.output} -> {c.target}.{c.input} is delayed: SSP 1.0 "
+                "has no delayed connections (export a scenario without them, e.g. the causal "
+                "one)" for c in scenario.connections if c.delayed]
+    problems += [f"component {n!r} is in-process ({s.component}): SSP needs an FMU"
+                 for n, s in scenario.components.items() if s.fmu is None]
+    if problems:
+        raise ScenarioError(problems, str(scenario.path or "scenario"))
+    kinds = {"Real": lambda u: TypeReal(u or None), "Integer": lambda u: TypeInteger(),
+             "Enumeration": lambda u: TypeInteger(), "Boolean": lambda u: TypeBoolean(),
+             "String": lambda u: TypeString()}
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.unlink(missing_ok=True)
+    with tempfile.TemporaryDirectory(prefix="znn-ssp-") as tmp, \
+            SSP(out, mode="w") as ssp:
+        fmus: dict[Path, str] = {}
+        for spec in scenario.components.values():
+            if spec.fmu not in fmus:
+                fmus[spec.fmu] = f"resources/{spec.fmu.name}"
+                ssp.add_resource(spec.fmu)
+        with ssp.system_structure as ssd:
+            ssd.name = scenario.path.stem if scenario.path else "scenario"
+            ssd.version = "1.0"
+            system = System(name=ssd.name)
+            units: set[str] = set()
+            for name, spec in scenario.components.items():
+                comp = Component()
+                comp.name, comp.component_type = name, FMU_MIME
+                comp.source = fmus[spec.fmu]
+                params = parameters.get(name, spec.parameters)
+                for var in spec.info.variables.values():
+                    if var.causality in ("input", "output") or var.name in params:
+                        comp.connectors.append(Connector(name=var.name, kind=var.causality,
+                                                         type_=kinds[var.type](
+                                                             var.physical_unit)))
+                        if var.type == "Real" and var.physical_unit:
+                            units.add(var.physical_unit)
+                if params:
+                    ssv_path = Path(tmp) / f"{name}.ssv"
+                    with SSV(ssv_path, mode="w") as ssv:
+                        for pname, value in params.items():
+                            typ = spec.info.variables[pname].type
+                            typ = "Integer" if typ == "Enumeration" else typ
+                            var = spec.info.variables[pname]
+                            ssv.add_parameter(pname, typ, value=_ssv_value(typ, value),
+                                              unit=var.physical_unit or None)
+                        for p in ssv.parameters:  # pyssp writes absent attributes as None
+                            attrs = p["type_value"].parameter
+                            for key in [k for k, v in attrs.items() if v is None]:
+                                del attrs[key]
+                    ssp.add_resource(ssv_path)
+                    binding = ParameterBinding(source=f"resources/{name}.ssv")
+                    comp.parameter_bindings = [binding]
+                system.elements.append(comp)
+            for c in scenario.connections:
+                system.connections.append(Connection(
+                    start_element=c.source, start_connector=c.output,
+                    end_element=c.target, end_connector=c.input))
+            ssd.system = system
+            for u in sorted(units):
+                ssd.units.add_unit(Unit(u, base_unit=BaseUnit(base_unit(u))))
+            exp = DefaultExperiment()
+            exp.start_time, exp.stop_time = scenario.start, scenario.stop
+            note = Annotation(ANNOTATION)
+            note.add_dict("Experiment", {"stepSize": repr(scenario.step),  # one child only
+                                         **{k: json.dumps(v) for k, v in
+                                            scenario.logging.items()}})
+            exp.annotations.add_annotation(note)
+            ssd.default_experiment = exp
+        _schema_order(ssp.get_file_temp_path(_SSD))
+    return out
+
+
+def _schema_order(ssd_path: Path) -> None:
+    """pyssp-standard 0.9.1 writes DefaultExperiment before Units; the schema wants
+    System, Enumerations, Units, DefaultExperiment, MetaData, ..."""
+    from lxml import etree
+
+    tree = etree.parse(str(ssd_path))
+    root = tree.getroot()
+    ns = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+    rank = {f"{ns}{t}": i for i, t in enumerate(
+        ("System", "Enumerations", "Units", "DefaultExperiment", "MetaData",
+         "SignalDictionaries", "Annotations"))}
+    children = sorted(root, key=lambda e: rank.get(e.tag, len(rank)))
+    for child in children:
+        root.append(child)  # re-appending moves it, in sorted order
+    tree.write(str(ssd_path), xml_declaration=True, encoding="utf-8", pretty_print=True)
+
+
+# --- in -------------------------------------------------------------------------------------
+def unpack(path: Path) -> Path:
+    """The archive unpacked into a cache folder named by its SHA-256 (kept: the FMUs must
+    outlive the run, and the same archive is not unpacked twice)."""
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    folder = Path(tempfile.gettempdir()) / "znn-cosim-ssp" / digest
+    if not (folder / _SSD).exists():
+        try:
+            with zipfile.ZipFile(path) as z:
+                z.extractall(folder)
+        except (zipfile.BadZipFile, OSError) as exc:
+            raise ScenarioError([f"not an SSP archive (zip): {exc}"], str(path)) from exc
+    return folder
+
+
+def ssp_to_toml(path: str | Path) -> str:
+    """The scenario document (TOML text) of SSP archive ``path``; what the archive lacks
+    (a component's FMU, the step size) is left for the checks to report."""
+    from pyssp_standard.ssd import SSD, Component
+
+    path = Path(path)
+    folder = unpack(path)
+    if not (folder / _SSD).exists():
+        raise ScenarioError([f"the archive has no {_SSD}"], str(path))
+    try:
+        ssd = SSD(folder / _SSD)
+    except Exception as exc:  # lxml and pyssp raise various errors on a malformed file
+        raise ScenarioError([f"{_SSD}: {exc}"], str(path)) from exc
+    problems: list[str] = []
+    doc: dict[str, Any] = {"simulation": {}, "components": {}, "connections": {}}
+    if ssd.default_experiment is not None:
+        doc["simulation"] = {"start": ssd.default_experiment.start_time,
+                             "stop": ssd.default_experiment.stop_time}
+        for ann in ssd.default_experiment.annotations.root:
+            if ann.get("type") != ANNOTATION:
+                continue
+            for child in ann:
+                if child.tag != "Experiment":
+                    continue
+                attrs = dict(child.attrib)
+                if "stepSize" in attrs:
+                    doc["simulation"]["step"] = float(attrs.pop("stepSize"))
+                try:
+                    doc["logging"] = {k: json.loads(v) for k, v in attrs.items()}
+                except ValueError:
+                    problems.append(f"annotation {ANNOTATION}: unreadable {attrs}")
+    system = ssd.system
+    for comp in (system.elements if system else []):
+        if not isinstance(comp, Component):
+            problems.append(f"element {getattr(comp, 'name', '?')!r}: nested systems are "
+                            "not supported")
+            continue
+        table: dict[str, Any] = {}
+        if comp.component_type not in (None, FMU_MIME):
+            problems.append(f"component {comp.name!r}: type {comp.component_type!r} is not "
+                            f"an FMU ({FMU_MIME})")
+        if comp.source:
+            table["fmu"] = str((folder / comp.source).resolve())
+        params: dict[str, Any] = {}
+        for binding in comp.parameter_bindings or []:
+            params.update(_binding_values(folder, comp.name, binding, problems))
+        if params:
+            table["parameters"] = params
+        doc["components"][comp.name] = table
+    for c in (system.connections if system else []):
+        src = f"{c.start_element}.{c.start_connector}"
+        dst = f"{c.end_element}.{c.end_connector}"
+        if c.start_element is None or c.end_element is None:
+            problems.append(f"connection {c.start_connector} -> {c.end_connector}: "
+                            "connections to the system's own connectors are not supported")
+            continue
+        doc["connections"].setdefault(src, []).append(dst)
+    if problems:
+        raise ScenarioError(problems, str(path))
+    return to_toml(doc)
+
+
+def _binding_values(folder, comp, binding, problems) -> dict[str, Any]:
+    from pyssp_standard import SSV
+
+    if binding.ssv is not None:
+        parameters = binding.ssv.parameters
+    elif binding.source:
+        try:
+            parameters = SSV(folder / binding.source).parameters
+        except Exception as exc:
+            problems.append(f"component {comp!r}: parameter values {binding.source}: {exc}")
+            return {}
+    else:
+        return {}
+    prefix = binding.prefix or ""
+    values = {}
+    for p in parameters:
+        name = p["name"].removeprefix(prefix)
+        raw = p["type_value"].parameter.get("value")
+        typ = p["type_name"]
+        try:
+            if typ == "Real":
+                values[name] = float(raw)
+            elif typ in ("Integer", "Enumeration"):
+                values[name] = int(raw)
+            elif typ == "Boolean":
+                values[name] = {"true": True, "false": False, "1": True, "0": False}[raw]
+            else:
+                values[name] = raw or ""
+        except (KeyError, TypeError, ValueError):
+            problems.append(f"{comp}.{name}: {typ} value {raw!r} cannot be read")
+    return values
+
+
+# --- a small TOML writer (for documents of tables, strings, numbers, booleans, lists) -------
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else
+                                                 ("inf" if v > 0 else "-inf"))
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return json.dumps(str(v))
+
+
+def to_toml(doc: dict[str, Any]) -> str:
+    """TOML text of a scenario document (one level of tables, plus components.NAME and
+    components.NAME.parameters)."""
+    lines: list[str] = []
+
+    def table(header: str, items: dict[str, Any]) -> None:
+        lines.append(f"[{header}]")
+        for k, v in items.items():
+            if not isinstance(v, dict):
+                lines.append(f"{json.dumps(k)} = {_toml_value(v)}")
+        lines.append("")
+        for k, v in items.items():
+            if isinstance(v, dict):
+                table(f"{header}.{json.dumps(k)}", v)
+
+    for section, items in doc.items():
+        table(section, items)
+    return "\n".join(lines)
+
