@@ -35,6 +35,8 @@ import csv
 import importlib
 import itertools
 import json
+import os
+import shutil
 import time
 import tomllib
 import traceback
@@ -71,6 +73,66 @@ class Case:
     every: int = 10
     metrics: str | None = None                            # "module:function"
     folder: str | None = None                             # run folder (with sinks) or None
+    bundle: Bundle | None = None  # the scenario and its FMUs, for workers on other machines
+
+
+@dataclass(frozen=True)
+class Bundle:
+    """A scenario file with the FMUs it names, as bytes: what a worker on another machine
+    needs to run it (see :func:`bundle_cases`). ``fmus`` pairs each component's ``fmu =``
+    text (relative to the scenario file) with the file's bytes."""
+
+    filename: str
+    text: str
+    fmus: tuple[tuple[str, bytes], ...]
+
+    def unpack(self) -> Path:
+        """Write the bundle into a folder named by its hash (once per worker) and return
+        the scenario file's path there; the FMUs sit where its relative paths point."""
+        import hashlib
+        import tempfile
+
+        h = hashlib.sha256(self.text.encode())
+        for rel, data in self.fmus:
+            h.update(rel.encode() + hashlib.sha256(data).digest())
+        root = Path(tempfile.gettempdir()) / "znn-cosim-bundles" / h.hexdigest()[:16]
+        scenario = root / "scenario" / self.filename
+        if scenario.exists():
+            return scenario
+        tmp = root.with_name(f"{root.name}.{os.getpid()}")
+        for rel, data in self.fmus:
+            target = (tmp / "scenario" / rel).resolve()
+            if not target.is_relative_to(tmp.resolve()):
+                raise ScenarioError([f"fmu = {rel!r} points outside the scenario's folder: "
+                                     "cannot ship it to a worker"], self.filename)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
+        (tmp / "scenario").mkdir(parents=True, exist_ok=True)
+        (tmp / "scenario" / self.filename).write_text(self.text)
+        try:
+            tmp.rename(root)  # atomic: two processes of one worker may race here
+        except OSError:
+            shutil.rmtree(tmp, ignore_errors=True)
+        return scenario
+
+
+def bundle_cases(cases: Sequence[Case]) -> list[Case]:
+    """Each FMU case with its scenario and FMUs attached (one Bundle per scenario, shared
+    by its cases), so that it runs on a machine without this project's fmus/ or scenario
+    files. A scenario that does not load is left to the worker to report."""
+    bundles: dict[str, Bundle | None] = {}
+    for sc_name in sorted({c.scenario for c in cases if not c.inprocess}):
+        try:
+            sc = load_scenario(sc_name)
+        except ScenarioError:
+            bundles[sc_name] = None
+            continue
+        comps = tomllib.loads(sc.text).get("components", {})
+        fmus = tuple((spec["fmu"], (sc.path.parent / spec["fmu"]).read_bytes())
+                     for spec in comps.values() if isinstance(spec, dict) and "fmu" in spec)
+        bundles[sc_name] = Bundle(sc.path.name, sc.text, fmus)
+    return [replace(c, bundle=bundles.get(c.scenario)) if not c.inprocess else c
+            for c in cases]
 
 
 @dataclass
@@ -186,7 +248,8 @@ def run_case(case: Case) -> CaseResult:
 
     wall = time.perf_counter()
     try:
-        sim = Simulation.load(case.scenario, case.overrides, case.stop_time, case.inprocess,
+        source = case.bundle.unpack() if case.bundle is not None else case.scenario
+        sim = Simulation.load(source, case.overrides, case.stop_time, case.inprocess,
                               step=case.step)
     except Exception as exc:  # ScenarioError, UnitError during setup, anything else
         return _failed(case, exc, wall)
@@ -312,7 +375,10 @@ def cmd_sweep(args) -> int:
         spec = replace(spec, inprocess=True)
     out = Path(args.out) if args.out else _default_out(Path(args.spec).stem)
     cases = spec.expand(out)
-    results = run_cases(cases, workers=args.workers, progress=not args.quiet)
+    if args.scheduler:
+        results = run_on_dask(cases, args.scheduler, progress=not args.quiet)
+    else:
+        results = run_cases(cases, workers=args.workers, progress=not args.quiet)
     rows = table(results)
     written = write_table(rows, out, "sweep")
     if spec.series:
@@ -323,6 +389,21 @@ def cmd_sweep(args) -> int:
     for r in failed:
         print(f"  failed: {r.case.name}: {r.message.splitlines()[0]}")
     return 1 if failed else 0
+
+
+def run_on_dask(cases: Sequence[Case], address: str, progress: bool = True) -> list[CaseResult]:
+    """Run the cases on the Dask distributed cluster whose scheduler is at ``address``
+    (``tcp://host:8786``) through its concurrent.futures executor, each case carrying its
+    scenario and FMUs. The workers need this package installed (``pip install
+    'znn-cosim[dask]'``), not the FMUs or the scenario files."""
+    try:
+        from distributed import Client
+    except ImportError as exc:
+        raise ScenarioError(["--scheduler needs Dask distributed: pip install "
+                             "'znn-cosim[dask]'"], "--scheduler") from exc
+    _build_fmus_once(cases)
+    with Client(address) as client:
+        return run_cases(bundle_cases(cases), executor=client.get_executor(), progress=progress)
 
 
 def _default_out(stem: str) -> Path:
@@ -342,5 +423,8 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                    help=f"worker processes (default: {DEFAULT_WORKERS})")
     p.add_argument("--inprocess", action="store_true",
                    help="step our models in-process instead of through their FMUs")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the cases on a Dask distributed cluster (e.g. tcp://host:8786; "
+                        "needs pip install 'znn-cosim[dask]'); the FMUs travel with the cases")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)

@@ -1,0 +1,56 @@
+"""Sweeps on a Dask distributed cluster: the same table as the local process pool, with
+the scenario and FMUs shipped to the workers inside the cases."""
+
+from __future__ import annotations
+
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from orchestrator.cosim.scenario import FMU_DIR, load_scenario
+from orchestrator.studies.sweep import SweepSpec, bundle_cases, run_cases, run_on_dask, table
+
+distributed = pytest.importorskip("distributed")
+
+STOP = 0.2  # s
+BUNDLES = Path(tempfile.gettempdir()) / "znn-cosim-bundles"
+
+
+def numbers(rows):
+    """The rows without the wall time (the only thing allowed to vary)."""
+    return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in rows]
+
+
+@pytest.fixture(scope="module")
+def spec(project_fmus):
+    return SweepSpec(scenario="paper_circle_causal", stop_time=STOP,
+                     axes={"controller.gamma": [3.0, 10.0],
+                           "controller.activation": ["laf", "psaf"]})
+
+
+def test_bundle_unpacks_the_scenario_with_its_own_fmus(spec):
+    [case, *_] = bundle_cases(spec.expand())
+    names = sorted(Path(rel).name for rel, _ in case.bundle.fmus)
+    assert names == ["CabinRobot.fmu", "CausalZnnController.fmu", "Disturbance.fmu",
+                     "Path.fmu"]
+    path = case.bundle.unpack()
+    assert path.is_relative_to(BUNDLES) and case.bundle.unpack() == path
+    sc = load_scenario(path, build=False)
+    for comp in sc.components.values():
+        assert comp.fmu.is_relative_to(BUNDLES.resolve())
+        assert comp.fmu.read_bytes() == (FMU_DIR / comp.fmu.name).read_bytes()
+
+
+def test_dask_local_cluster_gives_the_process_pool_table(spec):
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        local = run_cases(spec.expand(), executor=pool, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        remote = run_on_dask(spec.expand(), cluster.scheduler_address, progress=False)
+    assert all(r.ok for r in remote), [r.message for r in remote]
+    assert numbers(table(remote)) == numbers(table(local))
+    # the workers ran the shipped copies, not the project's files
+    assert all(Path(r.summary["scenario"]).is_relative_to(BUNDLES) for r in remote)
+    assert len({r.summary["position_rmse_mm"] for r in remote}) == 4
