@@ -7,6 +7,7 @@ input (scenario, FMU or option), 130 interrupted (Ctrl-C), 143 terminated (SIGTE
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import sys
@@ -42,6 +43,18 @@ def _print_summary(summary: dict) -> None:
     ]
     for name, value in rows:
         print(f"  {name:<24} {value}")
+    print_timing(summary.get("unit_timing"))
+
+
+def print_timing(timing: dict | None) -> None:
+    """The per-unit wall-time table of a summary's ``unit_timing``."""
+    if not timing:
+        return
+    print(f"  {'wall time per unit':<24} {'doStep':>9} {'get':>9} {'set':>9} {'share':>7}")
+    for unit, t in timing.items():
+        cols = [f"{t[k]:8.3f}s" if k in t else f"{'':9}" for k in ("doStep_s", "get_s", "set_s")]
+        share = f"{100 * t['share']:6.1f}%" if t.get("share") is not None else "    n/a"
+        print(f"    {unit:<22} {' '.join(cols)} {share}")
 
 
 def _fmt(v, unit):
@@ -107,6 +120,9 @@ def cmd_info(args) -> int:
     target = Path(args.target)
     if target.suffix == ".fmu":
         print(info.describe_fmu(target))
+    elif (target / "summary.json").is_file():  # a run folder
+        print(info.describe_run(target))
+        print_timing(json.loads((target / "summary.json").read_text()).get("unit_timing"))
     else:
         print(info.describe_scenario(load_scenario(target)))
     return 0
@@ -166,10 +182,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a parameter before checking")
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("info", help="ports of an FMU, or a scenario's wiring and order",
-                       description="Describe an FMU (ports, units, feedthrough) or a scenario "
-                                   "(components, connections, execution order).")
-    p.add_argument("target", help="an .fmu or a scenario file")
+    p = sub.add_parser("info", help="an FMU's ports, a scenario's wiring, or a run folder",
+                       description="Describe an FMU (ports, units, feedthrough), a scenario "
+                                   "(components, connections, execution order) or a run "
+                                   "folder (status, figures, wall time per unit).")
+    p.add_argument("target", help="an .fmu, a scenario (.toml, .ssp) or a run folder")
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("build", help="build our FMUs into fmus/",

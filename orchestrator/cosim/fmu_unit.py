@@ -22,6 +22,7 @@ from __future__ import annotations
 import ctypes
 import itertools
 import shutil
+import time
 import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
@@ -52,6 +53,7 @@ from orchestrator.cosim.model_info import (
 from orchestrator.cosim.units import Unit, UnitError, Variable
 
 _WARNING = 1  # the last passing status, fmi2Warning
+_perf_ns = time.perf_counter_ns
 
 _P = c_void_p
 # (restype, argtypes) of the functions we call; pointers are passed raw (c_void_p)
@@ -151,6 +153,7 @@ class FmuUnit(Unit):
         self._live_states: dict[int, fmi2FMUstate] = {}
         self._bufs: dict[bytes, _Buffers] = {}
         self._by_id: dict[int, tuple[np.ndarray, _Buffers]] = {}
+        self.wall_ns: dict[str, int] = {}  # FMI function -> ns spent in it (Unit.timing)
         try:
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
@@ -188,7 +191,9 @@ class FmuUnit(Unit):
         if fn is not None and self._failed is None and fname not in _LIFECYCLE:
             # the per-tick case (a healthy instance, a status-returning call), checked first
             mark = self._log_seq
+            t0 = _perf_ns()
             status = fn(self._c, *args)
+            self.wall_ns[fname] = self.wall_ns.get(fname, 0) + _perf_ns() - t0
             if status <= _WARNING:
                 return status
             self._failed = fname

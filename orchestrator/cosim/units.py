@@ -8,6 +8,7 @@ through fmpy. The master, the calibration and the Python API only see this inter
 
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -68,6 +69,20 @@ class VariableQueries:
         return [n for n, v in self.variables.items() if v.causality == "input"]
 
 
+_perf_ns = time.perf_counter_ns
+
+
+def timing_group(fname: str) -> str | None:
+    """``fmi2DoStep`` -> doStep; ``fmi2GetReal``.. -> get; ``fmi2SetReal``.. -> set;
+    the life cycle and state calls -> None (not reported)."""
+    if fname == "fmi2DoStep":
+        return "doStep"
+    for prefix, group in (("fmi2Get", "get"), ("fmi2Set", "set")):
+        if fname.startswith(prefix) and "FMUstate" not in fname and fname != "fmi2SetupExperiment":
+            return group
+    return None
+
+
 class Unit(VariableQueries, ABC):
     """The co-simulation slave interface the master uses (FMI 2 semantics, Real fast path)."""
 
@@ -76,6 +91,16 @@ class Unit(VariableQueries, ABC):
     variables: dict[str, Variable]
     dependencies: dict[str, tuple[str, ...]]   # output -> inputs with direct feedthrough
     can_get_state: bool = True
+    wall_ns: dict[str, int]   # FMI function name -> wall time spent in it (ns)
+
+    def timing(self) -> dict[str, float]:
+        """Wall time (s) spent in doStep, get and set (every type) so far."""
+        out = {"doStep": 0.0, "get": 0.0, "set": 0.0}
+        for fname, ns in getattr(self, "wall_ns", {}).items():
+            group = timing_group(fname)
+            if group:
+                out[group] += ns * 1e-9
+        return out
 
     @abstractmethod
     def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
@@ -151,6 +176,7 @@ class InProcessUnit(Unit):
         self.state: dict[str, Any] = {}
         self.time = 0.0
         self._dirty = True
+        self.wall_ns = {"fmi2DoStep": 0, "fmi2GetReal": 0, "fmi2SetReal": 0}
 
     def _view(self, port):
         return self._values[self._slices[port.name]] if port.is_vector else None
@@ -191,13 +217,18 @@ class InProcessUnit(Unit):
         self._dirty = False
 
     def get_real(self, vrs):
+        t0 = _perf_ns()
         if self._dirty:
-            self._refresh()
-        return self._values[vrs]
+            self._refresh()  # the lazy output evaluation belongs to get, as in an FMU
+        out = self._values[vrs]
+        self.wall_ns["fmi2GetReal"] += _perf_ns() - t0
+        return out
 
     def set_real(self, vrs, values):
+        t0 = _perf_ns()
         self._values[vrs] = values
         self._dirty = True
+        self.wall_ns["fmi2SetReal"] += _perf_ns() - t0
 
     def get_values(self, names):
         out = {}
@@ -220,9 +251,11 @@ class InProcessUnit(Unit):
                 self._other[var.port] = self.component_cls.port(var.port).coerce(value)
 
     def do_step(self, t, h):
+        t0 = _perf_ns()
         self.state = self.component.advance(t, h, self.state, self._input_values(), self.params)
         self.time = t + h
         self._dirty = True
+        self.wall_ns["fmi2DoStep"] += _perf_ns() - t0
 
     def get_state(self):
         return (copy_state(self.state), self._values.copy(), self.time)

@@ -100,3 +100,19 @@ def connected_feedthrough(sc: Scenario) -> list[tuple[str, str]]:
 
 def spec_port(sc: Scenario, comp: str, flat: str) -> str:
     return sc.components[comp].info.variables[flat].port or flat
+
+
+def describe_run(folder: Path) -> str:
+    """A run folder's status and figures from its ``summary.json`` (the per-unit timing
+    table is printed by the CLI beside it)."""
+    import json
+
+    s = json.loads((folder / "summary.json").read_text())
+    lines = [f"run {folder}", f"  scenario: {s.get('scenario')}",
+             f"  status: {s.get('status')}" + (f" ({s['error']})" if s.get("error") else ""),
+             f"  steps: {s.get('steps')} of {s.get('step_s')} s, wall time "
+             f"{s.get('wall_time_s', float('nan')):.3f} s"]
+    for key in ("position_rmse_mm", "orientation_rmse_rad"):
+        if s.get(key) is not None:
+            lines.append(f"  {key}: {s[key]:.6g}")
+    return "\n".join(lines)

@@ -132,6 +132,7 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     opened = []
     error: str | None = None
     bar = None
+    before = {u.name: u.timing() for u in sim.units}  # setup and calibration not counted
     wall = time.perf_counter()
     try:
         for sink in sinks:
@@ -168,10 +169,26 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
                            scenario=str(sc.path) if sc.path else None,
                            parameters=sim.parameters,
                            calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
-                                          if sim.calibrated_J0 is not None else None))
+                                          if sim.calibrated_J0 is not None else None),
+                           unit_timing=unit_timing(sim.units, before, wall))
             if folder is not None:
                 (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     return RunResult(summary, folder, error)
+
+
+def unit_timing(units, before: dict[str, dict[str, float]], wall: float) -> dict[str, Any]:
+    """Per unit, the wall time (s) of the run spent in doStep, get and set (measured at the
+    FMI choke point, or around the in-process calls) and their share of the run's wall
+    time; ``master`` is the rest (the master loop, the sinks)."""
+    out: dict[str, Any] = {}
+    for u in units:
+        t = {k: v - before.get(u.name, {}).get(k, 0.0) for k, v in u.timing().items()}
+        total = sum(t.values())
+        out[u.name] = {**{f"{k}_s": v for k, v in t.items()}, "total_s": total,
+                       "share": total / wall if wall > 0 else None}
+    rest = wall - sum(v["total_s"] for v in out.values())
+    out["master"] = {"total_s": rest, "share": rest / wall if wall > 0 else None}
+    return out
 
 
 def _on_tick(pending: list[int], bar):
