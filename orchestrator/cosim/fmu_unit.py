@@ -153,7 +153,8 @@ class FmuUnit(Unit):
         self._live_states: dict[int, fmi2FMUstate] = {}
         self._bufs: dict[bytes, _Buffers] = {}
         self._by_id: dict[int, tuple[np.ndarray, _Buffers]] = {}
-        self.wall_ns: dict[str, int] = {}  # FMI function -> ns spent in it (Unit.timing)
+        # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
+        self.wall_ns: dict[str, int] = dict.fromkeys(_PROTOTYPES, 0)
         try:
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
@@ -193,7 +194,7 @@ class FmuUnit(Unit):
             mark = self._log_seq
             t0 = _perf_ns()
             status = fn(self._c, *args)
-            self.wall_ns[fname] = self.wall_ns.get(fname, 0) + _perf_ns() - t0
+            self.wall_ns[fname] += _perf_ns() - t0
             if status <= _WARNING:
                 return status
             self._failed = fname
