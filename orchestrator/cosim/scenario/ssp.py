@@ -19,7 +19,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import re
+import shutil
 import tempfile
 import zipfile
 from pathlib import Path
@@ -177,12 +179,19 @@ def unpack(path: Path) -> Path:
     outlive the run, and the same archive is not unpacked twice)."""
     digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / "znn-cosim-ssp" / digest
-    if not (folder / _SSD).exists():
-        try:
-            with zipfile.ZipFile(path) as z:
-                z.extractall(folder)
-        except (zipfile.BadZipFile, OSError) as exc:
-            raise ScenarioError([f"not an SSP archive (zip): {exc}"], str(path)) from exc
+    if folder.exists():
+        return folder
+    tmp = folder.with_name(f"{folder.name}.{os.getpid()}")
+    try:
+        with zipfile.ZipFile(path) as z:
+            z.extractall(tmp)
+    except (zipfile.BadZipFile, OSError) as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise ScenarioError([f"not an SSP archive (zip): {exc}"], str(path)) from exc
+    try:
+        tmp.rename(folder)  # atomic: sweep workers may unpack the same archive at once
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
     return folder
 
 
