@@ -10,25 +10,17 @@ ecospy.
 
 from __future__ import annotations
 
-import ctypes
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from orchestrator.cosim.scenario import Scenario, load_scenario
 from orchestrator.run.session import Simulation, summarize
+from tests.ecospy_loader import load_ecospy
 
 STOP = 2.0  # s
 
 
-def _ecospy():
-    lib = Path(sys.prefix) / "lib" / "libtbb.so.12"
-    if not lib.exists():
-        pytest.skip("tbb (libtbb.so.12) is not installed: pip install '.[test]'")
-    ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)  # ecospy's library needs it, unlisted
-    return pytest.importorskip("ecospy")
+_ecospy = load_ecospy
 
 
 def ours(name: str) -> tuple[Scenario, dict, np.ndarray]:

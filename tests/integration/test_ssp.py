@@ -7,9 +7,7 @@ per master here)."""
 
 from __future__ import annotations
 
-import ctypes
 import json
-import sys
 import zipfile
 from dataclasses import astuple
 from pathlib import Path
@@ -22,6 +20,7 @@ from orchestrator.cosim.scenario import ScenarioError, check_scenario, load_scen
 from orchestrator.cosim.scenario.ssp import base_unit, ssp_to_toml, write_ssp
 from orchestrator.run.export import export_ssp
 from orchestrator.run.session import Simulation, summarize
+from tests.ecospy_loader import load_ecospy
 
 STOP = 2.0  # s
 pyssp = pytest.importorskip("pyssp_standard")
@@ -130,12 +129,7 @@ def test_not_an_archive(tmp_path):
         ssp_to_toml(bogus)
 
 
-def _ecospy():
-    lib = Path(sys.prefix) / "lib" / "libtbb.so.12"
-    if not lib.exists():
-        pytest.skip("tbb (libtbb.so.12) is not installed: pip install '.[test]'")
-    ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)  # ecospy's library needs it, unlisted
-    return pytest.importorskip("ecospy")
+_ecospy = load_ecospy
 
 
 def ecospy_from_ssp(path: Path, step: float, n_steps: int, read=()) -> dict:
