@@ -3,12 +3,14 @@ the scenario and FMUs shipped to the workers inside the cases."""
 
 from __future__ import annotations
 
+import csv
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import pytest
 
+from orchestrator.cli import main
 from orchestrator.cosim.scenario import FMU_DIR, load_scenario
 from orchestrator.studies.sweep import SweepSpec, bundle_cases, run_cases, run_on_dask, table
 
@@ -43,14 +45,36 @@ def test_bundle_unpacks_the_scenario_with_its_own_fmus(spec):
         assert comp.fmu.read_bytes() == (FMU_DIR / comp.fmu.name).read_bytes()
 
 
-def test_dask_local_cluster_gives_the_process_pool_table(spec):
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as c:
+        yield c
+
+
+def test_dask_local_cluster_gives_the_process_pool_table(spec, cluster):
     with ProcessPoolExecutor(max_workers=2) as pool:
         local = run_cases(spec.expand(), executor=pool, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
-        remote = run_on_dask(spec.expand(), cluster.scheduler_address, progress=False)
+    remote = run_on_dask(spec.expand(), cluster.scheduler_address, progress=False)
     assert all(r.ok for r in remote), [r.message for r in remote]
     assert numbers(table(remote)) == numbers(table(local))
     # the workers ran the shipped copies, not the project's files
     assert all(Path(r.summary["scenario"]).is_relative_to(BUNDLES) for r in remote)
     assert len({r.summary["position_rmse_mm"] for r in remote}) == 4
+
+
+def test_cli_sweep_on_a_scheduler(cluster, tmp_path, project_fmus):
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(f"""
+scenario = "paper_circle_causal"
+stop_time = {STOP}
+[axes]
+"controller.gamma" = [3.0, 10.0]
+""")
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec_file), "--scheduler", cluster.scheduler_address,
+                 "--out", str(out), "-q"]) == 0
+    with (out / "sweep.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["controller.gamma"] for r in rows] == ["3.0", "10.0"]
+    assert all(r["status"] == "ok" for r in rows)

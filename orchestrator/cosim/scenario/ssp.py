@@ -100,9 +100,16 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
             SSP(out, mode="w") as ssp:
         fmus: dict[Path, str] = {}
         for spec in scenario.components.values():
-            if spec.fmu not in fmus:
-                fmus[spec.fmu] = f"resources/{spec.fmu.name}"
-                ssp.add_resource(spec.fmu)
+            if spec.fmu in fmus:
+                continue
+            name = spec.fmu.name
+            if f"resources/{name}" in fmus.values():  # same file name, another folder
+                name = f"{len(fmus)}_{name}"
+            copy = Path(tmp) / "fmus" / name
+            copy.parent.mkdir(exist_ok=True)
+            shutil.copyfile(spec.fmu, copy)
+            fmus[spec.fmu] = f"resources/{name}"
+            ssp.add_resource(copy)
         with ssp.system_structure as ssd:
             ssd.name = scenario.path.stem if scenario.path else "scenario"
             ssd.version = "1.0"
@@ -124,9 +131,8 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
                     ssv_path = Path(tmp) / f"{name}.ssv"
                     with SSV(ssv_path, mode="w") as ssv:
                         for pname, value in params.items():
-                            typ = spec.info.variables[pname].type
-                            typ = "Integer" if typ == "Enumeration" else typ
                             var = spec.info.variables[pname]
+                            typ = "Integer" if var.type == "Enumeration" else var.type
                             ssv.add_parameter(pname, typ, value=_ssv_value(typ, value),
                                               unit=var.physical_unit or None)
                         for p in ssv.parameters:  # pyssp writes absent attributes as None
