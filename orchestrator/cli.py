@@ -13,19 +13,9 @@ import signal
 import sys
 from pathlib import Path
 
-from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_value
+from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
 
 EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
-
-
-def _parse_sets(items: list[str]) -> dict:
-    sets = {}
-    for item in items or []:
-        key, eq, value = item.partition("=")
-        if not eq:
-            raise ScenarioError([f"--set {item!r}: expected component.parameter=value"], "--set")
-        sets[key.strip()] = parse_value(value.strip())
-    return sets
 
 
 def _print_summary(summary: dict) -> None:
@@ -66,7 +56,7 @@ def cmd_run(args) -> int:
     from orchestrator.run.runner import FmuLog, Interrupted, execute, run_folder
     from orchestrator.run.session import Simulation
 
-    scenario = load_scenario(args.scenario, _parse_sets(args.set), args.stop_time,
+    scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time,
                              inprocess=args.inprocess)
     logging = scenario.logging
     rerun = logging["rerun"] and not args.no_rerun
@@ -104,7 +94,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    scenario = load_scenario(args.scenario, _parse_sets(args.set))
+    scenario = load_scenario(args.scenario, parse_overrides(args.set))
     ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
              for c in scenario.connections}
     print(f"{scenario.path}: valid ({len(scenario.components)} components, {len(ports)} "

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from orchestrator.cosim.scenario import Scenario, load_scenario
+from orchestrator.cosim.scenario import Scenario, load_scenario, parse_overrides
 from orchestrator.cosim.scenario.ssp import write_ssp
 from orchestrator.run.session import Simulation
 
@@ -22,9 +22,7 @@ def export_ssp(scenario: Scenario, out: Path) -> Path:
 
 
 def cmd_export(args) -> int:
-    from orchestrator.cli import _parse_sets
-
-    scenario = load_scenario(args.scenario, _parse_sets(args.set), args.stop_time)
+    scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time)
     out = Path(args.out) if args.out else Path(f"{Path(scenario.path).stem}.ssp")
     print(export_ssp(scenario, out))
     return 0

@@ -44,9 +44,10 @@ from orchestrator.cosim.scenario.model import (
     ComponentSpec,
     Scenario,
     ScenarioError,
+    parse_overrides,
     parse_value,
 )
 
 __all__ = ["DEFAULT_SCENARIO", "FMU_DIR", "PROJECT_ROOT", "SCENARIO_DIR", "ComponentSpec",
            "Scenario", "ScenarioError", "build_fmus", "check_scenario", "load_scenario",
-           "parse_value"]
+           "parse_overrides", "parse_value"]

@@ -62,6 +62,17 @@ def parse_value(text: str) -> Any:
         return text
 
 
+def parse_overrides(items: list[str] | None) -> dict[str, Any]:
+    """``--set component.parameter=value`` items as the overrides ``load_scenario`` takes."""
+    sets = {}
+    for item in items or []:
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise ScenarioError([f"--set {item!r}: expected component.parameter=value"], "--set")
+        sets[key.strip()] = parse_value(value.strip())
+    return sets
+
+
 def our_fmu(spec: Any, base: Path) -> Path | None:
     """The FMU path of a component table if it names one of our models under fmus/
     (native where the model has a C file) or fmus/python/ (pythonfmu)."""
