@@ -13,20 +13,19 @@ module-level callback serves every instance and dispatches on ``componentEnviron
 instances and dangles once that target is collected, so it is not used).
 
 The fast path (``get_real``/``set_real``/``do_step``) calls the shared library through
-ctypes prototypes on raw pointers: value references are converted once per distinct vr
-array and cached with their value buffers, so a call does no list building.
+ctypes prototypes on raw pointers (``fmi2_api``): value references are converted once per
+distinct vr array and cached with their value buffers, so a call does no list building.
 """
 
 from __future__ import annotations
 
 import ctypes
-import itertools
 import shutil
 import time
 import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
-from ctypes import c_char_p, c_double, c_int, c_size_t, c_void_p
+from ctypes import c_char_p, c_size_t, c_void_p
 from pathlib import Path
 from typing import Any
 
@@ -34,16 +33,22 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
     fmi2FMUstate,
-    fmi2ValueReference,
 )
-from fmpy.fmi2 import calloc as _calloc
-from fmpy.fmi2 import free as _free
 
+from orchestrator.cosim.fmi2_api import (
+    ALLOCATE,
+    FREE,
+    KEYS,
+    LIFECYCLE,
+    LOGGER,
+    OPTIONAL,
+    PROTOTYPES,
+    UNITS,
+    WARNING,
+    Buffers,
+)
 from orchestrator.cosim.model_info import (
     check_supported,
     dependencies_from,
@@ -52,53 +57,7 @@ from orchestrator.cosim.model_info import (
 )
 from orchestrator.cosim.units import Unit, UnitError, Variable
 
-_WARNING = 1  # the last passing status, fmi2Warning
 _perf_ns = time.perf_counter_ns
-
-_P = c_void_p
-# (restype, argtypes) of the functions we call; pointers are passed raw (c_void_p)
-_PROTOTYPES: dict[str, tuple[Any, tuple]] = {
-    "fmi2Instantiate": (c_void_p, (c_char_p, c_int, c_char_p, c_char_p, _P, c_int, c_int)),
-    "fmi2FreeInstance": (None, (_P,)),
-    "fmi2SetupExperiment": (c_int, (_P, c_int, c_double, c_double, c_int, c_double)),
-    "fmi2EnterInitializationMode": (c_int, (_P,)),
-    "fmi2ExitInitializationMode": (c_int, (_P,)),
-    "fmi2Terminate": (c_int, (_P,)),
-    "fmi2DoStep": (c_int, (_P, c_double, c_double, c_int)),
-    "fmi2GetReal": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2SetReal": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2GetInteger": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2SetInteger": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2GetBoolean": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2SetBoolean": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2GetString": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2SetString": (c_int, (_P, _P, c_size_t, _P)),
-    "fmi2GetFMUstate": (c_int, (_P, _P)),
-    "fmi2SetFMUstate": (c_int, (_P, _P)),
-    "fmi2FreeFMUstate": (c_int, (_P, _P)),
-    "fmi2SerializedFMUstateSize": (c_int, (_P, _P, _P)),
-    "fmi2SerializeFMUstate": (c_int, (_P, _P, _P, c_size_t)),
-    "fmi2DeSerializeFMUstate": (c_int, (_P, _P, c_size_t, _P)),
-}
-_LIFECYCLE = frozenset({"fmi2Instantiate", "fmi2FreeInstance"})  # no status / no instance
-_OPTIONAL = {"fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
-             "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
-
-
-_UNITS: dict[int, weakref.ref] = {}  # componentEnvironment key -> FmuUnit
-_KEYS = itertools.count(1)
-
-
-def _dispatch_log(env, instance, status, category, message) -> None:
-    ref = _UNITS.get(env or 0)
-    unit = ref() if ref is not None else None
-    if unit is not None:
-        unit._on_log(status, category, message)
-
-
-_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)  # these live as long as the process
-_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(_calloc)
-_FREE = fmi2CallbackFreeMemoryTYPE(_free)
 
 
 class FmuState:
@@ -114,20 +73,6 @@ class FmuState:
         unit = self._unit()
         if unit is not None:
             unit._release_state(self)
-
-
-class _Buffers:
-    """Converted value references and a value buffer, for one vr array."""
-
-    __slots__ = ("vrs", "vr_ptr", "n", "values", "val_ptr")
-
-    def __init__(self, vrs: np.ndarray):
-        self.vrs = np.ascontiguousarray(vrs, dtype=np.uint32)  # fmi2ValueReference
-        assert ctypes.sizeof(fmi2ValueReference) == 4
-        self.n = c_size_t(self.vrs.size)
-        self.vr_ptr = c_void_p(self.vrs.ctypes.data)
-        self.values = np.zeros(self.vrs.size)
-        self.val_ptr = c_void_p(self.values.ctypes.data)
 
 
 class FmuUnit(Unit):
@@ -151,10 +96,10 @@ class FmuUnit(Unit):
         self._log_sink = log_sink
         self._logging_on = logging_on  # pythonfmu forwards no message at all without it
         self._live_states: dict[int, fmi2FMUstate] = {}
-        self._bufs: dict[bytes, _Buffers] = {}
-        self._by_id: dict[int, tuple[np.ndarray, _Buffers]] = {}
+        self._bufs: dict[bytes, Buffers] = {}
+        self._by_id: dict[int, tuple[np.ndarray, Buffers]] = {}
         # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
-        self.wall_ns: dict[str, int] = dict.fromkeys(_PROTOTYPES, 0)
+        self.wall_ns: dict[str, int] = dict.fromkeys(PROTOTYPES, 0)
         try:
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
@@ -175,11 +120,11 @@ class FmuUnit(Unit):
     # --- binding --------------------------------------------------------------------------
     def _bind(self, dll) -> dict[str, Any]:
         fns = {}
-        for fname, (restype, argtypes) in _PROTOTYPES.items():
+        for fname, (restype, argtypes) in PROTOTYPES.items():
             try:
                 addr = ctypes.cast(getattr(dll, fname), c_void_p).value
             except AttributeError:
-                if fname in _OPTIONAL:
+                if fname in OPTIONAL:
                     continue
                 raise
             fns[fname] = ctypes.CFUNCTYPE(restype, *argtypes)(addr)
@@ -189,13 +134,13 @@ class FmuUnit(Unit):
     def _call(self, fname: str, *args: Any) -> Any:
         """Call FMI function ``fname`` with ``args`` (after the instance); check the status."""
         fn = self._fn.get(fname)
-        if fn is not None and self._failed is None and fname not in _LIFECYCLE:
+        if fn is not None and self._failed is None and fname not in LIFECYCLE:
             # the per-tick case (a healthy instance, a status-returning call), checked first
             mark = self._log_seq
             t0 = _perf_ns()
             status = fn(self._c, *args)
             self.wall_ns[fname] += _perf_ns() - t0
-            if status <= _WARNING:
+            if status <= WARNING:
                 return status
             self._failed = fname
             label = status_name(status) or f"status {status}"
@@ -220,7 +165,7 @@ class FmuUnit(Unit):
             fn(self._c, *args)
             return None
         status = fn(self._c, *args)
-        if status > _WARNING:
+        if status > WARNING:
             self._failed = fname
             label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
@@ -255,12 +200,12 @@ class FmuUnit(Unit):
         if self._c is not None or self._closed:
             raise RuntimeError(f"{self.name}: setup() may be called once")
         self.time = float(start_time)
-        self._log_key = next(_KEYS)
-        _UNITS[self._log_key] = weakref.ref(self)
+        self._log_key = next(KEYS)
+        UNITS[self._log_key] = weakref.ref(self)
         cb = fmi2CallbackFunctions()
-        cb.logger = _LOGGER
-        cb.allocateMemory = _ALLOCATE
-        cb.freeMemory = _FREE
+        cb.logger = LOGGER
+        cb.allocateMemory = ALLOCATE
+        cb.freeMemory = FREE
         cb.componentEnvironment = self._log_key
         self._callbacks = cb  # keep alive as long as the instance
         resources = (self.unzip_dir / "resources").resolve().as_uri().encode()
@@ -334,7 +279,7 @@ class FmuUnit(Unit):
         return {n: out[n] for n in names}
 
     # --- fast path -----------------------------------------------------------------------
-    def _buffers(self, vrs) -> _Buffers:
+    def _buffers(self, vrs) -> Buffers:
         # the master passes the same read-only vr arrays (Unit.vrs) every tick: found by
         # identity; the entry holds the array, so its id is not reused while cached
         hit = self._by_id.get(id(vrs))
@@ -347,7 +292,7 @@ class FmuUnit(Unit):
             if len(self._bufs) > 1024:
                 self._bufs.clear()
                 self._by_id.clear()
-            b = self._bufs[key] = _Buffers(arr)
+            b = self._bufs[key] = Buffers(arr)
         if arr is vrs and not arr.flags.writeable:
             self._by_id[id(vrs)] = (vrs, b)
         return b
@@ -438,7 +383,7 @@ class FmuUnit(Unit):
                     pass
                 self._fmu = None
             self._bufs.clear()
-            _UNITS.pop(getattr(self, "_log_key", 0), None)
+            UNITS.pop(getattr(self, "_log_key", 0), None)
             self._cleanup_dir()
 
     def _cleanup_dir(self) -> None:
