@@ -122,18 +122,25 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     return Plan(actions, delayed, signals, order)
 
 
-class Master:
-    """Advances units in lockstep and keeps every signal at every tick.
+class HistoryNotKept(RuntimeError):
+    """The run kept only a window of ticks, not its whole history."""
 
-    ``results`` is a (ticks, signals) float64 array filled up to ``ticks_done``.
-    ``sinks`` (see ``orchestrator.run.recording``) get the recorded rows in blocks of
-    ``flush_every`` ticks, so a killed run loses at most that many; they must copy.
+
+class Master:
+    """Advances units in lockstep and hands every signal at every tick to its sinks.
+
+    With ``keep=True`` (the default here) ``results`` is a (ticks, signals) float64 array
+    filled up to ``ticks_done``. With ``keep=False`` only a window of ``flush_every`` + 1
+    rows is held, so memory does not grow with the run length; ``results`` then raises
+    :class:`HistoryNotKept`. ``taps`` and then ``sinks`` (see ``orchestrator.run.recording``)
+    get the recorded rows in blocks of ``flush_every`` ticks, so a killed run loses at most
+    that many; they must copy what they keep.
     """
 
     flush_every = 100
 
     def __init__(self, units: Sequence[Unit], connections: Sequence[Connection],
-                 start: float, stop: float, step: float):
+                 start: float, stop: float, step: float, keep: bool = True):
         if step <= 0:
             raise ValueError("step must be > 0 s")
         self.units = list(units)
@@ -144,11 +151,29 @@ class Master:
         self._calls = [(isinstance(a, _Get), a.unit.get_real if isinstance(a, _Get)
                         else a.unit.set_real, a.vrs, a.slots, a) for a in self.plan.actions]
         self.tick = 0
-        self.results = np.full((self.n_steps + 1, len(self.plan.signals)), np.nan)
+        self.keep = keep
+        rows = self.n_steps + 1 if keep else min(self.n_steps + 1, self.flush_every + 1)
+        self._buf = np.full((rows, len(self.plan.signals)), np.nan)
+        self._base = 0  # the tick of the buffer's row 0
         self.ticks_done = 0
         self._evaluated = False
+        self.taps: list = []   # always fed (e.g. the running summary), before the sinks
         self.sinks: list = []
         self._flushed = 0
+
+    @property
+    def results(self) -> np.ndarray:
+        """Every recorded tick, (ticks, signals); only on a master built with ``keep``."""
+        if not self.keep:
+            raise HistoryNotKept(
+                "this run kept only a window of ticks, not its history: build the master "
+                "with keep=True (Simulation.load(..., keep_results=True)) to read results")
+        return self._buf
+
+    @property
+    def last_row(self) -> np.ndarray:
+        """The signal row of the last evaluated tick (a view; NaN before the first)."""
+        return self._buf[max(self.ticks_done - 1 - self._base, 0)]
 
     def time(self, tick: int | None = None) -> float:
         return self.start + (self.tick if tick is None else tick) * self.step_size
@@ -159,9 +184,11 @@ class Master:
 
     def evaluate(self) -> np.ndarray:
         """Outputs at the current tick, in plan order; recorded into ``results``."""
-        row = self.results[self.tick]
+        if self.tick - self._base >= len(self._buf):
+            self._slide()
+        row = self._buf[self.tick - self._base]
         if self.tick > 0:
-            prev = self.results[self.tick - 1]
+            prev = self._buf[self.tick - 1 - self._base]
             for a in self.plan.delayed:
                 a.unit.set_real(a.vrs, prev[a.slots])
         for is_get, call, vrs, slots, a in self._calls:
@@ -188,12 +215,19 @@ class Master:
                         + (" ..." if len(names) > 8 else ""))
 
     def flush(self) -> None:
-        """Hand the rows recorded since the last flush to every sink."""
+        """Hand the rows recorded since the last flush to every tap and sink."""
         if self.ticks_done > self._flushed:
-            block = self.results[self._flushed:self.ticks_done]
-            for sink in self.sinks:
+            block = self._buf[self._flushed - self._base:self.ticks_done - self._base]
+            for sink in (*self.taps, *self.sinks):
                 sink.write(self._flushed, block)
             self._flushed = self.ticks_done
+
+    def _slide(self) -> None:
+        """Window mode: flush, then keep only the last row (delayed inputs read it)."""
+        self.flush()
+        self._buf[0] = self._buf[self.ticks_done - 1 - self._base]
+        self._buf[1:] = np.nan
+        self._base = self.ticks_done - 1
 
     def step(self) -> None:
         """Record the current tick (if not yet) and advance every unit by one step."""
@@ -222,3 +256,4 @@ class Master:
         """Recorded columns for flat outputs of a unit, shape (ticks_done, len(port_names))."""
         idx = [self.plan.signals.index((unit, n)) for n in port_names]
         return self.results[: self.ticks_done, idx]
+

@@ -39,27 +39,82 @@ def error_figures(ep: np.ndarray, eo: np.ndarray) -> dict[str, float]:
             "position_final_mm": float(ep[-1])}
 
 
+class RunningSummary:
+    """The figures of :func:`summarize`, accumulated block by block, so a run that keeps
+    no history still gets them (memory does not grow with the run length).
+
+    ``add(results)`` takes the next consecutive ticks in the layout of ``results`` (the
+    same keys every time); RMSEs come from running sums of squares, so they can differ from
+    a one-block sum in the last bits.
+    """
+
+    def __init__(self):
+        self.n = 0
+        self.t_end = 0.0
+        self._ss = np.zeros(2)        # sums of |e_pos|^2 (mm^2), |e_ori|^2 (rad^2)
+        self._emax = np.full(2, -np.inf)
+        self._efinal = np.nan
+        self._q = [np.inf, -np.inf]
+        self._r0_first: np.ndarray | None = None
+        self._r0_max = 0.0
+        self._sat = 0
+        self._has: set[str] = set()
+
+    def add(self, results: dict[str, np.ndarray]) -> None:
+        t = results["time"]
+        if not len(t):
+            return
+        self.n += len(t)
+        self.t_end = float(t[-1])
+        pd, pa = find_port(results, "Pd"), find_port(results, "Pa")
+        if pd is not None and pa is not None:
+            self._has.add("e")
+            ep, eo = pose_error_norms(pd - pa)
+            self._ss += (np.sum(ep**2), np.sum(eo**2))
+            self._emax = np.maximum(self._emax, (ep.max(), eo.max()))
+            self._efinal = float(ep[-1])
+        q = find_port(results, "q")
+        if q is not None and q.ndim == 2:
+            self._has.add("q")
+            self._q = [min(self._q[0], float(q.min())), max(self._q[1], float(q.max()))]
+        r0 = find_port(results, "r0")
+        if r0 is not None:
+            self._has.add("r0")
+            if self._r0_first is None:
+                self._r0_first = np.array(r0[0], dtype=float)
+            d = float(np.linalg.norm(r0 - self._r0_first, axis=1).max() * 1e3)
+            self._r0_max = max(self._r0_max, d)
+        sat = find_port(results, "saturated")
+        if sat is not None:
+            self._has.add("sat")
+            self._sat += int(np.sum(sat > 0.5))
+
+    def figures(self) -> dict[str, Any]:
+        s: dict[str, Any] = {"samples": self.n, "t_end_s": self.t_end if self.n else 0.0}
+        if "e" in self._has:
+            rp, ro = np.sqrt(self._ss / self.n)
+            s.update(position_rmse_mm=float(rp), orientation_rmse_rad=float(ro),
+                     position_max_mm=float(self._emax[0]),
+                     orientation_max_rad=float(self._emax[1]),
+                     position_final_mm=self._efinal)
+        if "q" in self._has:
+            s.update(bellow_min_mm=self._q[0] * 1e3, bellow_max_mm=self._q[1] * 1e3)
+        if "r0" in self._has:
+            s["base_displacement_max_mm"] = self._r0_max
+        if "sat" in self._has:
+            s["saturated_steps"] = self._sat
+        return s
+
+
 def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
     """Tracking figures of a run against the measured pose: RMSE over all samples.
 
     Position in mm, orientation in rad (norm of the two angle errors), bellow lengths in
     mm, base displacement = max |r0(t) - r0(0)| in mm.
     """
-    s: dict[str, Any] = {"samples": int(len(results["time"])),
-                         "t_end_s": float(results["time"][-1]) if len(results["time"]) else 0.0}
-    pd, pa = find_port(results, "Pd"), find_port(results, "Pa")
-    if pd is not None and pa is not None:
-        s.update(error_figures(*pose_error_norms(pd - pa)))
-    q = find_port(results, "q")
-    if q is not None and q.ndim == 2:
-        s.update(bellow_min_mm=float(q.min() * 1e3), bellow_max_mm=float(q.max() * 1e3))
-    r0 = find_port(results, "r0")
-    if r0 is not None:
-        s["base_displacement_max_mm"] = float(np.linalg.norm(r0 - r0[0], axis=1).max() * 1e3)
-    sat = find_port(results, "saturated")
-    if sat is not None:
-        s["saturated_steps"] = int(np.sum(sat > 0.5))
-    return s
+    acc = RunningSummary()
+    acc.add(results)
+    return acc.figures()
 
 
 def transient_figures(results: dict[str, np.ndarray], transient_s: float) -> dict[str, Any]:

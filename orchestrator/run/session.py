@@ -5,8 +5,12 @@
         sim.run_until(5.0)
         print(sim.get("plant.Pa"))
         sim.run()
+        print(sim.summary())         # tracking figures, computed as the run goes
+
+    # the whole history only when asked (memory grows with the run length):
+    with Simulation.load("paper_circle", keep_results=True) as sim:
+        sim.run()
         res = sim.results()          # {"time": (n,), "plant.Pa": (n, 5), ...}
-        print(sim.summary())
 """
 
 from __future__ import annotations
@@ -18,11 +22,11 @@ import numpy as np
 
 from components import REGISTRY
 from orchestrator.cosim.calibration import calibrate_jacobian
-from orchestrator.cosim.master import Master
+from orchestrator.cosim.master import HistoryNotKept, Master
 from orchestrator.cosim.ports import parse_port_ref
 from orchestrator.cosim.scenario import ComponentSpec, Scenario, load_scenario
 from orchestrator.cosim.units import InProcessUnit, Unit, UnitError
-from orchestrator.run.metrics import summarize
+from orchestrator.run.metrics import RunningSummary, summarize
 
 
 def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
@@ -36,9 +40,13 @@ def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
 
 
 class Simulation:
-    """A checked scenario with its units set up and a master ready at the start time."""
+    """A checked scenario with its units set up and a master ready at the start time.
 
-    def __init__(self, scenario: Scenario, log_sink=None):
+    ``keep_results``: keep every tick for :meth:`results` (memory grows with the run:
+    8 bytes per signal and tick); without it the master holds a bounded window and the
+    summary is accumulated as the run goes."""
+
+    def __init__(self, scenario: Scenario, log_sink=None, keep_results: bool = False):
         self.scenario = scenario
         self._log_sink = log_sink
         self.units: list[Unit] = []
@@ -46,7 +54,11 @@ class Simulation:
         try:
             self._setup()
             self.master = Master(self.units, scenario.connections, scenario.start,
-                                 scenario.stop, scenario.step)
+                                 scenario.stop, scenario.step, keep=keep_results)
+            self._columns = self._port_columns()
+            self._summary = RunningSummary()
+            self._tap = _SummaryTap(self)
+            self.master.taps.append(self._tap)
         except BaseException:
             self.close()
             raise
@@ -54,9 +66,10 @@ class Simulation:
     @classmethod
     def load(cls, source: str | Path | None = None, overrides: dict[str, Any] | None = None,
              stop_time: float | None = None, inprocess: bool = False,
-             step: float | None = None) -> Simulation:
+             step: float | None = None, keep_results: bool = False) -> Simulation:
         """``stop_time`` and ``step`` (s) replace the scenario file's values."""
-        return cls(load_scenario(source, overrides, stop_time, inprocess, step=step))
+        return cls(load_scenario(source, overrides, stop_time, inprocess, step=step),
+                   keep_results=keep_results)
 
     def _setup(self) -> None:
         sc = self.scenario
@@ -135,23 +148,39 @@ class Simulation:
         return unit, names, parsed.name in unit.variables
 
     # --- results ----------------------------------------------------------------------------
-    def results(self) -> dict[str, np.ndarray]:
-        """Recorded signals keyed by ``component.port``; vectors are (ticks, size) arrays."""
-        m = self.master
-        out: dict[str, np.ndarray] = {"time": m.times}
+    def _port_columns(self) -> dict[str, tuple[list[int], bool]]:
+        """``component.port`` -> (signal columns, scalar?) in the master's row."""
         cols: dict[str, list[int]] = {}
-        for col, (unit, name) in enumerate(m.plan.signals):
+        signals = self.master.plan.signals
+        for col, (unit, name) in enumerate(signals):
             var = self._unit(unit).variables[name]
             cols.setdefault(f"{unit}.{var.port or name}", []).append(col)
-        data = m.results[: m.ticks_done]
-        for key, idx in cols.items():
+        return {k: (idx, len(idx) == 1 and "[" not in signals[idx[0]][1])
+                for k, idx in cols.items()}
+
+    def _as_ports(self, times: np.ndarray, data: np.ndarray) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {"time": times}
+        for key, (idx, scalar) in self._columns.items():
             block = data[:, idx]
-            out[key] = block[:, 0] if len(idx) == 1 and "[" not in m.plan.signals[idx[0]][1] \
-                else block.copy()
+            out[key] = block[:, 0] if scalar else block
         return out
 
+    def results(self) -> dict[str, np.ndarray]:
+        """Recorded signals keyed by ``component.port``; vectors are (ticks, size) arrays.
+        Only on a simulation loaded with ``keep_results=True``."""
+        m = self.master
+        if not m.keep:
+            raise HistoryNotKept(
+                "results() needs the whole history, which this simulation does not keep: "
+                "load it with Simulation.load(..., keep_results=True) (8 bytes per signal "
+                f"and tick, {8 * len(m.plan.signals) * (m.n_steps + 1) / 1e6:.3g} MB here); "
+                "summary() and get() work without it")
+        return self._as_ports(m.times, m.results[: m.ticks_done])
+
     def summary(self) -> dict[str, Any]:
-        return summarize(self.results())
+        """Tracking figures (see :func:`summarize`) of the ticks recorded so far."""
+        self._tap.catch_up()  # not a flush: a failing sink must not stop the summary
+        return self._summary.figures()
 
     def close(self) -> None:
         for u in self.units:
@@ -167,4 +196,29 @@ class Simulation:
         self.close()
 
 
-__all__ = ["Simulation", "UnitError", "summarize", "make_unit"]
+class _SummaryTap:
+    """Feeds each recorded tick, once, to the simulation's running summary: the blocks the
+    master flushes, and on :meth:`catch_up` the ticks still waiting in its window."""
+
+    def __init__(self, sim: Simulation):
+        self.sim = sim
+        self.done = 0  # ticks summarised
+
+    def write(self, first_tick: int, block: np.ndarray) -> None:
+        skip = self.done - first_tick
+        if skip >= len(block):
+            return
+        block = block[max(skip, 0):]
+        first_tick = max(first_tick, self.done)
+        m = self.sim.master
+        times = m.start + (first_tick + np.arange(len(block))) * m.step_size
+        self.sim._summary.add(self.sim._as_ports(times, block))
+        self.done = first_tick + len(block)
+
+    def catch_up(self) -> None:
+        m = self.sim.master
+        if m.ticks_done > self.done:
+            self.write(self.done, m._buf[self.done - m._base:m.ticks_done - m._base])
+
+
+__all__ = ["HistoryNotKept", "Simulation", "UnitError", "summarize", "make_unit"]

@@ -187,7 +187,7 @@ def run_case(case: Case) -> CaseResult:
     wall = time.perf_counter()
     try:
         sim = Simulation.load(case.scenario, case.overrides, case.stop_time, case.inprocess,
-                              step=case.step)
+                              step=case.step, keep_results=True)  # metrics, series
     except Exception as exc:  # ScenarioError, UnitError during setup, anything else
         return _failed(case, exc, wall)
     try:

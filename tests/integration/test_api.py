@@ -20,7 +20,8 @@ STOP = 1.0  # s
 def both():
     runs = {}
     for inprocess in (False, True):
-        with Simulation.load("paper_circle", stop_time=STOP, inprocess=inprocess) as sim:
+        with Simulation.load("paper_circle", stop_time=STOP, inprocess=inprocess,
+                             keep_results=True) as sim:
             sim.run()
             runs[inprocess] = (sim.results(), sim.summary(), sim.calibrated_J0)
     return runs
@@ -49,7 +50,7 @@ def test_results_are_keyed_by_component_port(both):
 
 def test_step_by_step_equals_a_whole_run(both):
     whole = both[False][0]
-    with Simulation.load("paper_circle", stop_time=STOP) as sim:
+    with Simulation.load("paper_circle", stop_time=STOP, keep_results=True) as sim:
         for _ in range(10):
             sim.step()
         assert sim.time == pytest.approx(0.01)
@@ -64,12 +65,12 @@ def test_step_by_step_equals_a_whole_run(both):
 
 
 def test_set_an_unconnected_input_changes_the_run():
-    with Simulation.load("paper_circle", stop_time=0.2) as sim:
+    with Simulation.load("paper_circle", stop_time=0.2, keep_results=True) as sim:
         sim.set("plant.attitude", [0.0, 0.0, 0.05])  # rad, base yaw
         sim.run()
         np.testing.assert_array_equal(sim.get("plant.attitude"), [0.0, 0.0, 0.05])
         tilted = sim.results()["plant.r0"]
-    with Simulation.load("paper_circle", stop_time=0.2) as sim:
+    with Simulation.load("paper_circle", stop_time=0.2, keep_results=True) as sim:
         sim.run()
         straight = sim.results()["plant.r0"]
     assert np.abs(tilted - straight).max() > 1e-5  # m
@@ -118,3 +119,21 @@ def test_a_users_fmu_under_one_of_our_names_is_never_overwritten(tmp_path):
     before = theirs.read_bytes()
     assert build_fmu(CabinRobot, tmp_path) == theirs
     assert theirs.read_bytes() == before
+
+
+def test_without_keep_results_the_summary_streams_and_results_says_how(both):
+    """No history kept: results() names the option; the running summary (block sums)
+    matches the summary of the kept history to rounding."""
+    from orchestrator.cosim.master import HistoryNotKept
+    from orchestrator.run.metrics import summarize
+
+    with Simulation.load("paper_circle", stop_time=STOP) as sim:
+        sim.run()
+        with pytest.raises(HistoryNotKept, match="keep_results=True"):
+            sim.results()
+        streamed = sim.summary()
+        assert len(sim.master._buf) <= sim.master.flush_every + 1
+    kept = summarize(both[False][0])
+    assert streamed.keys() == kept.keys() and streamed["samples"] == int(STOP / 1e-3) + 1
+    for key, value in kept.items():
+        assert streamed[key] == pytest.approx(value, rel=1e-12, abs=0), key

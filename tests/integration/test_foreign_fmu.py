@@ -43,7 +43,7 @@ def scenario_text(path_fmu: Path | None = None, **path_params) -> str:
 
 
 def run(text: str, stop: float = STOP) -> tuple[Simulation, dict]:
-    sim = Simulation(check_scenario(text, stop_time=stop))
+    sim = Simulation(check_scenario(text, stop_time=stop), keep_results=True)
     try:
         sim.run()
         return sim, sim.results()

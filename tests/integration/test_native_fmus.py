@@ -512,7 +512,7 @@ def test_scenario_names_native_or_pythonfmu():
     assert "(C)" in tools["native"] and "PythonFMU" in tools["python"]
     runs = []
     for sc in (native_sc, python_sc):
-        with Simulation(sc) as sim:
+        with Simulation(sc, keep_results=True) as sim:
             sim.run()
             runs.append(sim.master.results[:sim.master.ticks_done].copy())
     assert runs[0].shape[0] == 201

@@ -126,7 +126,7 @@ def test_pneumatic_default_would_equal_the_ideal_plant():
 def test_swapped_scenario_runs_with_the_port_contract_checked(variant):
     role, model = VARIANTS[variant]
     base = load_scenario(DEFAULT_SCENARIO, stop_time=STOP)
-    with Simulation.load(variant, stop_time=STOP) as sim:
+    with Simulation.load(variant, stop_time=STOP, keep_results=True) as sim:
         sc = sim.scenario
         models = {n: s.info.model_name for n, s in sc.components.items()}
         assert models == {**BASE_MODELS, role: model}
@@ -150,7 +150,7 @@ def test_one_line_plant_swap_at_the_fmu_defaults_equals_the_ideal_plant():
                                       strict=True)) == 1
     runs = []
     for t in (text, swapped):
-        with Simulation(check_scenario(t, stop_time=STOP)) as sim:
+        with Simulation(check_scenario(t, stop_time=STOP), keep_results=True) as sim:
             sim.run()
             runs.append(sim.results())
     assert runs[1].keys() == runs[0].keys()

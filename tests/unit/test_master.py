@@ -94,3 +94,49 @@ def test_non_finite_output_names_the_unit_that_produced_it(monkeypatch):
     assert "non-finite values in y" in str(err)
     assert m.ticks_done == 2
     assert np.isfinite(m.results[:2]).all()
+
+
+class _Collect:
+    """A sink that copies every block it is handed."""
+
+    def __init__(self):
+        self.blocks = []
+
+    def write(self, first, block):
+        self.blocks.append((first, block.copy()))
+
+    def rows(self):
+        assert [f for f, _ in self.blocks] == list(np.cumsum([0] + [len(b) for _, b in
+                                                                    self.blocks[:-1]]))
+        return np.concatenate([b for _, b in self.blocks])
+
+
+@pytest.mark.parametrize("flush_every", [1, 3, 7])
+def test_a_window_master_hands_the_sinks_the_same_ticks_as_a_keeping_one(flush_every,
+                                                                         monkeypatch):
+    """g1.y -> g2.u delayed, src -> g1 (ft): the window (flush_every + 1 rows) still feeds
+    the delayed input its previous tick; the sinks see every tick once, in order."""
+    monkeypatch.setattr(Master, "flush_every", flush_every)
+    runs = []
+    for keep in (True, False):
+        us = units(("src", Source), ("g1", Gain), ("g2", Gain))
+        m = Master(us, [Connection("src", "y", "g1", "u"),
+                        Connection("g1", "y", "g2", "u", delayed=True)], 0.0, 0.02, 0.001,
+                   keep=keep)
+        sink = _Collect()
+        m.sinks = [sink]
+        m.run()
+        m.flush()
+        runs.append(sink.rows())
+        if keep:
+            np.testing.assert_array_equal(runs[0], m.results)
+        else:
+            assert len(m._buf) == flush_every + 1
+            with pytest.raises(RuntimeError, match="keep=True"):
+                m.results  # noqa: B018
+            np.testing.assert_array_equal(m.last_row, runs[0][-1])
+    assert runs[0].shape == (21, 5)  # src.y, g1.y, g1.z, g2.y, g2.z
+    np.testing.assert_array_equal(runs[1], runs[0])
+    # the delayed input: g2.y(t_k) = 2 g1.y(t_{k-1}) = 4 t_{k-1} + 4
+    g2y = runs[0][:, [s == ("g2", "y") for s in m.plan.signals].index(True)]
+    np.testing.assert_allclose(g2y[1:], 4 * (np.arange(20) * 1e-3 + 1), rtol=0, atol=1e-12)
