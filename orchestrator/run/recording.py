@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from fnmatch import fnmatchcase
 from typing import Any, Protocol
 
 import numpy as np
@@ -41,6 +42,15 @@ class RunInfo:
     fmu_sha256: dict[str, str] = field(default_factory=dict)
     models: dict[str, str] = field(default_factory=dict)   # unit -> model name
     package_version: str = ""
+    log_signals: tuple[str, ...] = ()   # globs over "component.port"; empty: all
+
+    @property
+    def log_groups(self) -> list[SignalGroup]:
+        """The groups the sinks log: those matching ``log_signals`` (all without any).
+        The 3D scene and the summary use every group, whatever is logged."""
+        if not self.log_signals:
+            return self.groups
+        return [g for g in self.groups if matches(f"{g.source}.{g.port}", self.log_signals)]
 
     def tick_ns(self, tick: int) -> int:
         """Simulation time of a tick in integer ns (exact for steps that are whole ns)."""
@@ -77,6 +87,11 @@ def make_run_info(master, **meta) -> RunInfo:
     return RunInfo(signals=signals, groups=signal_groups(master.units, signals),
                    start=master.start, step=master.step_size, n_ticks=master.n_steps + 1,
                    models={u.name: u.model_name for u in master.units}, **meta)
+
+
+def matches(name: str, patterns) -> bool:
+    """``name`` ("component.port") matches one of the shell-style globs (case-sensitive)."""
+    return any(fnmatchcase(name, p) for p in patterns)
 
 
 def json_safe(x):

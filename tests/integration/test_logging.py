@@ -21,7 +21,11 @@ rr = pytest.importorskip("rerun")
 from orchestrator.cosim.master import Master  # noqa: E402
 from orchestrator.run.recording import make_run_info  # noqa: E402
 from orchestrator.run.sinks import McapSink, RerunSink  # noqa: E402
-from orchestrator.run.sinks.mcap_read import read_mcap, read_metadata  # noqa: E402
+from orchestrator.run.sinks.mcap_read import (  # noqa: E402
+    read_mcap,
+    read_metadata,
+    read_signals,
+)
 from tests.paper_loop import paper_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -73,30 +77,12 @@ def rrd_signals(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarra
     return out
 
 
-def _no_nan(name):
-    raise ValueError(f"invalid JSON constant {name}")
-
-
 def mcap_signals(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """topic -> (sequence, log_time ns, values (n, k) in the schema's property order)."""
-    rows: dict[str, list] = {}
-    names: dict[str, list[str]] = {}
-    for schema, ch, msg in read_mcap(path):
-        if ch.message_encoding != "json":
-            continue
-        assert msg.log_time == msg.publish_time
-        if ch.topic not in names:
-            names[ch.topic] = list(json.loads(schema.data)["properties"])
-        d = json.loads(msg.data, parse_constant=_no_nan)
-        assert list(d) == names[ch.topic]
-        rows.setdefault(ch.topic, []).append(
-            (msg.sequence, msg.log_time, [np.nan if v is None else v for v in d.values()]))
-    out = {}
-    for topic, r in rows.items():
-        r.sort(key=lambda x: x[0])
-        out[topic] = (np.array([x[0] for x in r]), np.array([x[1] for x in r]),
-                      np.array([x[2] for x in r], dtype=float))
-    return out
+    """``/<unit>/<port>`` -> (sequence, log_time ns, values (n, k)), decoded by the generic
+    protobuf decoder."""
+    for _, ch, msg in read_mcap(path):
+        assert msg.log_time == msg.publish_time, ch.topic
+    return read_signals(path)
 
 
 def assert_matches_master(signals, m: Master, info, ticks: int | None = None) -> None:
@@ -142,13 +128,29 @@ def test_mcap_values_equal_results(logged):
 
 
 def test_mcap_schema_has_names_and_units(logged):
+    """One protobuf channel per component, a field per port; the descriptor's comments and
+    the channel metadata carry the flat names and units."""
+    from google.protobuf import descriptor_pb2
+
     out, _, info = logged
-    schemas = {ch.topic: json.loads(s.data) for s, ch, _ in read_mcap(out / "run.mcap")
-               if ch.message_encoding == "json"}
-    pa = schemas["/plant/Pa"]["properties"]
-    assert list(pa) == [f"Pa[{i}]" for i in range(1, 6)]
-    assert pa["Pa[1]"]["unit"] == "m" and "[m]" in pa["Pa[1]"]["description"]
-    assert pa["Pa[4]"]["unit"] == "rad"
+    seen = {ch.topic: (s, ch) for s, ch, _ in read_mcap(out / "run.mcap")
+            if ch.message_encoding == "protobuf" and ch.topic not in ("/scene", "/tf")}
+    assert set(seen) == {f"/{u}" for u in info.models}
+    schema, ch = seen["/plant"]
+    assert schema.name == "znn_cosim.plant" and schema.encoding == "protobuf"
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+    (f,) = fds.file
+    fields = {fd.name: fd for fd in f.message_type[0].field}
+    plant_ports = [g.port for g in info.groups if g.source == "plant"]
+    assert list(fields) == plant_ports
+    assert fields["Pa"].label == fields["Pa"].LABEL_REPEATED
+    assert fields["Pa"].type == fields["Pa"].TYPE_DOUBLE
+    comments = {tuple(loc.path): loc.leading_comments for loc in f.source_code_info.location}
+    pa_comment = comments[(4, 0, 2, plant_ports.index("Pa"))]
+    assert "Pa[1]..Pa[5] [m, m, m, rad, rad]" in pa_comment
+    meta = {x["port"]: x for x in json.loads(ch.metadata["fields"])}
+    assert meta["Pa"]["names"] == [f"Pa[{i}]" for i in range(1, 6)]
+    assert meta["Pa"]["units"] == ["m", "m", "m", "rad", "rad"]
 
 
 def test_cli_verify_and_check(logged):
@@ -157,7 +159,7 @@ def test_cli_verify_and_check(logged):
     assert r.returncode == 0, r.stdout + r.stderr
     r = run_cli("mcap", "check", str(out / "run.mcap"))
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "/plant/Pa" in r.stdout and "/scene" in r.stdout and "/tf" in r.stdout
+    assert "/plant" in r.stdout and "/scene" in r.stdout and "/tf" in r.stdout
 
 
 def test_rrd_static_metadata_scene_and_blueprint(logged):
@@ -191,7 +193,7 @@ def test_mcap_foxglove_scene(logged):
     dec = DecoderFactory()
     scene, tf = [], []
     for schema, ch, msg in read_mcap(out / "run.mcap"):
-        if ch.message_encoding != "protobuf":
+        if ch.topic not in ("/scene", "/tf"):
             continue
         obj = dec.decoder_for("protobuf", schema)(msg.data)
         (scene if ch.topic == "/scene" else tf).append((msg.log_time, schema.name, obj))
@@ -225,7 +227,7 @@ def test_deterministic(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_nan_written_as_null(tmp_path):
+def test_non_finite_values_read_back_as_written(tmp_path):
     m = build_master(0.01)
     info = make_run_info(m)
     enc = McapSink(tmp_path / "nan.mcap")
@@ -235,9 +237,9 @@ def test_nan_written_as_null(tmp_path):
     block[2, 1] = np.inf
     enc.write(0, block)
     enc.close(None)
-    sig = mcap_signals(tmp_path / "nan.mcap")  # json.loads rejects NaN/Infinity
+    sig = mcap_signals(tmp_path / "nan.mcap")
     pd = sig[f"/{info.groups[0].source}/{info.groups[0].port}"][2]
-    assert np.isnan(pd[1, 0]) and np.isnan(pd[2, 1]) and pd[0, 0] == 0.0
+    assert np.isnan(pd[1, 0]) and pd[2, 1] == np.inf and pd[0, 0] == 0.0
 
 
 def test_error_close_leaves_valid_files(tmp_path):
@@ -311,7 +313,8 @@ def test_sigkill_leaves_readable_files(tmp_path):
     }
     got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
     for k, n in got.items():
-        assert written - 100 <= n <= written + 200, (k, n, written)
+        assert written - Master.flush_every <= n <= written + 2 * Master.flush_every, \
+            (k, n, written)
     n = min(got.values())
     m = _reference(n)
     info = make_run_info(m)

@@ -9,7 +9,7 @@ so a close never interleaves with a write.
 
 from __future__ import annotations
 
-_LAZY = {"McapSink": "mcap_sink", "read_mcap": "mcap_sink", "RerunSink": "rerun_sink"}
+_LAZY = {"McapSink": "mcap_sink", "read_mcap": "mcap_read", "RerunSink": "rerun_sink"}
 
 
 def __getattr__(name: str):

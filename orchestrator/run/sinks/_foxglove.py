@@ -7,7 +7,6 @@ from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
-from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
@@ -37,12 +36,24 @@ def _stamp(ns: int) -> Timestamp:
     return ts
 
 
+def _points_field(points: np.ndarray) -> bytes:
+    """``LinePrimitive.points`` (field 5: Point3 x, y, z as fields 1-3) packed with numpy;
+    building a Point3 object per point costs ~100x more."""
+    pts = np.ascontiguousarray(np.asarray(points, dtype="<f8").reshape(-1, 3))
+    rec = np.empty((len(pts), 29), dtype=np.uint8)
+    rec[:, 0], rec[:, 1] = 0x2A, 27          # field 5, length-delimited, 27 bytes
+    rec[:, 2], rec[:, 11], rec[:, 20] = 0x09, 0x11, 0x19   # x, y, z: 64-bit fields 1-3
+    v = pts.view(np.uint8).reshape(len(pts), 24)
+    rec[:, 3:11], rec[:, 12:20], rec[:, 21:29] = v[:, 0:8], v[:, 8:16], v[:, 16:24]
+    return rec.tobytes()
+
+
 def line_entity(eid: str, frame: str, ns: int, points: np.ndarray, color, thickness: float
                 ) -> SceneEntity:
-    pts = [Point3(x=x, y=y, z=z) for x, y, z in np.asarray(points, dtype=float).tolist()]
     line = LinePrimitive(type=LinePrimitive.LINE_STRIP, pose=Pose(orientation=Quaternion(w=1.0)),
-                         thickness=thickness, scale_invariant=False, points=pts,
+                         thickness=thickness, scale_invariant=False,
                          color=Color(r=color[0], g=color[1], b=color[2], a=color[3]))
+    line = LinePrimitive.FromString(line.SerializeToString() + _points_field(points))
     return SceneEntity(timestamp=_stamp(ns), frame_id=frame, id=eid, lines=[line],
                        frame_locked=True)
 

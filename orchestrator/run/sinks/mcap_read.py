@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import io
+import json
 import struct
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
@@ -61,6 +63,36 @@ def _read_stream(data: bytes) -> Iterator[tuple[Schema | None, Channel, Message]
                 yield schemas.get(ch.schema_id), ch, r
 
 
+def read_signals(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``/<unit>/<port>`` -> (ticks, log times in ns, values (n, width)) of the signal
+    channels, decoded by the generic protobuf decoder (what Foxglove does), by tick."""
+    from mcap_protobuf.decoder import DecoderFactory
+
+    factory = DecoderFactory()
+    decoders: dict[int, tuple] = {}
+    rows: dict[str, list] = {}
+    for schema, ch, msg in read_mcap(path):
+        if "fields" not in ch.metadata:
+            continue
+        if ch.id not in decoders:
+            fields = json.loads(ch.metadata["fields"])
+            decoders[ch.id] = (factory.decoder_for("protobuf", schema), fields)
+        decode, fields = decoders[ch.id]
+        obj = decode(msg.data)
+        for f in fields:
+            v = getattr(obj, f["port"])
+            vals = list(v) if len(f["names"]) > 1 or f["names"][0] != f["port"] else [v]
+            rows.setdefault(f"{ch.topic}/{f['port']}", []).append(
+                (msg.sequence, msg.log_time, vals))
+    out = {}
+    for key, r in rows.items():
+        r.sort(key=lambda x: x[0])
+        out[key] = (np.array([x[0] for x in r], dtype=np.int64),
+                    np.array([x[1] for x in r], dtype=np.int64),
+                    np.array([x[2] for x in r], dtype=np.float64))
+    return out
+
+
 def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     """Metadata records by name (streaming, so it works on killed files too)."""
     out = {}
@@ -78,4 +110,4 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     return out
 
 
-__all__ = ["read_mcap", "read_metadata"]
+__all__ = ["read_mcap", "read_metadata", "read_signals"]

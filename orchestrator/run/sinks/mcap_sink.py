@@ -1,22 +1,25 @@
-"""MCAP sink: one JSON channel per component output group, plus a Foxglove 3D scene.
+"""MCAP sink: one protobuf channel per component (a message per tick, a field per output
+port), plus a Foxglove 3D scene.
 
 Layout (docs/design.md §6):
-- topic ``/<unit>/<port>`` (e.g. ``/plant/Pa``), message encoding ``json``, schema encoding
-  ``jsonschema``: an object with one number property per flat name (``"Pa[1]"``), the unit
-  in each property's description (and in ``"unit"``). Non-finite values are written as
-  ``null`` (``json.dumps`` would write ``NaN``, which is not JSON);
+- topic ``/<unit>`` (e.g. ``/plant``), message and schema encoding ``protobuf``: schema
+  ``znn_cosim.<unit>`` with one field per output port, ``double`` or ``repeated double``
+  (``orchestrator.run.sinks._signal_proto``); Foxglove plots ``/plant.Pa[0]``. Names, units
+  and descriptions are in the field comments of the descriptor and in the channel's
+  ``fields`` metadata (JSON: port, flat names, units, description per field);
 - ``log_time`` = ``publish_time`` = sim time in integer ns (tick k at start + k*step),
   ``sequence`` = the tick;
 - ``/scene``: ``foxglove.SceneUpdate`` (protobuf): the arm backbone, the base box (in frame
   ``base``), the desired and travelled paths (accumulated); ``/tf``: ``foxglove.FrameTransform``
   ``world -> base`` and ``world -> end_effector``;
-- metadata records ``run`` (scenario text, parameters, FMU SHA-256, package version) and, on
-  close, ``status``.
+- metadata records ``run`` (scenario text, parameters, FMU SHA-256, package version,
+  logged signal globs) and, on close, ``status``.
 
 Each ``write`` is one zstd-compressed chunk (messages in time order, with message indexes),
 flushed to the file, so a killed run leaves every completed block readable by a streaming
-reader (:func:`read_mcap` falls back to one when the summary is missing). ``close`` writes
-the summary and footer. The bytes only depend on the data: the same run gives the same file.
+reader (:func:`read_mcap` falls back to one when the summary is missing; ``znn-cosim
+recover`` rewrites the file whole). ``close`` writes the summary and footer. The bytes only
+depend on the data: the same run gives the same file.
 
 The chunk writer is ``mcap_writer``; ``mcap_read`` reads the files back.
 """
@@ -28,56 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.run.recording import RunInfo, SignalGroup, json_safe
+from orchestrator.run.recording import RunInfo
 
+from ._signal_proto import MessageLayout, descriptor_set, field_comment, message_name
+from .mcap_writer import _MSG_DTYPE, ChunkedMcapWriter
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
-try:
-    import orjson
-except ImportError:  # pragma: no cover - a dependency; the fallback is ~3x slower
-    orjson = None
-
-from .mcap_writer import ChunkedMcapWriter
-
-
-def group_schema(g: SignalGroup) -> dict:
-    props = {}
-    for name, unit in zip(g.names, g.units, strict=True):
-        props[name] = {"type": ["number", "null"], "unit": unit,
-                       "description": f"{g.description} [{unit}]".strip()}
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": f"{g.source}.{g.port}", "description": g.description,
-            "type": "object", "properties": props, "required": list(g.names),
-            "additionalProperties": False}
-
-
-def _templates(g: SignalGroup) -> bytes:
-    """A per-row message template with one ``%b`` (orjson) or ``%r`` (fallback) per value."""
-    slot = b"%b" if orjson is not None else b"%r"
-    keys = [json.dumps(n).replace("%", "%%").encode() for n in g.names]
-    return b"{" + b",".join(k + b":" + slot for k in keys) + b"}"
-
-
-def _encode_rows(g: SignalGroup, template: bytes, vals: np.ndarray) -> list[bytes]:
-    """One JSON object per row. Floats are written exactly (shortest round-trip form);
-    non-finite values become ``null``."""
-    n = len(vals)
-    if n == 0:
-        return []
-    if orjson is not None:
-        # orjson formats the whole block in C (NaN/inf -> null); one %-format fills the keys
-        text = orjson.dumps(np.ascontiguousarray(vals, dtype=np.float64),
-                            option=orjson.OPT_SERIALIZE_NUMPY)
-        values = text[2:-2].replace(b"],[", b",").split(b",")
-        return (b"\n".join([template] * n) % tuple(values)).split(b"\n")
-    if np.isfinite(vals).all():
-        tmpl = template.decode()
-        return [(tmpl % tuple(r)).encode() for r in vals.tolist()]
-    out = []
-    for r in vals.tolist():
-        out.append(json.dumps(json_safe(dict(zip(g.names, r, strict=True))),
-                              allow_nan=False, separators=(",", ":")).encode())
-    return out
+_MESSAGE_OPCODE = 0x05
 
 
 class McapSink:
@@ -112,15 +72,23 @@ class McapSink:
             "parameters": json.dumps(info.parameters, sort_keys=True, default=str),
             "fmu_sha256": json.dumps(info.fmu_sha256, sort_keys=True),
             "models": json.dumps(info.models, sort_keys=True),
+            "signals": json.dumps(list(info.log_signals)),
         })
-        self._groups = []
-        for g in info.groups:
-            sid = w.add_schema(f"{g.source}.{g.port}", "jsonschema",
-                               json.dumps(group_schema(g)).encode())
-            cid = w.add_channel(f"/{g.source}/{g.port}", "json", sid,
-                                {"units": json.dumps(g.units), "names": json.dumps(g.names)})
-            self._groups.append((g, cid, _templates(g)))
-        self._group_cids = np.array([cid for _, cid, _ in self._groups], dtype=np.uint16)
+        by_unit: dict[str, list] = {}
+        for g in info.log_groups:
+            by_unit.setdefault(g.source, []).append(g)
+        self._units = []   # (channel id, layout, offset of its record in a tick's records)
+        at = 0
+        for unit, groups in by_unit.items():
+            sid = w.add_schema(message_name(unit), "protobuf", descriptor_set(unit, groups))
+            fields = [{"port": g.port, "names": g.names, "units": g.units,
+                       "description": g.description, "comment": field_comment(g).strip()}
+                      for g in groups]
+            cid = w.add_channel(f"/{unit}", "protobuf", sid, {"fields": json.dumps(fields)})
+            lay = MessageLayout(groups)
+            self._units.append((cid, lay, at))
+            at += 31 + lay.size
+        self._record_size = at
         self.layout = scene_layout(info)
         if self.layout is not None:
             from . import _foxglove
@@ -132,8 +100,8 @@ class McapSink:
             self._scene_seq = 0
             self._tf_seq = 0
             self._box = None
-            self._desired = PathTrace(self.trace_every)
-            self._travelled = PathTrace(self.trace_every)
+            self._desired = PathTrace(self.trace_every, final_tick=info.n_ticks - 1)
+            self._travelled = PathTrace(self.trace_every, final_tick=info.n_ticks - 1)
         self._file.flush()
 
     def _selected(self, first_tick: int, n: int, every: int) -> np.ndarray:
@@ -151,27 +119,53 @@ class McapSink:
         block = np.asarray(block)
         sel = self._selected(first_tick, len(block), self.every)
         ticks = first_tick + sel
-        rows = block[sel]
-        G, n = len(self._groups), len(sel)
-        per_group = [_encode_rows(g, tmpl, rows[:, g.columns]) for g, _, tmpl in self._groups]
-        datas = [None] * (G * n)
-        for j, enc in enumerate(per_group):  # tick-major order: all groups of a tick together
-            datas[j::G] = enc
-        cids = np.tile(self._group_cids, n)
-        seqs = np.repeat(ticks, G)
-        times = np.repeat(self._tick_ns(ticks), G)
-        if self.layout is not None:
-            scene = self._scene_messages(first_tick, block)
-            if scene:
-                sc, ss, st, sd = zip(*scene, strict=True)
-                cids = np.concatenate([cids, np.array(sc, dtype=np.uint16)])
-                seqs = np.concatenate([seqs, np.array(ss, dtype=np.int64)])
-                times = np.concatenate([times, np.array(st, dtype=np.int64)])
-                datas.extend(sd)
-                order = np.argsort(times, kind="stable")
-                cids, seqs, times = cids[order], seqs[order], times[order]
-                datas = [datas[i] for i in order.tolist()]
-        self.writer.write_chunk(cids, seqs, times, datas)
+        ns = self._tick_ns(ticks)
+        recs = self._records(ticks, ns, block[sel])
+        scene = self._scene_messages(first_tick, block) if self.layout is not None else []
+        U, R = len(self._units), self._record_size
+        within = np.array([at for _, _, at in self._units], dtype=np.uint64)
+        cids, times, offsets, parts = [], [], [], []
+        pos, row = 0, 0
+        # each scene message goes after the signal records of its tick (time order)
+        at_row = np.searchsorted(ns, [t for _, _, t, _ in scene], side="right")
+        for k in [*sorted(set(at_row.tolist())), len(sel)]:
+            if k > row:
+                parts.append(recs[row:k].tobytes())
+                cids.append(np.tile([c for c, _, _ in self._units], k - row))
+                times.append(np.repeat(ns[row:k], U))
+                offsets.append((pos + np.arange(k - row, dtype=np.uint64)[:, None] * R
+                                + within).reshape(-1))
+                pos += (k - row) * R
+                row = k
+            for (cid, seq, t, data), r in zip(scene, at_row.tolist(), strict=True):
+                if r != k:
+                    continue
+                parts.append(_record(cid, seq, t, data))
+                cids.append([cid])
+                times.append([t])
+                offsets.append(np.array([pos], dtype=np.uint64))
+                pos += len(parts[-1])
+        if not parts:
+            return
+        self.writer.write_records(b"".join(parts), np.concatenate(cids).astype(np.uint16),
+                                  np.concatenate(times).astype(np.int64),
+                                  np.concatenate(offsets))
+
+    def _records(self, ticks: np.ndarray, ns: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """(ticks, record size) uint8: each tick's message records, one per unit."""
+        n = len(ticks)
+        out = np.empty((n, self._record_size), dtype=np.uint8)
+        head = np.empty(n, dtype=_MSG_DTYPE)
+        head["op"] = _MESSAGE_OPCODE
+        head["seq"] = ticks
+        head["log"] = ns
+        head["pub"] = ns
+        for cid, lay, at in self._units:
+            head["len"] = 22 + lay.size
+            head["cid"] = cid
+            out[:, at:at + 31] = head.view(np.uint8).reshape(n, 31)
+            out[:, at + 31:at + 31 + lay.size] = lay.encode(rows)
+        return out
 
     def _scene_messages(self, first_tick: int, block: np.ndarray) -> list:
         fx, lay, info = self._fx, self.layout, self.info
@@ -220,6 +214,13 @@ class McapSink:
         finally:
             self._file.close()
             self.writer = None
+
+
+def _record(cid: int, seq: int, t: int, data: bytes) -> bytes:
+    head = np.zeros(1, dtype=_MSG_DTYPE)
+    head["op"], head["len"], head["cid"], head["seq"] = _MESSAGE_OPCODE, 22 + len(data), cid, seq
+    head["log"] = head["pub"] = t
+    return head.tobytes() + data
 
 
 __all__ = ["ChunkedMcapWriter", "McapSink"]

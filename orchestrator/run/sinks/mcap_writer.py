@@ -122,6 +122,15 @@ class ChunkedMcapWriter:
         raw = b"".join(parts)
         offsets = np.zeros(n, dtype=np.uint64)
         np.cumsum(31 + lens[:-1], out=offsets[1:])
+        self.write_records(raw, cids, times, offsets)
+
+    def write_records(self, raw: bytes, cids: np.ndarray, times: np.ndarray,
+                      offsets: np.ndarray) -> None:
+        """One chunk of already-packed message records ``raw``; per message its channel,
+        log time (ns) and offset in ``raw`` (for the message indexes)."""
+        n = len(cids)
+        if n == 0:
+            return
         t_lo, t_hi = int(times.min()), int(times.max())
         if self._zstd is not None:
             packed = self._zstd.compress(raw)

@@ -153,8 +153,8 @@ class RerunSink:
                 static=True)
         self.layout = scene_layout(info)
         self._box_done = False
-        self._desired = PathTrace(self.trace_every)
-        self._travelled = PathTrace(self.trace_every)
+        self._desired = PathTrace(self.trace_every, final_tick=info.n_ticks - 1)
+        self._travelled = PathTrace(self.trace_every, final_tick=info.n_ticks - 1)
         if self.layout is not None:
             rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             rec.log("/world/end_effector", rr.TransformAxes3D(EE_AXIS_LENGTH), static=True)

@@ -172,31 +172,49 @@ def base_box(layout: SceneLayout, first_row: np.ndarray) -> tuple[np.ndarray, np
 
 class PathTrace:
     """A polyline accumulated over the run (desired or travelled path), sampled every
-    ``every`` ticks, so a viewer shows the path up to the current time."""
+    ``every`` ticks, so a viewer shows the path up to the current time.
 
-    def __init__(self, every: int = 20):
+    The sinks resend the whole polyline when :meth:`add` says it is due: once per
+    ``publish_every`` ticks and at ``final_tick``, not every block, and past ``max_points``
+    the sampling halves (every other point dropped), so the cost of a run stays linear in
+    its length."""
+
+    def __init__(self, every: int = 20, publish_every: int = 1000, final_tick: int = -1,
+                 max_points: int = 4000):
         self.every = max(1, int(every))
-        self._points: list[np.ndarray] = []
+        self.publish_every = max(1, int(publish_every))
+        self.final_tick = final_tick
+        self.max_points = max(2, int(max_points))
+        self._grid: list[np.ndarray] = []
+        self._n = 0
+        self._tail: np.ndarray | None = None   # the latest point when it is off the grid
         self.last_tick = -1
+        self._period = -1
 
     def add(self, first_tick: int, xyz: np.ndarray) -> bool:
-        """Add the sampled rows of a block; True if a point was added."""
+        """Add the sampled rows of a block; True if the polyline is due to be sent."""
+        xyz = np.asarray(xyz, dtype=float)
+        if not len(xyz):
+            return False
         ticks = first_tick + np.arange(len(xyz))
         take = ticks % self.every == 0
-        if len(ticks) and ticks[-1] > self.last_tick:
-            take[-1] = True  # keep the path up to the end of each block
-        pts = np.asarray(xyz, dtype=float)[take]
-        if not len(pts):
-            return False
-        # drop the previous block's trailing point if it was not on the sampling grid
-        if self._points and self.last_tick % self.every:
-            self._points[-1] = self._points[-1][:-1]
-        self._points.append(pts.copy())
+        if take.any():
+            self._grid.append(xyz[take].copy())
+            self._n += int(take.sum())
+        self._tail = xyz[-1].copy() if ticks[-1] % self.every else None
         self.last_tick = int(ticks[-1])
-        return True
+        if self._n > self.max_points:  # grid ticks 0, e, 2e, ... -> 0, 2e, 4e, ...
+            self._grid = [np.concatenate(self._grid)[::2].copy()]
+            self._n = len(self._grid[0])
+            self.every *= 2
+        period = self.last_tick // self.publish_every
+        due = period != self._period or self.last_tick == self.final_tick
+        self._period = period
+        return due
 
     @property
     def points(self) -> np.ndarray:
-        if not self._points:
+        parts = self._grid + ([self._tail[None]] if self._tail is not None else [])
+        if not parts:
             return np.zeros((0, 3))
-        return np.concatenate(self._points)
+        return np.concatenate(parts)

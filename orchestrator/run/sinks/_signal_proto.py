@@ -1,0 +1,98 @@
+"""Protobuf messages of a component's outputs, one message per tick, built from numpy.
+
+The schema of unit ``plant`` is ``znn_cosim.plant`` (proto3): one field per output port
+in the order of the signal groups, ``double`` for a scalar port and ``repeated double``
+(packed) for a vector port, so Foxglove plots ``/plant.Pa[0]``. Each field's comment in the
+descriptor (``SourceCodeInfo``) gives the flat names, units and description.
+
+Every field is always written (also 0.0, which a proto3 encoder would omit; decoders accept
+it), so a message has a fixed layout: the tags and lengths are the same for every tick and
+only the doubles change. A block of ticks is then one numpy scatter, not a Python loop.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+from google.protobuf import descriptor_pb2
+
+from orchestrator.run.recording import SignalGroup
+
+PACKAGE = "znn_cosim"
+
+
+def _varint(n: int) -> bytes:
+    out = bytearray()
+    while True:
+        b, n = n & 0x7F, n >> 7
+        out.append(b | (0x80 if n else 0))
+        if not n:
+            return bytes(out)
+
+
+def _ident(name: str) -> str:
+    s = re.sub(r"\W", "_", name)
+    return s if s and not s[0].isdigit() else f"_{s}"
+
+
+def is_vector(g: SignalGroup) -> bool:
+    return len(g.names) > 1 or g.names[0] != g.port
+
+
+def field_comment(g: SignalGroup) -> str:
+    units = ", ".join(g.units)
+    names = f"{g.names[0]}..{g.names[-1]}" if len(g.names) > 1 else g.names[0]
+    return f" {names} [{units}] {g.description}".rstrip()
+
+
+def message_name(unit: str) -> str:
+    return f"{PACKAGE}.{_ident(unit)}"
+
+
+def descriptor_set(unit: str, groups: list[SignalGroup]) -> bytes:
+    """A serialized ``FileDescriptorSet`` with the message of ``unit``'s output groups."""
+    f = descriptor_pb2.FileDescriptorProto(name=f"{PACKAGE}/{_ident(unit)}.proto",
+                                           package=PACKAGE, syntax="proto3")
+    msg = f.message_type.add(name=_ident(unit))
+    for i, g in enumerate(groups, start=1):
+        msg.field.add(name=_ident(g.port), number=i, type=descriptor_pb2.FieldDescriptorProto
+                      .TYPE_DOUBLE, label=(descriptor_pb2.FieldDescriptorProto.LABEL_REPEATED
+                                           if is_vector(g) else
+                                           descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL),
+                      json_name=g.port)
+        # path: message_type (4) #0, field (2) #i-1
+        f.source_code_info.location.add(path=[4, 0, 2, i - 1],
+                                        leading_comments=field_comment(g))
+    f.source_code_info.location.add(path=[4, 0], leading_comments=f" Outputs of {unit}, "
+                                    "one message per tick; units per field.")
+    return descriptor_pb2.FileDescriptorSet(file=[f]).SerializeToString(deterministic=True)
+
+
+class MessageLayout:
+    """Where each double of a unit's message sits, for :meth:`encode` of a whole block."""
+
+    def __init__(self, groups: list[SignalGroup]):
+        head = bytearray()
+        data_at: list[int] = []
+        self.columns: list[int] = []
+        for i, g in enumerate(groups, start=1):
+            if is_vector(g):
+                head += _varint(i << 3 | 2) + _varint(8 * len(g.columns))
+            else:
+                head += _varint(i << 3 | 1)
+            for c in g.columns:
+                data_at.extend(range(len(head), len(head) + 8))
+                head += bytes(8)
+                self.columns.append(c)
+        self.template = np.frombuffer(bytes(head), dtype=np.uint8)
+        self.data_at = np.array(data_at, dtype=np.intp)
+        self.size = len(head)
+
+    def encode(self, rows: np.ndarray) -> np.ndarray:
+        """(n, size) uint8: one serialized message per row of the signal block."""
+        out = np.empty((len(rows), self.size), dtype=np.uint8)
+        out[:] = self.template
+        vals = np.ascontiguousarray(rows[:, self.columns], dtype="<f8")
+        out[:, self.data_at] = vals.view(np.uint8).reshape(len(rows), -1)
+        return out
