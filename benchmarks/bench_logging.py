@@ -1,10 +1,15 @@
-"""Logging overhead (docs/design.md §9: at most 25 %): the paper loop, in-process units.
+"""Logging overhead (docs/design.md §9): the paper circle through its FMUs, as ``znn-cosim
+run`` does it (``orchestrator.run.runner.execute``: sinks, summary, summary.json), with no
+sinks, with each sink and with both, alternating, several times each; prints the median wall
+and CPU times, the overhead against no sinks and the file sizes.
 
-Runs the closed loop (path, plant, disturbance, ZNN controller via the Master) without sinks
-and with both sinks (Rerun + MCAP, every tick), several times each, alternating, and prints
-the medians side by side with the ratio and the file sizes.
+Targets: both sinks add at most 25 % to the run without them; each file at most 15 MB for
+the 20 s run with every signal at every tick.
 
-    python benchmarks/bench_logging.py [--stop 5] [--repeats 5]
+    python benchmarks/bench_logging.py [--stop 20] [--repeats 3] [--fmu-dir DIR]
+
+``--fmu-dir`` runs the FMUs of another folder (e.g. freshly built native ones) in place of
+``fmus/``.
 """
 
 from __future__ import annotations
@@ -18,71 +23,75 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestrator.cosim.master import Master
-from orchestrator.run.recording import make_run_info
-from orchestrator.run.sinks import McapSink, RerunSink
-from tests.paper_loop import paper_loop
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
+from orchestrator.cosim.scenario import check_scenario  # noqa: E402
+from orchestrator.run.runner import execute  # noqa: E402
+from orchestrator.run.session import Simulation  # noqa: E402
 
-def build(stop: float, step: float = 1e-3) -> Master:
-    return paper_loop(stop, step)
+SCENARIO = ROOT / "scenarios" / "paper_circle.toml"
+CONFIGS = {"none": (False, False), "mcap": (False, True), "rerun": (True, False),
+           "both": (True, True)}
 
 
 def _cpu() -> float:
-    """CPU time of this process (all threads) and its finished children, s."""
-    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
-        resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+    """CPU time of this process (all threads), s."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return me.ru_utime + me.ru_stime
 
 
-def run_once(stop: float, out: Path | None) -> tuple[float, float]:
-    """(wall, cpu) seconds of one run, sinks opened and closed included."""
-    m = build(stop)
-    sinks = []
-    c0 = _cpu()
-    t0 = time.perf_counter()
-    if out is not None:
-        sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap")]
-        info = make_run_info(m, scenario_text="bench", package_version="bench")
-        for s in sinks:
-            s.open(info)
-        m.sinks = sinks
-    m.run()
-    m.flush()
-    for s in sinks:
-        s.close(None)
-    return time.perf_counter() - t0, _cpu() - c0
+def run_once(text: str, stop: float, config: str, out: Path) -> tuple[float, float, dict]:
+    """(wall, cpu, file sizes) of one run: execute() with the sinks opened and closed."""
+    sc = check_scenario(text, SCENARIO, stop_time=stop)
+    rerun, mcap = CONFIGS[config]
+    with Simulation(sc) as sim:
+        for p in out.glob("run.*"):
+            p.unlink()
+        c0, t0 = _cpu(), time.perf_counter()
+        result = execute(sim, out, rerun=rerun, mcap=mcap)
+        wall, cpu = time.perf_counter() - t0, _cpu() - c0
+    assert result.ok, result.error
+    return wall, cpu, {p.name: p.stat().st_size for p in sorted(out.glob("run.*"))}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--stop", type=float, default=5.0, help="sim time, s (step 1 ms)")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--stop", type=float, default=20.0, help="sim time, s (step 1 ms)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--fmu-dir", type=Path, help="folder of the FMUs to run instead of fmus/")
     a = ap.parse_args(argv)
+    text = SCENARIO.read_text()
+    if a.fmu_dir is not None:
+        text = text.replace('"../fmus/', f'"{a.fmu_dir.resolve()}/')
+    times: dict[str, list[tuple[float, float]]] = {c: [] for c in CONFIGS}
+    sizes: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        run_once(0.2, out)  # warm-up: imports, rerun's threads
-        bare, logged = [], []
-        for _ in range(a.repeats):  # alternate, so drifting machine load hits both alike
-            bare.append(run_once(a.stop, None))
-            logged.append(run_once(a.stop, out))
-        sizes = {p.name: p.stat().st_size for p in sorted(out.iterdir())}
-    mb, ml = (statistics.median(w for w, _ in x) for x in (bare, logged))
-    cb, cl = (statistics.median(c for _, c in x) for x in (bare, logged))
+        run_once(text, 0.2, "both", out)  # warm-up: imports, rerun's threads
+        for _ in range(a.repeats):  # alternate, so drifting machine load hits all alike
+            for c in CONFIGS:
+                wall, cpu, sz = run_once(text, a.stop, c, out)
+                times[c].append((wall, cpu))
+                sizes[c] = sz
     ticks = int(round(a.stop / 1e-3)) + 1
-    print(f"loop: {a.stop:g} s sim at 1 ms ({ticks} ticks), in-process units, "
-          f"{a.repeats} repeats, medians; load average {os.getloadavg()[0]:.2f} on "
-          f"{os.cpu_count()} CPUs")
-    print(f"{'':>10} {'no sinks':>10} {'both sinks':>11} {'ratio':>7}")
-    print(f"{'wall':>10} {mb:9.3f}s {ml:10.3f}s {ml / mb:7.3f}")
-    print(f"{'cpu':>10} {cb:9.3f}s {cl:10.3f}s {cl / cb:7.3f}   (all threads and children)")
-    print("wall no sinks:   " + " ".join(f"{w:.3f}" for w, _ in bare))
-    print("wall with sinks: " + " ".join(f"{w:.3f}" for w, _ in logged))
-    for name, size in sizes.items():
-        print(f"{name}: {size / 1e6:.2f} MB ({size / ticks:.0f} B/tick)")
-    print(f"wall overhead {100 * (ml / mb - 1):.1f} % (target <= 25 %)")
+    print(f"paper circle, {a.stop:g} s sim at 1 ms ({ticks} ticks), every signal at every "
+          f"tick, FMUs from {a.fmu_dir or 'fmus/'}; {a.repeats} repeats, medians; load "
+          f"average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    base_w = statistics.median(w for w, _ in times["none"])
+    base_c = statistics.median(c for _, c in times["none"])
+    print(f"{'sinks':>6} {'wall s':>8} {'+wall':>7} {'cpu s':>8} {'+cpu':>7}  files")
+    for c in CONFIGS:
+        w = statistics.median(x for x, _ in times[c])
+        u = statistics.median(x for _, x in times[c])
+        files = ", ".join(f"{k} {v / 1e6:.2f} MB ({v / a.stop / 1e6:.2f} MB/s sim)"
+                          for k, v in sizes[c].items())
+        print(f"{c:>6} {w:8.3f} {100 * (w / base_w - 1):6.1f}% {u:8.3f} "
+              f"{100 * (u / base_c - 1):6.1f}%  {files}")
+    for c in CONFIGS:
+        print(f"wall {c:>5}: " + " ".join(f"{w:.3f}" for w, _ in times[c]))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

@@ -137,7 +137,7 @@ class Master:
     that many; they must copy what they keep.
     """
 
-    flush_every = 100
+    flush_every = 500  # ticks: ~25 ms of a native run; fewer, larger blocks for the sinks
 
     def __init__(self, units: Sequence[Unit], connections: Sequence[Connection],
                  start: float, stop: float, step: float, keep: bool = True):
