@@ -126,7 +126,8 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     sinks = make_sinks(folder, rerun, mcap, every) if folder is not None else []
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
-                         fmu_sha256=fmu_hashes, package_version=package_version())
+                         fmu_sha256=fmu_hashes, package_version=package_version(),
+                         log_signals=tuple(sc.logging.get("signals", ())))
     if folder is not None:
         (folder / "scenario.toml").write_text(sc.text)
     opened = []

@@ -39,10 +39,10 @@ def build_master(stop: float = 0.5, step: float = 1e-3) -> Master:
 
 
 def run_logged(out: Path, stop: float = 0.5, until_tick: int | None = None,
-               error: str | None = None, **mcap_kw):
+               error: str | None = None, log_signals: tuple[str, ...] = (), **mcap_kw):
     m = build_master(stop)
     info = make_run_info(m, scenario_text=SCENARIO, package_version="test",
-                         fmu_sha256={"plant": "0" * 64})
+                         fmu_sha256={"plant": "0" * 64}, log_signals=log_signals)
     sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap", **mcap_kw)]
     for s in sinks:
         s.open(info)
@@ -88,7 +88,8 @@ def mcap_signals(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarr
 def assert_matches_master(signals, m: Master, info, ticks: int | None = None) -> None:
     ticks = m.ticks_done if ticks is None else ticks
     expect_ns = np.array([info.tick_ns(k) for k in range(ticks)])
-    for g in info.groups:
+    assert set(signals) == {f"/{g.source}/{g.port}" for g in info.log_groups}
+    for g in info.log_groups:
         key = f"/{g.source}/{g.port}"
         assert key in signals, key
         steps, ns, vals = signals[key]
@@ -225,6 +226,20 @@ def test_deterministic(tmp_path):
             assert np.array_equal(x, y), k
     r = run_cli("rrd", "compare", str(a / "run.rrd"), str(b / "run.rrd"))
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_a_signal_subset_is_honoured_in_both_files_and_the_scene_stays(tmp_path):
+    m, info = run_logged(tmp_path, stop=0.3, log_signals=("plant.*", "controller.e*"))
+    logged = {f"{g.source}.{g.port}" for g in info.log_groups}
+    assert "plant.q" in logged and "controller.e" in logged and "controller.eps" in logged
+    assert "path.Pd" not in logged and "controller.qdot" not in logged
+    assert_matches_master(rrd_signals(tmp_path / "run.rrd"), m, info)
+    assert_matches_master(mcap_signals(tmp_path / "run.mcap"), m, info)
+    topics = {ch.topic for _, ch, _ in read_mcap(tmp_path / "run.mcap")}
+    assert topics == {"/plant", "/controller", "/scene", "/tf"}
+    entities = {c.entity_path for c in rr.chunk.RrdReader(tmp_path / "run.rrd").stream()
+                .to_chunks()}
+    assert "/world/desired_path" in entities  # the scene reads path.Pd, though not logged
 
 
 def test_non_finite_values_read_back_as_written(tmp_path):

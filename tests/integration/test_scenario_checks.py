@@ -179,3 +179,21 @@ def test_causal_scenarios_have_no_feedthrough_through_the_plant():
     paper = load_scenario("paper_circle", inprocess=True)
     assert dict(connected_feedthrough(paper))["plant"] == "qdot => Pa_dot, Pa_ddot"
     assert [u for u, _ in paper.order].count("controller") == 2
+
+
+def test_logging_signal_globs_that_match_nothing_are_named():
+    from orchestrator.cosim.scenario.model import PROJECT_ROOT
+
+    path = PROJECT_ROOT / "scenarios" / "paper_circle.toml"
+    text = path.read_text().replace(
+        "every = 1", 'every = 1\nsignals = ["plant.*", "controller.e*", "contoller.e", "x"]')
+    with pytest.raises(ScenarioError) as info:
+        check_scenario(text, path, inprocess=True)
+    assert len(info.value.problems) == 2
+    assert "'contoller.e'" in info.value.problems[0] and "'x'" in info.value.problems[1]
+    good = text.replace(', "contoller.e", "x"', "")
+    assert check_scenario(good, path, inprocess=True).logging["signals"] == [
+        "plant.*", "controller.e*"]
+    with pytest.raises(ScenarioError, match="list of globs"):
+        check_scenario(text.replace('signals = ["plant.*"', 'signals = [1, "plant.*"'), path,
+                       inprocess=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,7 @@ from orchestrator.cosim.units import VariableQueries
 
 _TOP = {"simulation", "components", "connections", "logging", "calibration", "description"}
 _COMPONENT_KEYS = {"fmu", "component", "parameters", "description"}
-_LOGGING = {"rerun": True, "mcap": True, "every": 1}
+_LOGGING = {"rerun": True, "mcap": True, "every": 1, "signals": []}
 
 
 class _StaticUnit(VariableQueries):
@@ -49,7 +50,7 @@ def check_scenario(text: str, path: Path | None = None,
     connections = _check_connections(doc.get("connections", {}), components, problems)
     warnings = _check_inputs_driven(components, connections, problems)
     order = _check_cycles(components, connections, problems)
-    logging = _check_logging(doc.get("logging", {}), problems)
+    logging = _check_logging(doc.get("logging", {}), components, problems)
     calibration = _check_calibration(doc.get("calibration"), components, problems, warnings)
     if problems:
         raise ScenarioError(problems, src)
@@ -336,7 +337,7 @@ def _check_cycles(components, connections, problems):
         return []
 
 
-def _check_logging(table, problems):
+def _check_logging(table, components, problems):
     result = dict(_LOGGING)
     if not isinstance(table, dict):
         problems.append("[logging] must be a table")
@@ -347,11 +348,38 @@ def _check_logging(table, problems):
         elif key == "every" and (not isinstance(value, int) or isinstance(value, bool)
                                  or value < 1):
             problems.append(f"[logging]: every = {value!r} must be an integer >= 1")
+        elif key == "signals":
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                problems.append(f"[logging]: signals = {value!r} must be a list of globs "
+                                'over component.port, e.g. ["plant.*", "controller.e*"]')
+            else:
+                result[key] = value
+                _check_signal_globs(value, components, problems)
         elif key != "every" and not isinstance(value, bool):
             problems.append(f"[logging]: {key} = {value!r} must be true or false")
         else:
             result[key] = value
     return result
+
+
+def recorded_ports(components) -> list[str]:
+    """``component.port`` of every recorded output (Real outputs, as the master records)."""
+    out = []
+    for name, spec in components.items():
+        for port, flat in spec.info.ports("output").items():
+            if spec.info.variables[flat[0]].type == "Real":
+                out.append(f"{name}.{port}")
+    return out
+
+
+def _check_signal_globs(globs, components, problems):
+    if any(s.info is None for s in components.values()):
+        return  # a component failed its own check; its ports are unknown
+    names = recorded_ports(components)
+    for g in globs:
+        if not any(fnmatchcase(n, g) for n in names):
+            problems.append(f"[logging]: signals glob {g!r} matches no recorded output "
+                            f"(component.port, e.g. {', '.join(names[:6])}, ...)")
 
 
 def _check_calibration(table, components, problems, warnings):

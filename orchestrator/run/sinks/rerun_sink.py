@@ -79,7 +79,7 @@ class _ScalarColumn:
 
 
 def _find_group(info: RunInfo, port: str) -> SignalGroup | None:
-    return next((g for g in info.groups if g.port == port), None)
+    return next((g for g in info.log_groups if g.port == port), None)
 
 
 def default_blueprint(info: RunInfo) -> rrb.Blueprint:
@@ -147,7 +147,7 @@ class RerunSink:
                  else None)
         self.rec = rec
         self._log_metadata(info)
-        for g in info.groups:
+        for g in info.log_groups:
             rec.log(entity_path(g), rr.SeriesLines(
                 names=[series_name(n, u) for n, u in zip(g.names, g.units, strict=True)]),
                 static=True)
@@ -198,7 +198,7 @@ class RerunSink:
             idx = [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
                    rr.TimeColumn("sim_time", duration=_ns(info, ticks))]
             rows = block[sel]  # fancy indexing: a copy, the master reuses its buffer
-            for g in info.groups:
+            for g in info.log_groups:
                 # rows[:, cols] is a fresh copy (send_columns keeps references)
                 rec.send_columns(entity_path(g), indexes=idx,
                                  columns=[_ScalarColumn(rows[:, g.columns])])
