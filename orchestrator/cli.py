@@ -94,11 +94,59 @@ def cmd_validate(args) -> int:
     scenario = load_scenario(args.scenario, _parse_sets(args.set))
     ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
              for c in scenario.connections}
-    print(f"{scenario.path}: valid ({len(scenario.components)} components, {len(ports)} "
+    lines, problems = _check_sizes(scenario)
+    verdict = "valid" if not problems else "checks pass, but the run does not fit"
+    print(f"{scenario.path}: {verdict} ({len(scenario.components)} components, {len(ports)} "
           f"connections of {len(scenario.connections)} values, {scenario.n_steps} steps)")
     for w in scenario.warnings:
         print(f"  note: {w}")
-    return 0
+    print("\n".join(lines))
+    for p in problems:
+        print(f"error: {p}", file=sys.stderr)
+    return EXIT_INVALID if problems else 0
+
+
+def _check_sizes(scenario) -> tuple[list[str], list[str]]:
+    """What the run writes and would keep (lines), and problems: logs beyond the free disk."""
+    import shutil
+
+    from orchestrator.run.recording import log_estimate
+    from orchestrator.run.runner import LOG_DIR
+
+    est = log_estimate(scenario)
+    logs = est["mcap"] + est["rrd"]
+    where = LOG_DIR if LOG_DIR.exists() else LOG_DIR.parent
+    free = shutil.disk_usage(where).free
+    lines = [f"  logs: at most {_size(logs)} ({est['logged_signals']} of {est['signals']} "
+             f"signals, {est['logged_ticks']} logged ticks; run.mcap {_size(est['mcap'])}, "
+             f"run.rrd {_size(est['rrd'])}); {_size(free)} free at {where}"]
+    memory = _available_memory()
+    note = f"; {_size(memory)} of memory available" if memory else ""
+    lines.append(f"  memory: a CLI run holds a window of ticks; keeping the whole history "
+                 f"(Simulation keep_results=True) needs {_size(est['results'])}{note}")
+    problems = []
+    if logs > free:
+        problems.append(f"the logs would need {_size(logs)} but {where} has {_size(free)} "
+                        "free: log fewer ticks (--every N), fewer signals ([logging] signals "
+                        "= [...]) or none (--no-rerun --no-mcap)")
+    if memory and est["results"] > memory:
+        lines.append("  note: keep_results=True would not fit in memory here")
+    return lines, problems
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} PB"
+
+
+def _available_memory() -> int | None:
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
 
 
 def cmd_info(args) -> int:

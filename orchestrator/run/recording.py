@@ -89,6 +89,44 @@ def make_run_info(master, **meta) -> RunInfo:
                    models={u.name: u.model_name for u in master.units}, **meta)
 
 
+# bytes per logged tick, before compression: 8 per signal, plus per message (MCAP: a 31-byte
+# record header and a 16-byte index entry per component) or per entity (Rerun: a 16-byte
+# row id, two 8-byte times and a 4-byte list offset per port). Compression saves 5-20 % on
+# the paper circle's doubles, so these figures are upper bounds.
+MCAP_PER_COMPONENT = 47
+RRD_PER_PORT = 36
+MCAP_FIXED, RRD_FIXED = 50_000, 200_000  # schemas, metadata, blueprint, static scene
+
+
+def log_estimate(scenario) -> dict[str, Any]:
+    """What a run of ``scenario`` writes and keeps, in bytes: ``mcap``/``rrd`` (0 when off),
+    ``results`` (the whole history, kept only on request in the Python API), per tick."""
+    from orchestrator.cosim.scenario.checks import recorded_ports
+
+    globs = scenario.logging.get("signals") or ["*"]
+    ports = recorded_ports(scenario.components)
+    width = {}
+    for name, spec in scenario.components.items():
+        for port, flat in spec.info.ports("output").items():
+            width[f"{name}.{port}"] = len(flat)
+    logged = [p for p in ports if matches(p, globs)]
+    n_sig = sum(width[p] for p in ports)
+    n_log = sum(width[p] for p in logged)
+    units = len({p.split(".", 1)[0] for p in logged})
+    ticks = scenario.n_steps + 1
+    every = int(scenario.logging.get("every", 1))
+    logged_ticks = (ticks + every - 1) // every + (1 if (ticks - 1) % every else 0)  # + last
+    per_mcap = 8 * n_log + MCAP_PER_COMPONENT * units
+    per_rrd = 8 * n_log + RRD_PER_PORT * len(logged)
+    return {"signals": n_sig, "logged_signals": n_log, "ticks": ticks,
+            "logged_ticks": logged_ticks,
+            "mcap": (MCAP_FIXED + per_mcap * logged_ticks
+                     if scenario.logging.get("mcap", True) else 0),
+            "rrd": (RRD_FIXED + per_rrd * logged_ticks
+                    if scenario.logging.get("rerun", True) else 0),
+            "results": 8 * n_sig * ticks, "per_tick_mcap": per_mcap, "per_tick_rrd": per_rrd}
+
+
 def matches(name: str, patterns) -> bool:
     """``name`` ("component.port") matches one of the shell-style globs (case-sensitive)."""
     return any(fnmatchcase(name, p) for p in patterns)

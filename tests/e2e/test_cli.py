@@ -55,6 +55,30 @@ def test_run_writes_the_run_folder(tmp_path):
     assert 150 < summary["bellow_min_mm"] <= summary["bellow_max_mm"] < 250
     assert len(summary["calibrated_J0"]) == 30
     assert summary["parameters"]["controller"]["activation"] == "psaf"
+    # validate's size figures are upper bounds within 25 % of what the run wrote
+    from orchestrator.cosim.scenario import load_scenario
+    from orchestrator.run.recording import log_estimate
+
+    est = log_estimate(load_scenario(None, stop_time=0.3))
+    for name, key in (("run.mcap", "mcap"), ("run.rrd", "rrd")):
+        size = (out / name).stat().st_size
+        assert 0.75 * est[key] < size <= est[key], (name, size, est[key])
+
+
+def test_validate_reports_logs_that_do_not_fit_the_disk(tmp_path):
+    text = (ROOT / "scenarios" / "paper_circle.toml").read_text()
+    big = tmp_path / "big.toml"
+    big.write_text(text.replace("stop = 20.0", "stop = 1e9").replace('"../fmus/',
+                                                                     f'"{FMU_DIR}/'))
+    proc = cli("validate", str(big))
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "the logs would need 3.33 PB" in proc.stderr  # 1e12 ticks of 158 signals
+    assert "1.26 PB" in proc.stdout  # the whole history: 8 bytes x 158 x 1e12
+    ok = tmp_path / "nolog.toml"
+    ok.write_text(big.read_text().replace("rerun = true", "rerun = false").replace(
+        "mcap = true", "mcap = false"))
+    proc = cli("validate", str(ok))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
 def test_set_overrides_reach_the_fmu(tmp_path):
