@@ -242,6 +242,27 @@ def test_a_signal_subset_is_honoured_in_both_files_and_the_scene_stays(tmp_path)
     assert "/world/desired_path" in entities  # the scene reads path.Pd, though not logged
 
 
+def test_every_nth_tick_and_the_last_in_both_files(tmp_path):
+    """--every 1000 over 1201 ticks in blocks of 500: ticks 0, 1000 and 1200; the second
+    block (500..999) logs nothing."""
+    m = build_master(1.2)
+    info = make_run_info(m)
+    sinks = [RerunSink(tmp_path / "run.rrd", every=1000),
+             McapSink(tmp_path / "run.mcap", every=1000)]
+    for s in sinks:
+        s.open(info)
+    m.sinks = sinks
+    m.run()
+    m.flush()
+    for s in sinks:
+        s.close(None)
+    for sig in (rrd_signals(tmp_path / "run.rrd"), mcap_signals(tmp_path / "run.mcap")):
+        steps, _, vals = sig["/plant/q"]
+        np.testing.assert_array_equal(steps, [0, 1000, 1200])
+        q = [m.plan.signals.index(("plant", f"q[{i}]")) for i in range(1, 7)]
+        np.testing.assert_array_equal(vals, m.results[[0, 1000, 1200]][:, q])
+
+
 def test_non_finite_values_read_back_as_written(tmp_path):
     m = build_master(0.01)
     info = make_run_info(m)

@@ -92,6 +92,8 @@ class MessageLayout:
     def encode(self, rows: np.ndarray) -> np.ndarray:
         """(n, size) uint8: one serialized message per row of the signal block."""
         out = np.empty((len(rows), self.size), dtype=np.uint8)
+        if not len(rows):
+            return out
         out[:] = self.template
         vals = np.ascontiguousarray(rows[:, self.columns], dtype="<f8")
         out[:, self.data_at] = vals.view(np.uint8).reshape(len(rows), -1)
