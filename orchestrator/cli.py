@@ -62,6 +62,11 @@ def cmd_run(args) -> int:
     if every < 1:
         raise ScenarioError([f"--every {every}: must be an integer >= 1"], "--every")
 
+    from orchestrator.run.recover import is_unfinished, unfinished_note
+
+    if args.out and is_unfinished(Path(args.out)):  # writing there would lose its data
+        raise ScenarioError([unfinished_note(Path(args.out)) + ", or choose another --out"],
+                            "--out")
     folder = run_folder(scenario.path, Path(args.out) if args.out else None)
     fmu_log = FmuLog(folder)
     try:
@@ -177,9 +182,29 @@ def cmd_build(args) -> int:
 
 
 def cmd_replay(args) -> int:
+    from orchestrator.run.recover import is_unfinished, unfinished_note
     from orchestrator.run.replay import replay
 
-    return replay(Path(args.run_dir))
+    folder = Path(args.run_dir)
+    if is_unfinished(folder if folder.suffix != ".rrd" else folder.parent):
+        print(f"note: {unfinished_note(folder)}", file=sys.stderr)
+    return replay(folder)
+
+
+def cmd_recover(args) -> int:
+    from orchestrator.run.recover import recover
+
+    folder = Path(args.run_dir)
+    if not (folder / "run.mcap").exists() and not (folder / "run.rrd").exists():
+        print(f"recover: no run.mcap or run.rrd in {folder}", file=sys.stderr)
+        return EXIT_INVALID
+    try:
+        lines = recover(folder)
+    except (OSError, RuntimeError) as exc:
+        print(f"recover: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    print("\n".join(lines))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -240,6 +265,13 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Open RUN_DIR/run.rrd in the Rerun viewer.")
     p.add_argument("run_dir")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("recover", help="complete the files of a killed run",
+                       description="Complete RUN_DIR's run.mcap (summary, indexes, footer) "
+                                   "and run.rrd (footer) from what a killed run flushed, and "
+                                   "write its summary.json from the logged ticks.")
+    p.add_argument("run_dir")
+    p.set_defaults(func=cmd_recover)
 
     # the studies register their own subcommands; imported directly so a broken module
     # fails loudly instead of its command vanishing

@@ -17,7 +17,8 @@ from orchestrator.cosim.scenario import FMU_DIR
 
 ROOT = Path(__file__).resolve().parents[2]
 BROKEN = ROOT / "tests" / "scenarios" / "broken"
-COMMANDS = ("run", "validate", "info", "build", "replay", "paper", "sweep", "compare")
+COMMANDS = ("run", "validate", "info", "build", "replay", "recover", "paper", "sweep",
+            "compare")
 
 
 def cli(*args: str, timeout: float = 300, **kw) -> subprocess.CompletedProcess:
@@ -162,3 +163,18 @@ def test_signal_closes_the_logs_and_exits(tmp_path, sig, code, word):
     check = subprocess.run([str(rerun), "rrd", "verify", str(out / "run.rrd")],
                            capture_output=True, text=True, timeout=60)
     assert check.returncode == 0, check.stderr
+
+
+def test_run_and_replay_say_when_a_folder_holds_an_unfinished_run(tmp_path):
+    folder = tmp_path / "killed"
+    folder.mkdir()
+    (folder / "scenario.toml").write_text("# a killed run\n")
+    (folder / "run.rrd").write_bytes(b"")
+    proc = cli("run", "--stop-time", "0.01", "--out", str(folder), "-q")
+    assert proc.returncode == 2 and f"znn-cosim recover {folder}" in proc.stderr
+    assert not (folder / "summary.json").exists()
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = cli("replay", str(folder), env=env)
+    assert "did not finish" in proc.stderr and proc.returncode == 0
+    (folder / "summary.json").write_text("{}")
+    assert "did not finish" not in cli("replay", str(folder), env=env).stderr

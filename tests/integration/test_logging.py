@@ -359,6 +359,42 @@ def test_sigkill_leaves_readable_files(tmp_path):
         assert_matches_master(trimmed, m, info, ticks=n)
 
 
+def test_sigkill_then_recover_gives_complete_files_with_every_flushed_tick(tmp_path):
+    """After recover, the mcap package's default reader (summary, indexes) and `rerun rrd
+    verify` accept the files; every tick the MCAP sink flushed is there, bit for bit (the
+    Rerun sink flushes asynchronously: it may miss the last block); summary.json is new."""
+    from mcap.reader import make_reader
+
+    from orchestrator.run.recover import recover
+
+    proc = _start_child(tmp_path, "plain")
+    written = _wait_ticks(proc, 1500)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    assert run_cli("rrd", "verify", str(tmp_path / "run.rrd")).returncode != 0
+    recover(tmp_path)
+    r = run_cli("rrd", "verify", str(tmp_path / "run.rrd"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    with open(tmp_path / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count > 0
+        n_read = sum(1 for _ in reader.iter_messages())
+    assert n_read == summary.statistics.message_count
+    sigs = {"rrd": rrd_signals(tmp_path / "run.rrd"), "mcap": mcap_signals(tmp_path / "run.mcap")}
+    got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
+    assert got["mcap"] >= written and got["rrd"] >= written - Master.flush_every, (got, written)
+    m = _reference(max(got.values()))
+    info = make_run_info(m)
+    for k, s in sigs.items():
+        n = got[k]
+        trimmed = {key: tuple(x[:n] for x in v) for key, v in s.items()}
+        assert_matches_master(trimmed, m, info, ticks=n)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "killed" and summary["samples"] == got["mcap"]
+    assert read_metadata(tmp_path / "run.mcap")["status"]["status"] == "killed"
+
+
 # --- headless render ----------------------------------------------------------------------
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
 def test_headless_screenshot(logged, tmp_path):
