@@ -135,7 +135,7 @@ def test_mcap_schema_has_names_and_units(logged):
 
     out, _, info = logged
     seen = {ch.topic: (s, ch) for s, ch, _ in read_mcap(out / "run.mcap")
-            if ch.message_encoding == "protobuf" and ch.topic not in ("/scene", "/tf")}
+            if ch.message_encoding == "protobuf" and "fields" in ch.metadata}
     assert set(seen) == {f"/{u}" for u in info.models}
     schema, ch = seen["/plant"]
     assert schema.name == "znn_cosim.plant" and schema.encoding == "protobuf"
@@ -206,6 +206,10 @@ def test_mcap_foxglove_scene(logged):
     cols = [m.plan.signals.index(("plant", f"backbone[{i}]")) for i in range(1, 67)]
     np.testing.assert_array_equal([[p.x, p.y, p.z] for p in pts],
                                   m.results[0, cols].reshape(-1, 3))
+    base = [o for s, ch, msg in read_mcap(out / "run.mcap") if ch.topic == "/scene/base"
+            for o in [dec.decoder_for("protobuf", s)(msg.data)]]
+    assert len(base) == 1 and base[0].entities[0].cubes[0].size.x > 0
+    assert base[0].entities[0].frame_id == "base"
     children = {o.child_frame_id for _, _, o in tf}
     assert children == {"base", "end_effector"}
     ee = next(o for t, _, o in tf if t == 0 and o.child_frame_id == "end_effector")
@@ -236,7 +240,7 @@ def test_a_signal_subset_is_honoured_in_both_files_and_the_scene_stays(tmp_path)
     assert_matches_master(rrd_signals(tmp_path / "run.rrd"), m, info)
     assert_matches_master(mcap_signals(tmp_path / "run.mcap"), m, info)
     topics = {ch.topic for _, ch, _ in read_mcap(tmp_path / "run.mcap")}
-    assert topics == {"/plant", "/controller", "/scene", "/tf"}
+    assert topics == {"/plant", "/controller", "/scene", "/scene/base", "/tf"}
     entities = {c.entity_path for c in rr.chunk.RrdReader(tmp_path / "run.rrd").stream()
                 .to_chunks()}
     assert "/world/desired_path" in entities  # the scene reads path.Pd, though not logged

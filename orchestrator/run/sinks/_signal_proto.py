@@ -70,31 +70,33 @@ def descriptor_set(unit: str, groups: list[SignalGroup]) -> bytes:
 
 
 class MessageLayout:
-    """Where each double of a unit's message sits, for :meth:`encode` of a whole block."""
+    """A unit's message as a byte template (tags and lengths) and the spans where each
+    port's doubles go, so a block of ticks is filled with one slice copy per port."""
 
     def __init__(self, groups: list[SignalGroup]):
         head = bytearray()
-        data_at: list[int] = []
-        self.columns: list[int] = []
+        self.spans: list[tuple[int, list[int]]] = []   # (byte offset, signal columns)
         for i, g in enumerate(groups, start=1):
             if is_vector(g):
                 head += _varint(i << 3 | 2) + _varint(8 * len(g.columns))
             else:
                 head += _varint(i << 3 | 1)
-            for c in g.columns:
-                data_at.extend(range(len(head), len(head) + 8))
-                head += bytes(8)
-                self.columns.append(c)
+            self.spans.append((len(head), list(g.columns)))
+            head += bytes(8 * len(g.columns))
         self.template = np.frombuffer(bytes(head), dtype=np.uint8)
-        self.data_at = np.array(data_at, dtype=np.intp)
         self.size = len(head)
+
+    def fill(self, out: np.ndarray, at: int, rows: np.ndarray) -> None:
+        """Write the messages of ``rows`` (a signal block) into ``out[:, at:at + size]``,
+        which must already hold the template."""
+        for off, cols in self.spans:
+            vals = np.ascontiguousarray(rows[:, cols], dtype="<f8")
+            out[:, at + off:at + off + 8 * len(cols)] = vals.view(np.uint8)
 
     def encode(self, rows: np.ndarray) -> np.ndarray:
         """(n, size) uint8: one serialized message per row of the signal block."""
         out = np.empty((len(rows), self.size), dtype=np.uint8)
-        if not len(rows):
-            return out
         out[:] = self.template
-        vals = np.ascontiguousarray(rows[:, self.columns], dtype="<f8")
-        out[:, self.data_at] = vals.view(np.uint8).reshape(len(rows), -1)
+        if len(rows):
+            self.fill(out, 0, rows)
         return out

@@ -9,9 +9,9 @@ Layout (docs/design.md §6):
   ``fields`` metadata (JSON: port, flat names, units, description per field);
 - ``log_time`` = ``publish_time`` = sim time in integer ns (tick k at start + k*step),
   ``sequence`` = the tick;
-- ``/scene``: ``foxglove.SceneUpdate`` (protobuf): the arm backbone, the base box (in frame
-  ``base``), the desired and travelled paths (accumulated); ``/tf``: ``foxglove.FrameTransform``
-  ``world -> base`` and ``world -> end_effector``;
+- ``/scene``: ``foxglove.SceneUpdate`` (protobuf): the arm backbone, the desired and
+  travelled paths (accumulated); ``/scene/base``: the base box (in frame ``base``), once;
+  ``/tf``: ``foxglove.FrameTransform`` ``world -> base`` and ``world -> end_effector``;
 - metadata records ``run`` (scenario text, parameters, FMU SHA-256, package version,
   logged signal globs) and, on close, ``status``.
 
@@ -89,12 +89,21 @@ class McapSink:
             self._units.append((cid, lay, at))
             at += 31 + lay.size
         self._record_size = at
+        self._tick_template = np.zeros(at, dtype=np.uint8)
+        for cid, lay, at in self._units:
+            head = np.zeros(1, dtype=_MSG_DTYPE)
+            head["op"], head["len"], head["cid"] = _MESSAGE_OPCODE, 22 + lay.size, cid
+            self._tick_template[at:at + 31] = head.view(np.uint8)
+            self._tick_template[at + 31:at + 31 + lay.size] = lay.template
         self.layout = scene_layout(info)
         if self.layout is not None:
             from . import _foxglove
             self._fx = _foxglove
-            self._scene_ch = w.add_channel("/scene", "protobuf", w.add_schema(
-                *_foxglove.schema("SceneUpdate")))
+            scene_sid = w.add_schema(*_foxglove.schema("SceneUpdate"))
+            self._scene_ch = w.add_channel("/scene", "protobuf", scene_sid)
+            # the base box never changes: its own topic, sent once (a viewer that seeks
+            # gets the latest message of each topic, so it is always there)
+            self._base_ch = w.add_channel("/scene/base", "protobuf", scene_sid)
             self._tf_ch = w.add_channel("/tf", "protobuf", w.add_schema(
                 *_foxglove.schema("FrameTransform")))
             self._scene_seq = 0
@@ -152,19 +161,20 @@ class McapSink:
                                   np.concatenate(offsets))
 
     def _records(self, ticks: np.ndarray, ns: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """(ticks, record size) uint8: each tick's message records, one per unit."""
+        """(ticks, record size) uint8: each tick's message records, one per unit: a
+        per-tick template, then the sequence, times and doubles copied in by slices."""
         n = len(ticks)
         out = np.empty((n, self._record_size), dtype=np.uint8)
-        head = np.empty(n, dtype=_MSG_DTYPE)
-        head["op"] = _MESSAGE_OPCODE
-        head["seq"] = ticks
-        head["log"] = ns
-        head["pub"] = ns
-        for cid, lay, at in self._units:
-            head["len"] = 22 + lay.size
-            head["cid"] = cid
-            out[:, at:at + 31] = head.view(np.uint8).reshape(n, 31)
-            out[:, at + 31:at + 31 + lay.size] = lay.encode(rows)
+        if not n:
+            return out
+        out[:] = self._tick_template
+        seq = np.ascontiguousarray(ticks, dtype="<u4").view(np.uint8).reshape(n, 4)
+        t8 = np.ascontiguousarray(ns, dtype="<u8").view(np.uint8).reshape(n, 8)
+        for _, lay, at in self._units:  # header: op 0, len 1-8, cid 9-10, seq 11-14,
+            out[:, at + 11:at + 15] = seq  # log time 15-22, publish time 23-30
+            out[:, at + 15:at + 23] = t8
+            out[:, at + 23:at + 31] = t8
+            lay.fill(out, at + 31, rows)
         return out
 
     def _scene_messages(self, first_tick: int, block: np.ndarray) -> list:
@@ -172,14 +182,16 @@ class McapSink:
         msgs: list[tuple[int, int, int, bytes]] = []
         if self._box is None and len(block):
             self._box = base_box(lay, block[0]) if lay.r0 else False
+            if self._box:
+                t0 = info.tick_ns(first_tick)
+                msgs.append((self._base_ch, 0, t0, fx.scene_update(
+                    [fx.cube_entity("base_box", "base", t0, *self._box)])))
         sel = self._selected(first_tick, len(block), self.scene_every)
         if len(sel):
             fr = scene_frames(lay, block[sel])
             for j, s in enumerate(sel.tolist()):
                 t = info.tick_ns(first_tick + s)
                 ents = [fx.line_entity("arm", "world", t, fr.backbone[j], fx.ARM_COLOR, 0.012)]
-                if self._box:
-                    ents.append(fx.cube_entity("base_box", "base", t, *self._box))
                 msgs.append((self._scene_ch, self._scene_seq, t, fx.scene_update(ents)))
                 self._scene_seq += 1
                 if fr.base_position is not None:

@@ -53,7 +53,8 @@ class ChunkedMcapWriter:
             compression = "lz4"
         self.stream = stream
         self.compression = compression
-        self._zstd = zstandard.ZstdCompressor(level=1) if compression == "zstd" else None
+        # level -1: 1 % larger than level 1 on our doubles, at 0.55x its time
+        self._zstd = zstandard.ZstdCompressor(level=-1) if compression == "zstd" else None
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.chunk_indexes: list[ChunkIndex] = []
