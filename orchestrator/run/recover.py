@@ -6,8 +6,9 @@ footer, and no ``summary.json``. Every block the sinks flushed is in those files
   a summary, message indexes and footer, so the ``mcap`` package's default reader opens it;
 - ``run.rrd`` is re-encoded by ``rerun rrd merge --continue-on-error`` into a file that
   ``rerun rrd verify`` accepts;
-- ``summary.json`` gets the tracking figures of the ticks logged in ``run.mcap`` (status
-  ``"killed"``; with ``every`` > 1 or a signal subset the figures cover what was logged).
+- ``summary.json`` gets the tracking figures of the ticks logged in ``run.mcap`` (else in
+  ``run.rrd``; status ``"killed"``; with ``every`` > 1 or a signal subset the figures cover
+  what was logged).
 Each file is written beside the old one and renamed over it, so a second recover (or one
 that fails half way) never loses data.
 """
@@ -144,6 +145,41 @@ def summary_from_mcap(path: Path) -> dict:
     return s
 
 
+def summary_from_rrd(path: Path) -> dict:
+    """The run's figures from the ``Scalars`` logged in ``path`` (when there is no MCAP)."""
+    import rerun as rr
+
+    from orchestrator.run.metrics import summarize
+
+    parts: dict[str, list] = {}
+    for c in rr.chunk.RrdReader(path).stream().to_chunks():
+        if c.is_static:
+            continue
+        rb = c.to_record_batch()
+        if "Scalars:scalars" not in rb.column_names:
+            continue
+        steps = np.asarray(rb.column("step").to_numpy(), dtype=np.int64)
+        ns = rb.column("sim_time").cast("int64").to_numpy()
+        vals = np.array(rb.column("Scalars:scalars").to_pylist(), dtype=float)
+        parts.setdefault(c.entity_path, []).append((steps, ns, vals))
+    if not parts:
+        return {"samples": 0}
+    results: dict[str, np.ndarray] = {}
+    ticks = None
+    for ent, p in parts.items():
+        steps = np.concatenate([x[0] for x in p])
+        order = np.argsort(steps, kind="stable")
+        if ticks is None:
+            ticks = steps[order]
+            results["time"] = np.concatenate([x[1] for x in p])[order] * 1e-9
+        if len(steps) == len(ticks):
+            unit, port = ent.strip("/").split("/", 1)
+            results[f"{unit}.{port}"] = np.concatenate([x[2] for x in p])[order]
+    s = summarize(results)
+    s["steps"] = int(ticks[-1])
+    return s
+
+
 def recover(folder: Path) -> list[str]:
     """Complete the files of ``folder``; returns one line per file done."""
     folder = Path(folder)
@@ -158,7 +194,8 @@ def recover(folder: Path) -> list[str]:
         done.append(f"{rrd}: re-encoded with its footer")
     summary_path = folder / "summary.json"
     if not summary_path.exists():
-        summary = summary_from_mcap(mcap) if mcap.exists() else {}
+        summary = (summary_from_mcap(mcap) if mcap.exists()
+                   else summary_from_rrd(rrd) if rrd.exists() else {})
         summary.update(status="killed", error="the run was killed before its end; files "
                        "completed by znn-cosim recover (figures over the logged ticks)",
                        recovered=True)

@@ -396,6 +396,16 @@ def test_sigkill_then_recover_gives_complete_files_with_every_flushed_tick(tmp_p
         assert_matches_master(trimmed, m, info, ticks=n)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "killed" and summary["samples"] == got["mcap"]
+    from orchestrator.run.metrics import summarize
+    from orchestrator.run.recover import summary_from_rrd
+
+    for k, fig in (("mcap", summary), ("rrd", summary_from_rrd(tmp_path / "run.rrd"))):
+        ref = summarize({"time": m.times[:got[k]], **{
+            f"{u}.{p}": m.signal(u, [n for (uu, n) in m.plan.signals if uu == u
+                                     and n.split("[")[0] == p])[:got[k]]
+            for u, p in (("path", "Pd"), ("plant", "Pa"), ("plant", "q"), ("plant", "r0"))}})
+        for key in ("samples", "position_rmse_mm", "bellow_min_mm", "base_displacement_max_mm"):
+            assert fig[key] == pytest.approx(ref[key], rel=1e-12), (k, key)
     assert read_metadata(tmp_path / "run.mcap")["status"]["status"] == "killed"
 
 
