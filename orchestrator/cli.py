@@ -65,6 +65,11 @@ def cmd_run(args) -> int:
     if every < 1:
         raise ScenarioError([f"--every {every}: must be an integer >= 1"], "--every")
 
+    from orchestrator.run.recover import is_unfinished, unfinished_note
+
+    if args.out and is_unfinished(Path(args.out)):  # writing there would lose its data
+        raise ScenarioError([unfinished_note(Path(args.out)) + ", or choose another --out"],
+                            "--out")
     folder = run_folder(scenario.path, Path(args.out) if args.out else None)
     fmu_log = FmuLog(folder)
     try:
@@ -97,11 +102,59 @@ def cmd_validate(args) -> int:
     scenario = load_scenario(args.scenario, parse_overrides(args.set))
     ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
              for c in scenario.connections}
-    print(f"{scenario.path}: valid ({len(scenario.components)} components, {len(ports)} "
+    lines, problems = _check_sizes(scenario)
+    verdict = "valid" if not problems else "checks pass, but the run does not fit"
+    print(f"{scenario.path}: {verdict} ({len(scenario.components)} components, {len(ports)} "
           f"connections of {len(scenario.connections)} values, {scenario.n_steps} steps)")
     for w in scenario.warnings:
         print(f"  note: {w}")
-    return 0
+    print("\n".join(lines))
+    for p in problems:
+        print(f"error: {p}", file=sys.stderr)
+    return EXIT_INVALID if problems else 0
+
+
+def _check_sizes(scenario) -> tuple[list[str], list[str]]:
+    """What the run writes and would keep (lines), and problems: logs beyond the free disk."""
+    import shutil
+
+    from orchestrator.run.recording import log_estimate
+    from orchestrator.run.runner import LOG_DIR
+
+    est = log_estimate(scenario)
+    logs = est["mcap"] + est["rrd"]
+    where = LOG_DIR if LOG_DIR.exists() else LOG_DIR.parent
+    free = shutil.disk_usage(where).free
+    lines = [f"  logs: at most {_size(logs)} ({est['logged_signals']} of {est['signals']} "
+             f"signals, {est['logged_ticks']} logged ticks; run.mcap {_size(est['mcap'])}, "
+             f"run.rrd {_size(est['rrd'])}); {_size(free)} free at {where}"]
+    memory = _available_memory()
+    note = f"; {_size(memory)} of memory available" if memory else ""
+    lines.append(f"  memory: a CLI run holds a window of ticks; keeping the whole history "
+                 f"(Simulation keep_results=True) needs {_size(est['results'])}{note}")
+    problems = []
+    if logs > free:
+        problems.append(f"the logs would need {_size(logs)} but {where} has {_size(free)} "
+                        "free: log fewer ticks (--every N), fewer signals ([logging] signals "
+                        "= [...]) or none (--no-rerun --no-mcap)")
+    if memory and est["results"] > memory:
+        lines.append("  note: keep_results=True would not fit in memory here")
+    return lines, problems
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} PB"
+
+
+def _available_memory() -> int | None:
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
 
 
 def cmd_info(args) -> int:
@@ -135,9 +188,29 @@ def cmd_build(args) -> int:
 
 
 def cmd_replay(args) -> int:
+    from orchestrator.run.recover import is_unfinished, unfinished_note
     from orchestrator.run.replay import replay
 
-    return replay(Path(args.run_dir))
+    folder = Path(args.run_dir)
+    if is_unfinished(folder if folder.suffix != ".rrd" else folder.parent):
+        print(f"note: {unfinished_note(folder)}", file=sys.stderr)
+    return replay(folder)
+
+
+def cmd_recover(args) -> int:
+    from orchestrator.run.recover import recover
+
+    folder = Path(args.run_dir)
+    if not (folder / "run.mcap").exists() and not (folder / "run.rrd").exists():
+        print(f"recover: no run.mcap or run.rrd in {folder}", file=sys.stderr)
+        return EXIT_INVALID
+    try:
+        lines = recover(folder)
+    except (OSError, RuntimeError) as exc:
+        print(f"recover: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    print("\n".join(lines))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -199,6 +272,13 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Open RUN_DIR/run.rrd in the Rerun viewer.")
     p.add_argument("run_dir")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("recover", help="complete the files of a killed run",
+                       description="Complete RUN_DIR's run.mcap (summary, indexes, footer) "
+                                   "and run.rrd (footer) from what a killed run flushed, and "
+                                   "write its summary.json from the logged ticks.")
+    p.add_argument("run_dir")
+    p.set_defaults(func=cmd_recover)
 
     # the studies register their own subcommands; imported directly so a broken module
     # fails loudly instead of its command vanishing

@@ -250,7 +250,7 @@ def run_case(case: Case) -> CaseResult:
     try:
         source = case.bundle.unpack() if case.bundle is not None else case.scenario
         sim = Simulation.load(source, case.overrides, case.stop_time, case.inprocess,
-                              step=case.step)
+                              step=case.step, keep_results=True)  # metrics, series
     except Exception as exc:  # ScenarioError, UnitError during setup, anything else
         return _failed(case, exc, wall)
     try:

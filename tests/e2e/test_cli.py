@@ -17,7 +17,7 @@ from orchestrator.cosim.scenario import FMU_DIR
 
 ROOT = Path(__file__).resolve().parents[2]
 BROKEN = ROOT / "tests" / "scenarios" / "broken"
-COMMANDS = ("run", "validate", "info", "build", "replay", "export", "paper", "sweep",
+COMMANDS = ("run", "validate", "info", "build", "replay", "export", "recover", "paper", "sweep",
             "compare")
 
 
@@ -56,6 +56,30 @@ def test_run_writes_the_run_folder(tmp_path):
     assert 150 < summary["bellow_min_mm"] <= summary["bellow_max_mm"] < 250
     assert len(summary["calibrated_J0"]) == 30
     assert summary["parameters"]["controller"]["activation"] == "psaf"
+    # validate's size figures are upper bounds within 25 % of what the run wrote
+    from orchestrator.cosim.scenario import load_scenario
+    from orchestrator.run.recording import log_estimate
+
+    est = log_estimate(load_scenario(None, stop_time=0.3))
+    for name, key in (("run.mcap", "mcap"), ("run.rrd", "rrd")):
+        size = (out / name).stat().st_size
+        assert 0.75 * est[key] < size <= est[key], (name, size, est[key])
+
+
+def test_validate_reports_logs_that_do_not_fit_the_disk(tmp_path):
+    text = (ROOT / "scenarios" / "paper_circle.toml").read_text()
+    big = tmp_path / "big.toml"
+    big.write_text(text.replace("stop = 20.0", "stop = 1e9").replace('"../fmus/',
+                                                                     f'"{FMU_DIR}/'))
+    proc = cli("validate", str(big))
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "the logs would need 3.33 PB" in proc.stderr  # 1e12 ticks of 158 signals
+    assert "1.26 PB" in proc.stdout  # the whole history: 8 bytes x 158 x 1e12
+    ok = tmp_path / "nolog.toml"
+    ok.write_text(big.read_text().replace("rerun = true", "rerun = false").replace(
+        "mcap = true", "mcap = false"))
+    proc = cli("validate", str(ok))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
 def test_set_overrides_reach_the_fmu(tmp_path):
@@ -139,3 +163,18 @@ def test_signal_closes_the_logs_and_exits(tmp_path, sig, code, word):
     check = subprocess.run([str(rerun), "rrd", "verify", str(out / "run.rrd")],
                            capture_output=True, text=True, timeout=60)
     assert check.returncode == 0, check.stderr
+
+
+def test_run_and_replay_say_when_a_folder_holds_an_unfinished_run(tmp_path):
+    folder = tmp_path / "killed"
+    folder.mkdir()
+    (folder / "scenario.toml").write_text("# a killed run\n")
+    (folder / "run.rrd").write_bytes(b"")
+    proc = cli("run", "--stop-time", "0.01", "--out", str(folder), "-q")
+    assert proc.returncode == 2 and f"znn-cosim recover {folder}" in proc.stderr
+    assert not (folder / "summary.json").exists()
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = cli("replay", str(folder), env=env)
+    assert "did not finish" in proc.stderr and proc.returncode == 0
+    (folder / "summary.json").write_text("{}")
+    assert "did not finish" not in cli("replay", str(folder), env=env).stderr

@@ -21,7 +21,11 @@ rr = pytest.importorskip("rerun")
 from orchestrator.cosim.master import Master  # noqa: E402
 from orchestrator.run.recording import make_run_info  # noqa: E402
 from orchestrator.run.sinks import McapSink, RerunSink  # noqa: E402
-from orchestrator.run.sinks.mcap_read import read_mcap, read_metadata  # noqa: E402
+from orchestrator.run.sinks.mcap_read import (  # noqa: E402
+    read_mcap,
+    read_metadata,
+    read_signals,
+)
 from tests.paper_loop import paper_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,10 +39,10 @@ def build_master(stop: float = 0.5, step: float = 1e-3) -> Master:
 
 
 def run_logged(out: Path, stop: float = 0.5, until_tick: int | None = None,
-               error: str | None = None, **mcap_kw):
+               error: str | None = None, log_signals: tuple[str, ...] = (), **mcap_kw):
     m = build_master(stop)
     info = make_run_info(m, scenario_text=SCENARIO, package_version="test",
-                         fmu_sha256={"plant": "0" * 64})
+                         fmu_sha256={"plant": "0" * 64}, log_signals=log_signals)
     sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap", **mcap_kw)]
     for s in sinks:
         s.open(info)
@@ -73,36 +77,19 @@ def rrd_signals(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarra
     return out
 
 
-def _no_nan(name):
-    raise ValueError(f"invalid JSON constant {name}")
-
-
 def mcap_signals(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """topic -> (sequence, log_time ns, values (n, k) in the schema's property order)."""
-    rows: dict[str, list] = {}
-    names: dict[str, list[str]] = {}
-    for schema, ch, msg in read_mcap(path):
-        if ch.message_encoding != "json":
-            continue
-        assert msg.log_time == msg.publish_time
-        if ch.topic not in names:
-            names[ch.topic] = list(json.loads(schema.data)["properties"])
-        d = json.loads(msg.data, parse_constant=_no_nan)
-        assert list(d) == names[ch.topic]
-        rows.setdefault(ch.topic, []).append(
-            (msg.sequence, msg.log_time, [np.nan if v is None else v for v in d.values()]))
-    out = {}
-    for topic, r in rows.items():
-        r.sort(key=lambda x: x[0])
-        out[topic] = (np.array([x[0] for x in r]), np.array([x[1] for x in r]),
-                      np.array([x[2] for x in r], dtype=float))
-    return out
+    """``/<unit>/<port>`` -> (sequence, log_time ns, values (n, k)), decoded by the generic
+    protobuf decoder."""
+    for _, ch, msg in read_mcap(path):
+        assert msg.log_time == msg.publish_time, ch.topic
+    return read_signals(path)
 
 
 def assert_matches_master(signals, m: Master, info, ticks: int | None = None) -> None:
     ticks = m.ticks_done if ticks is None else ticks
     expect_ns = np.array([info.tick_ns(k) for k in range(ticks)])
-    for g in info.groups:
+    assert set(signals) == {f"/{g.source}/{g.port}" for g in info.log_groups}
+    for g in info.log_groups:
         key = f"/{g.source}/{g.port}"
         assert key in signals, key
         steps, ns, vals = signals[key]
@@ -142,13 +129,29 @@ def test_mcap_values_equal_results(logged):
 
 
 def test_mcap_schema_has_names_and_units(logged):
+    """One protobuf channel per component, a field per port; the descriptor's comments and
+    the channel metadata carry the flat names and units."""
+    from google.protobuf import descriptor_pb2
+
     out, _, info = logged
-    schemas = {ch.topic: json.loads(s.data) for s, ch, _ in read_mcap(out / "run.mcap")
-               if ch.message_encoding == "json"}
-    pa = schemas["/plant/Pa"]["properties"]
-    assert list(pa) == [f"Pa[{i}]" for i in range(1, 6)]
-    assert pa["Pa[1]"]["unit"] == "m" and "[m]" in pa["Pa[1]"]["description"]
-    assert pa["Pa[4]"]["unit"] == "rad"
+    seen = {ch.topic: (s, ch) for s, ch, _ in read_mcap(out / "run.mcap")
+            if ch.message_encoding == "protobuf" and "fields" in ch.metadata}
+    assert set(seen) == {f"/{u}" for u in info.models}
+    schema, ch = seen["/plant"]
+    assert schema.name == "znn_cosim.plant" and schema.encoding == "protobuf"
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+    (f,) = fds.file
+    fields = {fd.name: fd for fd in f.message_type[0].field}
+    plant_ports = [g.port for g in info.groups if g.source == "plant"]
+    assert list(fields) == plant_ports
+    assert fields["Pa"].label == fields["Pa"].LABEL_REPEATED
+    assert fields["Pa"].type == fields["Pa"].TYPE_DOUBLE
+    comments = {tuple(loc.path): loc.leading_comments for loc in f.source_code_info.location}
+    pa_comment = comments[(4, 0, 2, plant_ports.index("Pa"))]
+    assert "Pa[1]..Pa[5] [m, m, m, rad, rad]" in pa_comment
+    meta = {x["port"]: x for x in json.loads(ch.metadata["fields"])}
+    assert meta["Pa"]["names"] == [f"Pa[{i}]" for i in range(1, 6)]
+    assert meta["Pa"]["units"] == ["m", "m", "m", "rad", "rad"]
 
 
 def test_cli_verify_and_check(logged):
@@ -157,7 +160,7 @@ def test_cli_verify_and_check(logged):
     assert r.returncode == 0, r.stdout + r.stderr
     r = run_cli("mcap", "check", str(out / "run.mcap"))
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "/plant/Pa" in r.stdout and "/scene" in r.stdout and "/tf" in r.stdout
+    assert "/plant" in r.stdout and "/scene" in r.stdout and "/tf" in r.stdout
 
 
 def test_rrd_static_metadata_scene_and_blueprint(logged):
@@ -191,7 +194,7 @@ def test_mcap_foxglove_scene(logged):
     dec = DecoderFactory()
     scene, tf = [], []
     for schema, ch, msg in read_mcap(out / "run.mcap"):
-        if ch.message_encoding != "protobuf":
+        if ch.topic not in ("/scene", "/tf"):
             continue
         obj = dec.decoder_for("protobuf", schema)(msg.data)
         (scene if ch.topic == "/scene" else tf).append((msg.log_time, schema.name, obj))
@@ -203,6 +206,10 @@ def test_mcap_foxglove_scene(logged):
     cols = [m.plan.signals.index(("plant", f"backbone[{i}]")) for i in range(1, 67)]
     np.testing.assert_array_equal([[p.x, p.y, p.z] for p in pts],
                                   m.results[0, cols].reshape(-1, 3))
+    base = [o for s, ch, msg in read_mcap(out / "run.mcap") if ch.topic == "/scene/base"
+            for o in [dec.decoder_for("protobuf", s)(msg.data)]]
+    assert len(base) == 1 and base[0].entities[0].cubes[0].size.x > 0
+    assert base[0].entities[0].frame_id == "base"
     children = {o.child_frame_id for _, _, o in tf}
     assert children == {"base", "end_effector"}
     ee = next(o for t, _, o in tf if t == 0 and o.child_frame_id == "end_effector")
@@ -225,7 +232,42 @@ def test_deterministic(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_nan_written_as_null(tmp_path):
+def test_a_signal_subset_is_honoured_in_both_files_and_the_scene_stays(tmp_path):
+    m, info = run_logged(tmp_path, stop=0.3, log_signals=("plant.*", "controller.e*"))
+    logged = {f"{g.source}.{g.port}" for g in info.log_groups}
+    assert "plant.q" in logged and "controller.e" in logged and "controller.eps" in logged
+    assert "path.Pd" not in logged and "controller.qdot" not in logged
+    assert_matches_master(rrd_signals(tmp_path / "run.rrd"), m, info)
+    assert_matches_master(mcap_signals(tmp_path / "run.mcap"), m, info)
+    topics = {ch.topic for _, ch, _ in read_mcap(tmp_path / "run.mcap")}
+    assert topics == {"/plant", "/controller", "/scene", "/scene/base", "/tf"}
+    entities = {c.entity_path for c in rr.chunk.RrdReader(tmp_path / "run.rrd").stream()
+                .to_chunks()}
+    assert "/world/desired_path" in entities  # the scene reads path.Pd, though not logged
+
+
+def test_every_nth_tick_and_the_last_in_both_files(tmp_path):
+    """--every 1000 over 1201 ticks in blocks of 500: ticks 0, 1000 and 1200; the second
+    block (500..999) logs nothing."""
+    m = build_master(1.2)
+    info = make_run_info(m)
+    sinks = [RerunSink(tmp_path / "run.rrd", every=1000),
+             McapSink(tmp_path / "run.mcap", every=1000)]
+    for s in sinks:
+        s.open(info)
+    m.sinks = sinks
+    m.run()
+    m.flush()
+    for s in sinks:
+        s.close(None)
+    for sig in (rrd_signals(tmp_path / "run.rrd"), mcap_signals(tmp_path / "run.mcap")):
+        steps, _, vals = sig["/plant/q"]
+        np.testing.assert_array_equal(steps, [0, 1000, 1200])
+        q = [m.plan.signals.index(("plant", f"q[{i}]")) for i in range(1, 7)]
+        np.testing.assert_array_equal(vals, m.results[[0, 1000, 1200]][:, q])
+
+
+def test_non_finite_values_read_back_as_written(tmp_path):
     m = build_master(0.01)
     info = make_run_info(m)
     enc = McapSink(tmp_path / "nan.mcap")
@@ -235,9 +277,9 @@ def test_nan_written_as_null(tmp_path):
     block[2, 1] = np.inf
     enc.write(0, block)
     enc.close(None)
-    sig = mcap_signals(tmp_path / "nan.mcap")  # json.loads rejects NaN/Infinity
+    sig = mcap_signals(tmp_path / "nan.mcap")
     pd = sig[f"/{info.groups[0].source}/{info.groups[0].port}"][2]
-    assert np.isnan(pd[1, 0]) and np.isnan(pd[2, 1]) and pd[0, 0] == 0.0
+    assert np.isnan(pd[1, 0]) and pd[2, 1] == np.inf and pd[0, 0] == 0.0
 
 
 def test_error_close_leaves_valid_files(tmp_path):
@@ -311,13 +353,60 @@ def test_sigkill_leaves_readable_files(tmp_path):
     }
     got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
     for k, n in got.items():
-        assert written - 100 <= n <= written + 200, (k, n, written)
+        assert written - Master.flush_every <= n <= written + 2 * Master.flush_every, \
+            (k, n, written)
     n = min(got.values())
     m = _reference(n)
     info = make_run_info(m)
     for s in sigs.values():
         trimmed = {key: tuple(x[:n] for x in v) for key, v in s.items()}
         assert_matches_master(trimmed, m, info, ticks=n)
+
+
+def test_sigkill_then_recover_gives_complete_files_with_every_flushed_tick(tmp_path):
+    """After recover, the mcap package's default reader (summary, indexes) and `rerun rrd
+    verify` accept the files; every tick the MCAP sink flushed is there, bit for bit (the
+    Rerun sink flushes asynchronously: it may miss the last block); summary.json is new."""
+    from mcap.reader import make_reader
+
+    from orchestrator.run.recover import recover
+
+    proc = _start_child(tmp_path, "plain")
+    written = _wait_ticks(proc, 1500)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    assert run_cli("rrd", "verify", str(tmp_path / "run.rrd")).returncode != 0
+    recover(tmp_path)
+    r = run_cli("rrd", "verify", str(tmp_path / "run.rrd"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    with open(tmp_path / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count > 0
+        n_read = sum(1 for _ in reader.iter_messages())
+    assert n_read == summary.statistics.message_count
+    sigs = {"rrd": rrd_signals(tmp_path / "run.rrd"), "mcap": mcap_signals(tmp_path / "run.mcap")}
+    got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
+    assert got["mcap"] >= written and got["rrd"] >= written - Master.flush_every, (got, written)
+    m = _reference(max(got.values()))
+    info = make_run_info(m)
+    for k, s in sigs.items():
+        n = got[k]
+        trimmed = {key: tuple(x[:n] for x in v) for key, v in s.items()}
+        assert_matches_master(trimmed, m, info, ticks=n)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "killed" and summary["samples"] == got["mcap"]
+    from orchestrator.run.metrics import summarize
+    from orchestrator.run.recover import summary_from_rrd
+
+    for k, fig in (("mcap", summary), ("rrd", summary_from_rrd(tmp_path / "run.rrd"))):
+        ref = summarize({"time": m.times[:got[k]], **{
+            f"{u}.{p}": m.signal(u, [n for (uu, n) in m.plan.signals if uu == u
+                                     and n.split("[")[0] == p])[:got[k]]
+            for u, p in (("path", "Pd"), ("plant", "Pa"), ("plant", "q"), ("plant", "r0"))}})
+        for key in ("samples", "position_rmse_mm", "bellow_min_mm", "base_displacement_max_mm"):
+            assert fig[key] == pytest.approx(ref[key], rel=1e-12), (k, key)
+    assert read_metadata(tmp_path / "run.mcap")["status"]["status"] == "killed"
 
 
 # --- headless render ----------------------------------------------------------------------

@@ -23,7 +23,7 @@ SCENARIOS = {"paper_circle": 1e-9, "paper_clover": 1e-9,
 
 
 def record(name: str, inprocess: bool):
-    with Simulation.load(name, inprocess=inprocess) as sim:
+    with Simulation.load(name, inprocess=inprocess, keep_results=True) as sim:
         sim.run()
         m = sim.master
         units = {u.name: u for u in m.units}
