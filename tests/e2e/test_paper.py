@@ -9,9 +9,10 @@ import re
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.studies.paper.cases import ACTIVATIONS, GAMMAS, PAPER_TABLE2
+from orchestrator.studies.paper.cases import ACTIVATIONS, GAMMAS, NOISES, PAPER_TABLE2
 
-TABLES = ["table2", "table3", "table2-h0.5ms", "table3-h0.5ms", "table2-fixedJ"]
+TABLES = ["table2", "table3", "table2-causal", "table3-causal", "table2-h0.5ms",
+          "table3-h0.5ms", "table2-fixedJ", "formulations"]
 FIGURES = ["fig08_circle_laf", "fig09_clover_laf", "fig10_gamma", "fig11_none",
            "fig12_sinusoidal", "fig13_abrupt"]
 
@@ -69,3 +70,26 @@ def test_verdicts_follow_from_the_json(out, key, recompute):
     report = (out / "REPORT.md").read_text()
     line = next(ln for ln in report.splitlines() if ln.startswith(f"| {claims[key]['claim']}"))
     assert re.search(rf"\*\*{expected}\*\*", line)
+
+
+def test_formulations_sit_side_by_side(out):
+    """Each cell of formulations.json is the Table 2/3 cell of the paper formulation beside
+    the same cell of the causal tables, with the published value and their difference."""
+    rows = json.loads((out / "formulations.json").read_text())
+    assert len(rows) == 2 * len(ACTIVATIONS) * (len(GAMMAS) + len(NOISES) + 1)
+    for number, column in (("2", "gamma"), ("3", "noise")):
+        main = json.loads((out / f"table{number}.json").read_text())
+        causal = json.loads((out / f"table{number}-causal.json").read_text())
+        mine = [r for r in rows if r["table"] == number]
+        assert len(mine) == len(main) == len(causal)
+        for f, m, c in zip(mine, main, causal, strict=True):
+            assert (f["metric"], f["activation"]) == (m["metric"], m["activation"])
+            assert m[column] == c[column] and f["published"] == m["paper"] == c["paper"]
+            assert (f["paper_formulation"], f["causal"]) == (m["ours"], c["ours"])
+    for f in rows:
+        assert f["rel_diff"] == pytest.approx(f["causal"] / f["paper_formulation"] - 1)
+    worst = max(abs(f["rel_diff"]) for f in rows)
+    report = (out / "REPORT.md").read_text()
+    assert f"over the {len(rows)} cells: {100 * worst:.3g} %" in report
+    runs = {r["case"]: r for r in json.loads((out / "runs.json").read_text())}
+    assert runs["causal-circle-psaf-g5-none"]["scenario"] == "paper_circle_causal"

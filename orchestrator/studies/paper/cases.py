@@ -2,7 +2,9 @@
 
 Every run goes through the co-simulation (FMUs by default). Runs are described by four
 labels — path, activation, gamma, noise — plus a variant: ``main`` (h = 1 ms, as the
-scenarios), ``h0.5ms`` (the step-size check) and ``fixedJ`` (Eq. 26 off: J stays J(0)).
+scenarios), ``h0.5ms`` (the step-size check), ``fixedJ`` (Eq. 26 off: J stays J(0)) and
+``causal`` (the causal formulation: CausalZnnController fed only the sampled Pa and q, the
+``*_causal`` scenarios, h = 1 ms).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ ACTIVATIONS = ("laf", "psaf")
 NOISES = ("none", "sinusoidal", "abrupt")
 TABLE3_GAMMA = 5.0
 SCENARIOS = {"circle": "paper_circle", "clover": "paper_clover"}
+CAUSAL_SCENARIOS = {"circle": "paper_circle_causal", "clover": "paper_clover_causal"}
+AGREE = 0.01                # relative difference within which the two formulations agree
 FINE_STEP = 0.5e-3          # s, the step-size check
 TRANSIENT_S = 2.0           # s, window excluded by the "after the transient" figures
 QUICK_STOP_S = 1.0          # s, stop time of every run with --quick
@@ -61,7 +65,8 @@ def make_case(variant: str, path: str, activation: str, gamma: float, noise: str
     labels = {"variant": variant, "path": path, "activation": activation, "gamma": gamma,
               "noise": noise}
     return Case(name=case_name(variant, path, activation, gamma, noise),
-                scenario=SCENARIOS[path], overrides=overrides, swept=labels,
+                scenario=(CAUSAL_SCENARIOS if variant == "causal" else SCENARIOS)[path],
+                overrides=overrides, swept=labels,
                 stop_time=QUICK_STOP_S if quick else None,
                 step=FINE_STEP if variant == "h0.5ms" else None, inprocess=inprocess,
                 series=FIGURE_SERIES if variant == "main" else (), metrics=METRICS)
@@ -75,10 +80,14 @@ def circle_runs() -> list[tuple[str, float, str]]:
 
 
 def all_cases(quick: bool = False, inprocess: bool = False) -> list[Case]:
-    """Main runs (Tables 2-3, clover), the h = 0.5 ms check, and the fixed-J ablation."""
-    cases = [make_case("main", "circle", a, g, n, quick, inprocess) for a, g, n in circle_runs()]
-    cases += [make_case("main", "clover", a, TABLE3_GAMMA, "none", quick, inprocess)
-              for a in ACTIVATIONS]
+    """Main runs (Tables 2-3, clover) in both formulations, the h = 0.5 ms check, and the
+    fixed-J ablation."""
+    cases = []
+    for variant in ("main", "causal"):
+        cases += [make_case(variant, "circle", a, g, n, quick, inprocess)
+                  for a, g, n in circle_runs()]
+        cases += [make_case(variant, "clover", a, TABLE3_GAMMA, "none", quick, inprocess)
+                  for a in ACTIVATIONS]
     cases += [make_case("h0.5ms", "circle", a, g, n, quick, inprocess)
               for a, g, n in circle_runs()]
     cases += [make_case("fixedJ", "circle", a, g, "none", quick, inprocess)

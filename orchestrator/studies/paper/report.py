@@ -298,9 +298,17 @@ def write_report(out: Path, info: ReportProvenance, runs: Mapping[str, CaseResul
                  texts: Mapping[str, str], claims: Sequence[Claim],
                  figures: Sequence[Path]) -> Path:
     body = [header(info), "## Table 2 and Table 3 (h = 1 ms)", "",
-            texts.get("table2", ""), texts.get("table3", ""), claims_section(claims),
+            texts.get("table2", ""), texts.get("table3", ""),
+            "## Both formulations: the paper's wiring and the causal ZNN", "",
+            "Tables 2-3 again with the causal ZNN (its Jacobian update uses only the sampled "
+            "pose and bellow lengths, so any FMI master can run it; "
+            "`components/causal_znn_controller/README.md`).", "",
+            texts.get("table2-causal", ""), texts.get("table3-causal", ""),
+            texts.get("formulations", ""), claims_section(claims),
             settings(), figures_section(figures), differences(runs, texts),
-            "## Files\n\nTables as `table*.md/.csv/.json` (long form: paper, ours, ratio); "
+            "## Files\n\nTables as `table*.md/.csv/.json` (long form: paper, ours, ratio; "
+            "`-causal`: the causal formulation), both formulations side by side in "
+            "`formulations.md/.csv/.json`; "
             "every run's summary in `runs.csv/.json`; the verdicts in `claims.json`.\n"]
     path = out / "REPORT.md"
     path.write_text("\n".join(body))

@@ -1,4 +1,5 @@
-"""Tables 2 and 3: our RMSE beside the published value and their ratio, in three formats."""
+"""Tables 2 and 3: our RMSE beside the published value and their ratio, in three formats;
+and the two formulations (paper wiring, causal) side by side."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from typing import Any
 
 from orchestrator.studies.paper.cases import (
     ACTIVATIONS,
+    AGREE,
     GAMMAS,
     NOISES,
     PAPER_TABLE2,
@@ -91,12 +93,76 @@ def _cell(row: Mapping[str, Any]) -> str:
     return f"{row['ours']:.4g} / {row['paper']:g} ({row['ratio']:.2f}×)"
 
 
+def formulation_rows(runs: Mapping[str, CaseResult]) -> list[dict[str, Any]]:
+    """Every cell of Tables 2-3 and the clover runs in both formulations: published,
+    ``paper_formulation`` (ZnnController fed the plant's Pa_dot, Pa_ddot), ``causal``
+    (CausalZnnController) and ``rel_diff`` = causal / paper_formulation - 1."""
+    rows = []
+    for layout in (TABLE2, TABLE3):
+        main, causal = table_rows(layout, runs, "main"), table_rows(layout, runs, "causal")
+        for m, c in zip(main, causal, strict=True):
+            rows.append({"table": str(layout.number), "path": "circle", "metric": m["metric"],
+                         "activation": m["activation"],
+                         "column": f"{layout.column} = {m[layout.column]:g}"
+                         if layout.column == "gamma" else m[layout.column],
+                         "published": m["paper"], "paper_formulation": m["ours"],
+                         "causal": c["ours"]})
+    for metric in METRICS:
+        for activation in ACTIVATIONS:
+            cells = [ours(runs, case_name(v, "clover", activation, TABLE3_GAMMA, "none"), metric)
+                     for v in ("main", "causal")]
+            rows.append({"table": "clover", "path": "clover", "metric": metric,
+                         "activation": activation, "column": f"gamma = {TABLE3_GAMMA:g}",
+                         "published": None, "paper_formulation": cells[0], "causal": cells[1]})
+    for r in rows:
+        a, b = r["paper_formulation"], r["causal"]
+        r["rel_diff"] = None if a is None or b is None else b / a - 1
+    return rows
+
+
+def largest_difference(rows: Sequence[Mapping[str, Any]]) -> float | None:
+    """The largest |rel_diff| over the cells, None when a cell is missing (a failed run)."""
+    diffs = [r["rel_diff"] for r in rows]
+    return None if not diffs or None in diffs else max(abs(d) for d in diffs)
+
+
+def formulations_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
+    worst = largest_difference(rows)
+    if worst is None:
+        verdict = "Some cell is missing (a run failed), so the formulations are not compared."
+    else:
+        n_out = sum(abs(r["rel_diff"]) > AGREE for r in rows)
+        verdict = (f"Largest |causal ÷ paper formulation - 1| over the {len(rows)} cells: "
+                   f"{100 * worst:.3g} %; {n_out} cells differ by more than "
+                   f"{100 * AGREE:g} %.")
+    lines = ["**Both formulations.** Paper formulation: `ZnnController`, Eq. 26 fed the "
+             "plant's ideal `Pa_dot`, `Pa_ddot` (scenarios `paper_circle`, `paper_clover`). "
+             "Causal: `CausalZnnController`, Eq. 26 fed only the sampled `Pa` and `q` "
+             "(`paper_circle_causal`, `paper_clover_causal`). Same h = 1 ms and J(0) "
+             "calibration. " + verdict, "",
+             "| table | metric | activation | column | published | paper formulation | causal "
+             "| causal ÷ paper formulation - 1 |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        diff = "n/a" if r["rel_diff"] is None else f"{100 * r['rel_diff']:+.3f} %"
+        pub = "—" if r["published"] is None else f"{r['published']:g}"
+        lines.append(f"| {r['table']} | {METRICS[r['metric']]} | {r['activation'].upper()} | "
+                     f"{r['column']} | {pub} | {_num(r['paper_formulation'])} | "
+                     f"{_num(r['causal'])} | {diff} |")
+    return "\n".join(lines) + "\n"
+
+
+def _num(v) -> str:
+    return "failed" if v is None else f"{v:.6g}"
+
+
 def write_tables(runs: Mapping[str, CaseResult], out: Path) -> dict[str, str]:
-    """Tables 2 and 3 (h = 1 ms), their h = 0.5 ms versions and Table 2 with J fixed.
+    """Tables 2 and 3 (h = 1 ms) in both formulations, their h = 0.5 ms versions, Table 2
+    with J fixed, and the formulations side by side (``formulations``).
 
     Returns the Markdown of each, keyed by file stem, for the report.
     """
     variants = (("main", "", (TABLE2, TABLE3)),
+                ("causal", ", causal formulation", (TABLE2, TABLE3)),
                 ("h0.5ms", " at h = 0.5 ms", (TABLE2, TABLE3)),
                 ("fixedJ", " with J fixed at J(0) (no Eq. 26 update)", (TABLE2,)))
     texts = {}
@@ -107,4 +173,8 @@ def write_tables(runs: Mapping[str, CaseResult], out: Path) -> dict[str, str]:
             write_table(rows, out, stem)
             texts[stem] = markdown(layout, rows, caption)
             (out / f"{stem}.md").write_text(texts[stem])
+    rows = formulation_rows(runs)
+    write_table(rows, out, "formulations")
+    texts["formulations"] = formulations_markdown(rows)
+    (out / "formulations.md").write_text(texts["formulations"])
     return texts
