@@ -135,10 +135,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("run", help="run a scenario into a run folder under logs/",
-                       description="Run a scenario (default: the bundled paper circle) and "
+                       description="Run a scenario (default: the bundled paper circle with "
+                                   "the causal ZNN, paper_circle_causal) and "
                                    "write run.rrd, run.mcap and summary.json.")
     p.add_argument("scenario", nargs="?", default=None,
-                   help="scenario file or bundled name (default: paper_circle)")
+                   help="scenario file or bundled name (default: paper_circle_causal; "
+                        "the paper formulation: paper_circle)")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE",
                    help="override a parameter (TOML value syntax; repeatable)")
     p.add_argument("--stop-time", type=float, metavar="T", help="stop time (s)")

@@ -55,6 +55,9 @@ def test_run_writes_the_run_folder(tmp_path):
     assert 150 < summary["bellow_min_mm"] <= summary["bellow_max_mm"] < 250
     assert len(summary["calibrated_J0"]) == 30
     assert summary["parameters"]["controller"]["activation"] == "psaf"
+    # the default is the causal circle: no Pa_dot/Pa_ddot wired into the controller
+    text = (out / "scenario.toml").read_text()
+    assert "CausalZnnController.fmu" in text and "\"plant.Pa_dot\" =" not in text
 
 
 def test_set_overrides_reach_the_fmu(tmp_path):

@@ -137,7 +137,8 @@ def test_checks_build_nothing_and_load_builds_first(monkeypatch):
     check_scenario(DEFAULT_SCENARIO.read_text(), DEFAULT_SCENARIO)
     assert calls == []
     load_scenario(DEFAULT_SCENARIO)
-    assert calls and set(calls[0]) == {"CabinRobot", "ZnnController", "Path", "Disturbance"}
+    assert calls and set(calls[0]) == {"CabinRobot", "CausalZnnController", "Path",
+                                       "Disturbance"}
     load_scenario(DEFAULT_SCENARIO, inprocess=True)
     load_scenario(DEFAULT_SCENARIO, build=False)
     assert len(calls) == 1

@@ -40,7 +40,6 @@ from components import (
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.master import Connection, Master
 from orchestrator.cosim.scenario import (
-    DEFAULT_SCENARIO,
     FMU_DIR,
     SCENARIO_DIR,
     ScenarioError,
@@ -55,6 +54,7 @@ pytestmark = pytest.mark.usefixtures("project_fmus")  # check_scenario builds no
 
 ROOT = Path(__file__).resolve().parents[2]
 STOP = 0.3  # s
+PAPER_CIRCLE = SCENARIO_DIR / "paper_circle.toml"  # the variants are swaps of this file
 # variant -> (component swapped, FMU model name in its place)
 VARIANTS = {"circle_pneumatic": ("plant", "PneumaticCabinRobot"),
             "circle_broyden": ("controller", "BroydenController"),
@@ -82,7 +82,7 @@ def _connections(sc) -> set[tuple[str, str, str, str]]:
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_variant_differs_only_in_fmu_lines_and_justified_parameters(variant):
     role, model = VARIANTS[variant]
-    base, text = DEFAULT_SCENARIO.read_text(), (SCENARIO_DIR / f"{variant}.toml").read_text()
+    base, text = PAPER_CIRCLE.read_text(), (SCENARIO_DIR / f"{variant}.toml").read_text()
     a, b = base.splitlines(), text.splitlines()
     ta, tb = _tables(base), _tables(text)
     changed_fmu = []
@@ -125,7 +125,7 @@ def test_pneumatic_default_would_equal_the_ideal_plant():
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_swapped_scenario_runs_with_the_port_contract_checked(variant):
     role, model = VARIANTS[variant]
-    base = load_scenario(DEFAULT_SCENARIO, stop_time=STOP)
+    base = load_scenario(PAPER_CIRCLE, stop_time=STOP)
     with Simulation.load(variant, stop_time=STOP) as sim:
         sc = sim.scenario
         models = {n: s.info.model_name for n, s in sc.components.items()}
@@ -144,7 +144,7 @@ def test_swapped_scenario_runs_with_the_port_contract_checked(variant):
 
 def test_one_line_plant_swap_at_the_fmu_defaults_equals_the_ideal_plant():
     """The literal one-line edit: CabinRobot.fmu -> PneumaticCabinRobot.fmu, nothing else."""
-    text = DEFAULT_SCENARIO.read_text().replace('"../fmus/', f'"{FMU_DIR}/')
+    text = PAPER_CIRCLE.read_text().replace('"../fmus/', f'"{FMU_DIR}/')
     swapped = text.replace("CabinRobot.fmu", "PneumaticCabinRobot.fmu")
     assert sum(x != y for x, y in zip(text.splitlines(), swapped.splitlines(),
                                       strict=True)) == 1
@@ -170,7 +170,7 @@ def _robot_without(tmp_path: Path, missing: str) -> Path:
 
 
 def _with_plant(fmu: Path) -> str:
-    text = DEFAULT_SCENARIO.read_text().replace('"../fmus/', f'"{FMU_DIR}/')
+    text = PAPER_CIRCLE.read_text().replace('"../fmus/', f'"{FMU_DIR}/')
     return text.replace(f'"{FMU_DIR}/CabinRobot.fmu"', f'"{fmu}"')
 
 

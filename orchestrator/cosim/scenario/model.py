@@ -14,7 +14,9 @@ from orchestrator.cosim.model_info import ModelInfo
 PROJECT_ROOT = Path(__file__).resolve().parents[3]
 SCENARIO_DIR = PROJECT_ROOT / "scenarios"
 FMU_DIR = PROJECT_ROOT / "fmus"
-DEFAULT_SCENARIO = SCENARIO_DIR / "paper_circle.toml"
+# The causal circle: Tables 2-3 agree with the paper formulation's within 1 % in every cell
+# (docs/paper/formulations.md), and any FMI master can run it (no feedthrough via the plant).
+DEFAULT_SCENARIO = SCENARIO_DIR / "paper_circle_causal.toml"
 
 
 class ScenarioError(ValueError):
