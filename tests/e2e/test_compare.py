@@ -27,7 +27,7 @@ def quick(tmp_path_factory) -> Path:
                            "--out", str(out), "-q"], capture_output=True, text=True,
                           timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
-    assert "60 runs:" in proc.stdout
+    assert f"{len(grid())} grid runs:" in proc.stdout
     return out
 
 
@@ -65,7 +65,8 @@ def test_compare_writes_every_file_with_one_row_per_case(quick):
 
 def test_swapped_scenarios_are_written_and_valid(quick):
     files = sorted((quick / "scenarios").glob("*.toml"))
-    assert len(files) == 12
+    fmus = {(p[1], c[1]) for p in compare.PLANTS.values() for c in compare.CONTROLLERS.values()}
+    assert len(files) == len(compare.PATHS) * len(fmus) == 16
     rows = json.loads((quick / "compare.json").read_text())
     assert {(quick / r["scenario"]).resolve() for r in rows} == {f.resolve() for f in files}
     sc = load_scenario(quick / "scenarios" / "clover-PneumaticCabinRobot-BroydenController.toml",
@@ -73,6 +74,10 @@ def test_swapped_scenarios_are_written_and_valid(quick):
     assert sc.components["plant"].info.model_name == "PneumaticCabinRobot"
     assert sc.components["controller"].info.model_name == "BroydenController"
     assert sc.components["path"].parameters["shape"] == "clover"
+    causal = load_scenario(quick / "scenarios" / "circle-CabinRobot-CausalZnnController.toml")
+    into = [c.input for c in causal.connections if c.target == "controller"]
+    assert "q[6]" in into and "Pa[5]" in into
+    assert not any(c.output.startswith("Pa_d") for c in causal.connections)
 
 
 def _expected_verdicts(rows) -> list[str]:
@@ -108,6 +113,47 @@ def test_readme_verdicts_follow_from_the_json(quick):
     assert (f"Counts: {counts['tracks']} tracks, {counts['diverged']} diverged, "
             f"{counts['failed']} failed.") in text
     assert "![position RMSE](compare.png)" in text
+
+
+def test_causal_studies_are_written_and_described(quick):
+    """The lag sweep and the filter study: one row per setting; the README's target and
+    lag-limit sentences follow from the JSON."""
+    lag = json.loads((quick / "lag_sweep.json").read_text())
+    assert [r["tau_s"] for r in lag] == list(compare.grid.LAG_SWEEP_S)
+    filt = json.loads((quick / "filter.json").read_text())
+    settings = {(r["sigma_Pa"], r["seed"], r["filter_cutoff_hz"], r["filter_order"])
+                for r in filt}
+    assert len(settings) == len(filt) == sum(
+        len(seeds) for seeds in compare.grid.NOISE_LEVELS.values()) * len(compare.grid.FILTERS)
+    assert len(compare.grid.NOISE_LEVELS[1e-4]) >= 2
+    text = (quick / "README.md").read_text()
+    for name in ("lag_sweep.md", "filter.md"):
+        assert (quick / name).stat().st_size > 0
+    target = next(r for r in json.loads((quick / "compare.json").read_text())
+                  if (r["path"], r["disturbance"], r["plant"], r["controller"])
+                  == ("circle", "none", "lag", "causal_psaf"))
+    met = target["status"] == "tracks" and target["position_rmse_mm"] <= 0.15
+    assert f"{target['position_rmse_mm']:.4g} mm, {'met' if met else 'NOT met'}." in text
+    ran = [r for r in lag if r["status"] != "failed"]
+    largest = max(r["tau_s"] for r in ran if r["status"] == "tracks")
+    assert f"up to {largest * 1e3:g} ms" in text or \
+        f"the largest lag at which it tracks is {largest * 1e3:g} ms" in text
+
+
+def test_both_formulations_under_ecospy(quick):
+    """Recorded when ecospy is installed (it is in the test extra): the causal circle tracks
+    like ours, the paper formulation loses the path."""
+    path = quick / "ecospy.json"
+    if not path.exists():
+        pytest.skip("ecospy is not installed")
+    rows = {r["scenario"]: r for r in json.loads(path.read_text())}
+    causal, paper = rows["paper_circle_causal"], rows["paper_circle"]
+    assert causal["ecospy_lost_at_s"] is None
+    assert causal["ecospy_position_rmse_mm"] == pytest.approx(
+        causal["ours_position_rmse_mm"], rel=0.10)
+    assert paper["ecospy_lost_at_s"] is not None and paper["ours_position_rmse_mm"] < 1.0
+    assert f"diverges: error > {compare.LOST_MM:g} mm from t = " in \
+        (quick / "README.md").read_text()
 
 
 def test_failed_and_diverged_runs_stay_in_the_table(tmp_path):

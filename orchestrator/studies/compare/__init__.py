@@ -5,13 +5,18 @@ swapped in the data (``swaps.swap_components``; issue [F]: fixed ports make plan
 controller exchangeable), plus ``--set`` overrides for the plant model, the controller
 variant and the disturbance. The grid:
 
-- controllers: ZNN PSAF, ZNN LAF (ZnnController), Broyden (BroydenController defaults,
+- controllers: ZNN PSAF, ZNN LAF (ZnnController), causal ZNN PSAF, LAF
+  (CausalZnnController, filter off), Broyden (BroydenController defaults,
   ``dq_source = command``), Broyden with ``dq_source = measured``, model-based
   (ModelBasedController);
 - plants: ideal (CabinRobot), a 20 ms bellow lag (PneumaticCabinRobot ``tau = 0.02``),
-  Pa sensor noise (PneumaticCabinRobot ``sigma_Pa = 1e-4`` m / rad, no lag);
+  Pa sensor noise (PneumaticCabinRobot ``sigma_Pa = 1e-4`` m / rad, no lag), both;
 - paths: circle, clover; gamma = 5 (the scenarios' value); disturbance: none or sinusoidal
   (Disturbance ``kind = sinusoidal`` with its defaults, the paper's 0.005 sin(5 pi t / Td)).
+
+Then the causal ZNN's studies (PSAF, circle): a bellow-lag sweep (``lag_sweep.*``), Pa noise
+with and without its low-pass over a few seeds (``filter.*``), and, when ecospy is
+installed, both ZNN formulations under ecospy (``ecospy.*``, ``foreign``).
 
 Output (``--out DIR``): ``compare.md`` / ``compare.csv`` / ``compare.json`` (one row per
 run, failures and divergences included), ``compare.png`` (position RMSE, grouped bars,
@@ -23,7 +28,8 @@ Errors are measured against the **true** pose FK(q) of the plant's bellow length
 sensor noise the plant's ``Pa`` output is the noisy measurement (the RMSE against it is in
 ``position_rmse_measured_mm``).
 
-Modules by job: ``grid`` (the cases), ``swaps`` (plant/controller swapped in a
+Modules by job: ``grid`` (the cases), ``causal`` (the causal ZNN's studies and findings),
+``foreign`` (ecospy), ``swaps`` (plant/controller swapped in a
 scenario), ``runs`` (per-run figures, in the worker), ``table``, ``plot``, ``findings`` and
 ``readme`` (the discussion), ``command`` (the CLI).
 """

@@ -8,7 +8,14 @@ import time
 from concurrent.futures import Executor
 from pathlib import Path
 
-from orchestrator.studies.compare.grid import QUICK_STOP_S, make_cases
+from orchestrator.studies.compare.causal import (
+    filter_markdown,
+    foreign_markdown,
+    lag_markdown,
+    study_rows,
+)
+from orchestrator.studies.compare.foreign import foreign_rows
+from orchestrator.studies.compare.grid import LOST_MM, QUICK_STOP_S, make_cases
 from orchestrator.studies.compare.plot import plot
 from orchestrator.studies.compare.readme import readme
 from orchestrator.studies.compare.table import markdown_table, rows_of
@@ -24,8 +31,19 @@ def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
     wall = time.perf_counter()
     cases = make_cases(out, quick, inprocess)
     results = run_cases(cases, executor=executor, workers=workers, progress=progress)
-    rows = rows_of(results, out)
+    rows = rows_of([r for r in results if "study" not in r.case.swept], out)
     write_table(rows, out, "compare")
+    lag, filt = study_rows(results, "lag"), study_rows(results, "filter")
+    foreign = foreign_rows(LOST_MM, QUICK_STOP_S if quick else None)
+    for stem, title, data, md in (
+            ("lag_sweep", "Causal ZNN PSAF, circle: bellow lag sweep", lag, lag_markdown),
+            ("filter", "Causal ZNN PSAF, circle: Pa noise with and without the low-pass",
+             filt, filter_markdown),
+            ("ecospy", "Our FMUs under ecospy (no feedthrough ordering)", foreign,
+             foreign_markdown)):
+        if data:
+            write_table(data, out, stem)
+            (out / f"{stem}.md").write_text(f"# {title}\n\n{md(data)}")
     (out / "compare.md").write_text(
         f"# Controllers x plants ({'quick, ' if quick else ''}gamma = 5)\n\n"
         "Errors against the true pose FK(q). See README.md for the setup and the status "
@@ -33,9 +51,11 @@ def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
     plot(rows, out / "compare.png")
     wall = time.perf_counter() - wall
     (out / "README.md").write_text(readme(rows, wall_s=wall, workers=workers, quick=quick,
-                                          inprocess=inprocess, command=command))
+                                          inprocess=inprocess, command=command, lag=lag,
+                                          filt=filt, foreign=foreign))
     meta = {"wall_time_s": wall, "workers": workers, "quick": quick, "inprocess": inprocess,
-            "runs": len(rows), "command": command}
+            "runs": len(rows), "study_runs": len(lag) + len(filt),
+            "ecospy_runs": len(foreign), "command": command}
     (out / "compare_meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     return rows
 
@@ -50,7 +70,7 @@ def cmd_compare(args) -> int:
     rows = compare(out, args.quick, args.workers, args.inprocess, progress=not args.quiet,
                    command=command)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("tracks", "diverged", "failed")}
-    print(f"{len(rows)} runs: {counts['tracks']} track, {counts['diverged']} diverged, "
+    print(f"{len(rows)} grid runs: {counts['tracks']} track, {counts['diverged']} diverged, "
           f"{counts['failed']} failed; wrote {out}/README.md, compare.md, compare.csv, "
           "compare.json, compare.png")
     return 0
@@ -58,11 +78,14 @@ def cmd_compare(args) -> int:
 
 def add_command(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="controllers x plants on the circle and clover",
-                       description="Run ZNN PSAF/LAF, Broyden (dq from the command and "
-                                   "measured) and the model-based controller on the ideal, "
-                                   "lagged and noisy plants, circle and clover, with and "
-                                   "without the sinusoidal disturbance; write a table "
-                                   "(Markdown, CSV, JSON), a plot and README.md.")
+                       description="Run ZNN PSAF/LAF (paper and causal formulations), "
+                                   "Broyden (dq from the command and measured) and the "
+                                   "model-based controller on the ideal, lagged, noisy and "
+                                   "lagged-and-noisy plants, circle and clover, with and "
+                                   "without the sinusoidal disturbance; then the causal "
+                                   "ZNN's lag sweep and Pa-noise filter study, and (when "
+                                   "ecospy is installed) both ZNN formulations under ecospy; "
+                                   "write tables (Markdown, CSV, JSON), a plot and README.md.")
     p.add_argument("--out", metavar="DIR", help="output folder (default: logs/compare)")
     p.add_argument("--quick", action="store_true",
                    help=f"{QUICK_STOP_S:g} s per run instead of 20 s (a smoke test)")

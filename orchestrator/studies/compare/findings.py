@@ -13,6 +13,7 @@ from orchestrator.studies.compare.grid import CONTROLLERS, LOST_MM, PATHS, PLANT
 from orchestrator.studies.compare.table import label, names, num, where
 
 TIE = 1.01                # RMSEs within 1 % count as a tie in the discussion
+PSAF = ("znn_psaf", "causal_psaf")   # the controllers with the PSAF activation
 
 
 def one_step_move_ratio(tau: float = TAU_S, h: float = 1e-3, delta: float = 1e-4) -> float:
@@ -78,7 +79,8 @@ def findings(rows) -> list[str]:
     j0 = {}
     for plant in PLANTS:
         vals = [r["J0_rel_error"] for r in where(rows, plant=plant)
-                if r["controller"] in ("znn_psaf", "znn_laf", "broyden", "broyden_measured")
+                if r["controller"] in ("znn_psaf", "znn_laf", "causal_psaf", "causal_laf",
+                                       "broyden", "broyden_measured")
                 and r["J0_rel_error"] is not None]
         if vals:
             j0[plant] = max(vals)
@@ -100,8 +102,9 @@ def findings(rows) -> list[str]:
                      f"{num(min(ends), '.2g')}..{num(max(ends), '.2g')} (relative) away "
                      "from the model Jacobian. Eq. 26 pairs the measured Pa_dot (the actual "
                      "bellow rate) with the commanded qdot, which a lag makes unequal, the "
-                     "same mismatch as Broyden's `dq_source = command`; the ZNN has no "
-                     "measured-q option." if ends else "")
+                     "same mismatch as Broyden's `dq_source = command`. The causal ZNN "
+                     "(below) pairs the measured pose change with the measured bellow change."
+                     if ends else "")
     # noise
     for path in PATHS:
         noisy = where(nodist, plant="noisy", path=path)
@@ -129,14 +132,16 @@ def findings(rows) -> list[str]:
             F.append(f"- **Sinusoidal disturbance, ideal plant, {path}:** " + "; ".join(parts)
                      + ".")
     F += _disturbance_prediction(rows)
-    psaf = where(rows, controller="znn_psaf", status="tracks")
-    pairs = [(p, where(rows, controller="znn_laf", path=p["path"], plant=p["plant"],
-                        disturbance=p["disturbance"])) for p in psaf]
-    pairs = [(p, q[0]) for p, q in pairs if q and q[0]["status"] == "tracks"]
-    if pairs:
-        wins = sum(p["position_rmse_mm"] < q["position_rmse_mm"] for p, q in pairs)
-        F.append(f"- **PSAF vs LAF:** PSAF has the lower position RMSE in {wins} of "
-                 f"{len(pairs)} settings where both track.")
+    for name, psaf_key, laf_key in (("ZNN", "znn_psaf", "znn_laf"),
+                                    ("causal ZNN", "causal_psaf", "causal_laf")):
+        psaf = where(rows, controller=psaf_key, status="tracks")
+        pairs = [(p, where(rows, controller=laf_key, path=p["path"], plant=p["plant"],
+                            disturbance=p["disturbance"])) for p in psaf]
+        pairs = [(p, q[0]) for p, q in pairs if q and q[0]["status"] == "tracks"]
+        if pairs:
+            wins = sum(p["position_rmse_mm"] < q["position_rmse_mm"] for p, q in pairs)
+            F.append(f"- **PSAF vs LAF, {name}:** PSAF has the lower position RMSE in {wins} "
+                     f"of {len(pairs)} settings where both track.")
     mb = where(rows, controller="model_based")
     free = [r for r in rows if r["controller"] != "model_based"]
     better = 0
@@ -183,7 +188,7 @@ def _initial_offset_finding(nodist) -> list[str]:
     parts: dict[str, tuple[float, list[float]]] = {}
     worst = 0.0
     for r in ideal:
-        k = "psaf" if r["controller"] == "znn_psaf" else "linear"
+        k = "psaf" if r["controller"] in PSAF else "linear"
         pred = predicted(r, k)
         worst = max(worst, abs(r["position_rmse_mm"] / pred - 1))
         parts.setdefault(label(r), (pred, []))[1].append(r["position_rmse_mm"])
@@ -222,7 +227,7 @@ def _disturbance_prediction(rows) -> list[str]:
     for name, k in (("LAF and the linear laws", 1.0), ("PSAF", xi / 2 / math.tanh(xi / 2))):
         pred = 1e3 * amp * math.sqrt(n / 2) / math.hypot(gamma * k, w)
         got = [r["position_rmse_mm"] for r in runs
-               if (r["controller"] == "znn_psaf") == (name == "PSAF")]
+               if (r["controller"] in PSAF) == (name == "PSAF")]
         if got:
             worst = max(worst, *(abs(g / pred - 1) for g in got))
             out.append(f"{name} {pred:.3g} mm (measured {min(got):.3g}..{max(got):.3g})")
@@ -236,20 +241,29 @@ def _disturbance_prediction(rows) -> list[str]:
 
 
 def _noise_finding(rows) -> list[str]:
+    """Which controllers differentiate the noisy measured Pa (Broyden's secant, the causal
+    ZNN's backward differences) and which do not (ZnnController reads the plant's
+    noise-free Pa_dot/Pa_ddot, the model-based law uses q)."""
     noisy = [r for r in rows if r["plant"] == "noisy"]
-    secant = [r for r in noisy if r["controller"].startswith("broyden")]
-    others = [r for r in noisy if not r["controller"].startswith("broyden")]
-    if not secant or not others:
+    differencing = [r for r in noisy if r["controller"].startswith(("broyden", "causal"))]
+    others = [r for r in noisy if r not in differencing]
+    if not differencing or not others:
         return []
-    if all(r["status"] != "tracks" for r in secant) and \
-            all(r["status"] == "tracks" for r in others):
-        return ["- **Why sensor noise breaks only Broyden here:** its secant is built from "
-                "differences of the measured (noisy) Pa over one 1 ms step, where the bellows "
-                "move about 1 um (its README) against sigma = "
-                f"{SIGMA_PA[0] * 1e3:g} mm; the ZNN's Jacobian update uses the plant's Pa_dot "
-                "and Pa_ddot outputs, which PneumaticCabinRobot leaves noise-free (its "
-                "README), and the model-based law uses q. So this noise model tests Broyden's "
-                "secant, not the ZNN's estimator (a noisy Pa_dot would be another "
-                "experiment). BroydenController's README suggests `dq_min` (e.g. 1e-4 m) for "
-                "noisy poses; it was left at its default 0 here."]
-    return []
+    broke = sorted({label(r) for r in differencing if r["status"] != "tracks"})
+    held = sorted({label(r) for r in differencing if r["status"] == "tracks"}
+                  - set(broke))
+    clean = all(r["status"] == "tracks" for r in others)
+    text = ("- **Which controllers the Pa noise reaches:** Broyden's secant and the causal "
+            "ZNN's backward differences are built from the measured (noisy) Pa over one 1 ms "
+            "step, where the bellows move about 1 um (BroydenController's README) against "
+            f"sigma = {SIGMA_PA[0] * 1e3:g} mm. `ZnnController` reads the plant's "
+            "Pa_dot and Pa_ddot outputs, which PneumaticCabinRobot leaves noise-free (its "
+            "README), and the model-based law uses q, so the noise never reaches their "
+            "Jacobian. Of the differencing controllers, diverged or failed in some noisy "
+            f"run: {', '.join(broke) or 'none'}; tracked in every noisy run: "
+            f"{', '.join(held) or 'none'}. The others "
+            + ("track in every noisy run." if clean else "do not all track either.")
+            + " BroydenController's README suggests `dq_min` (e.g. 1e-4 m) for noisy poses "
+            "and the causal ZNN has a low-pass (the filter study below); both were left "
+            "off in the grid.")
+    return [text]

@@ -21,6 +21,8 @@ DISTURBANCES = {"none": {"noise.kind": "none"}, "sinusoidal": {"noise.kind": "si
 CONTROLLERS = {
     "znn_psaf": ("ZNN PSAF", "ZnnController", {"controller.activation": "psaf"}),
     "znn_laf": ("ZNN LAF", "ZnnController", {"controller.activation": "laf"}),
+    "causal_psaf": ("causal ZNN PSAF", "CausalZnnController", {"controller.activation": "psaf"}),
+    "causal_laf": ("causal ZNN LAF", "CausalZnnController", {"controller.activation": "laf"}),
     "broyden": ("Broyden", "BroydenController", {}),
     "broyden_measured": ("Broyden (dq measured)", "BroydenController",
                          {"controller.dq_source": "measured"}),
@@ -30,7 +32,14 @@ PLANTS = {
     "ideal": ("ideal", "CabinRobot", {}),
     "lag": ("lag 20 ms", "PneumaticCabinRobot", {"plant.tau": TAU_S}),
     "noisy": ("Pa noise", "PneumaticCabinRobot", {"plant.sigma_Pa": SIGMA_PA}),
+    "lag_noisy": ("lag 20 ms + Pa noise", "PneumaticCabinRobot",
+                  {"plant.tau": TAU_S, "plant.sigma_Pa": SIGMA_PA}),
 }
+# The causal PSAF circle on PneumaticCabinRobot: bellow lags (s), and Pa noise with the
+# controller's optional low-pass. The lag past 0.5 s looks for where tracking ends.
+LAG_SWEEP_S = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+NOISE_LEVELS = {1e-4: (0, 1, 2), 1e-5: (0, 1)}   # sigma_Pa (m, rad) -> seeds
+FILTERS = ((0.0, 2), (5.0, 2), (20.0, 2))        # (filter_cutoff Hz, filter_order); 0: off
 # what the scenario files name the components
 METRICS = "orchestrator.studies.compare.runs:metrics"
 
@@ -56,6 +65,8 @@ def write_scenarios(folder: Path) -> dict[tuple[str, str, str], Path]:
 
 
 def make_cases(out: Path, quick: bool = False, inprocess: bool = False) -> list[Case]:
+    """The grid (``swept``: path, disturbance, plant, controller), then the causal PSAF
+    lag sweep (``study = "lag"``) and filter study (``study = "filter"``)."""
     scenarios = write_scenarios(out / "scenarios")
     cases = []
     for path in PATHS:
@@ -70,4 +81,24 @@ def make_cases(out: Path, quick: bool = False, inprocess: bool = False) -> list[
                         overrides={**dist_set, **plant_set, **ctrl_set}, swept=labels,
                         stop_time=QUICK_STOP_S if quick else None, inprocess=inprocess,
                         metrics=METRICS))
+    causal = str(scenarios[("circle", "PneumaticCabinRobot", "CausalZnnController")])
+    base = {**DISTURBANCES["none"], **CONTROLLERS["causal_psaf"][2]}
+    stop = QUICK_STOP_S if quick else None
+    for tau in LAG_SWEEP_S:
+        cases.append(Case(name=f"lag-{tau * 1e3:g}ms", scenario=causal,
+                          overrides={**base, "plant.tau": tau},
+                          swept={"study": "lag", "tau_s": tau}, stop_time=stop,
+                          inprocess=inprocess, metrics=METRICS))
+    for sigma, seeds in NOISE_LEVELS.items():
+        for seed in seeds:
+            for cutoff, order in FILTERS:
+                cases.append(Case(
+                    name=f"filter-sigma{sigma:g}-seed{seed}-fc{cutoff:g}",
+                    scenario=causal,
+                    overrides={**base, "plant.sigma_Pa": [sigma] * 5, "plant.seed": seed,
+                               "controller.filter_cutoff": cutoff,
+                               "controller.filter_order": order},
+                    swept={"study": "filter", "sigma_Pa": sigma, "seed": seed,
+                           "filter_cutoff_hz": cutoff, "filter_order": order},
+                    stop_time=stop, inprocess=inprocess, metrics=METRICS))
     return cases

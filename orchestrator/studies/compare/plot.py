@@ -15,10 +15,10 @@ def plot(rows: Sequence[dict[str, Any]], target: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharey=True)
+    fig, axes = plt.subplots(2, 2, figsize=(14, 8), sharey=True)
     ctrls, plants = list(CONTROLLERS), list(PLANTS)
     width = 0.8 / len(plants)
-    colors = ("tab:blue", "tab:orange", "tab:green")
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
     values = [r["position_rmse_mm"] for r in rows if r["position_rmse_mm"]]
     lo = min(values) / 2 if values else 1e-3
     hi = max(values) * 4 if values else 1.0

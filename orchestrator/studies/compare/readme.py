@@ -7,6 +7,12 @@ from collections.abc import Sequence
 from typing import Any
 
 from orchestrator.studies.compare import grid
+from orchestrator.studies.compare.causal import (
+    causal_findings,
+    filter_markdown,
+    foreign_markdown,
+    lag_markdown,
+)
 from orchestrator.studies.compare.findings import findings
 from orchestrator.studies.compare.table import label, names, num, where
 
@@ -24,8 +30,10 @@ def verdict_line(rows: Sequence[dict[str, Any]], path: str, dist: str, plant: st
 
 
 def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick: bool,
-           inprocess: bool, command: str) -> str:
-    """The discussion, every statement computed from ``rows`` (compare.json)."""
+           inprocess: bool, command: str, lag: Sequence[dict[str, Any]] = (),
+           filt: Sequence[dict[str, Any]] = (), foreign: Sequence[dict[str, Any]] = ()) -> str:
+    """The discussion, every statement computed from ``rows`` (compare.json) and the causal
+    ZNN's studies (``lag``: lag_sweep.json, ``filt``: filter.json, ``foreign``: ecospy.json)."""
     n = len(rows)
     counts = {s: len(where(rows, status=s)) for s in ("tracks", "diverged", "failed")}
     L = ["# Controllers x plants: what swapping components through fixed ports shows", ""]
@@ -45,14 +53,30 @@ def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick
           "- Plants: ideal `CabinRobot`; `PneumaticCabinRobot` with "
           f"`tau = {grid.TAU_S:g}` s (bellow lag); `PneumaticCabinRobot` with "
           f"`sigma_Pa = {grid.SIGMA_PA[0]:g}` (m, m, m, rad, rad) "
-          "Gaussian noise on the measured pose only (no lag).",
-          "- Controllers: `ZnnController` PSAF and LAF; `BroydenController` (defaults, "
+          "Gaussian noise on the measured pose only (no lag); and both (lag and noise).",
+          "- Controllers: `ZnnController` PSAF and LAF (the paper formulation: Eq. 26 fed "
+          "the plant's ideal `Pa_dot`, `Pa_ddot`); `CausalZnnController` PSAF and LAF (the "
+          "causal ZNN: Eq. 26 fed only the sampled `Pa` and `q`, filter off); "
+          "`BroydenController` (defaults, "
           "`dq_source = command`) and with `dq_source = measured`; `ModelBasedController` "
           "(the exact model Jacobian at the measured q).",
           "- Each run is a scenario in `scenarios/` here: `paper_circle.toml` / "
           "`paper_clover.toml` with only the plant's and controller's `fmu = ...` lines "
-          "changed (the ZNN-only parameters dropped for the other controllers), plus the "
-          "`--set` overrides in the table's `set` column.",
+          "changed (the ZNN-only parameters dropped for the other controllers, and the "
+          "`Pa_dot`/`Pa_ddot` connections for the controllers without those inputs), plus "
+          "the `--set` overrides in the table's `set` column.",
+          "- The causal ZNN's studies (PSAF, circle, no disturbance, `PneumaticCabinRobot`): "
+          "a bellow-lag sweep, tau = "
+          + ", ".join(f"{t * 1e3:g}" for t in grid.LAG_SWEEP_S) + " ms (`lag_sweep.md`); "
+          "Pa noise of " + " and ".join(
+              f"{s * 1e3:g} mm / {s * 1e3:g} mrad (seeds "
+              f"{', '.join(str(x) for x in seeds)})" for s, seeds in grid.NOISE_LEVELS.items())
+          + " with the controller's low-pass off and at "
+          + " and ".join(f"`filter_cutoff = {c:g}` Hz, `filter_order = {o}`"
+                         for c, o in grid.FILTERS if c)
+          + " (`filter.md`); and, when ecospy is installed, the causal and the paper "
+          "formulation of the circle under ecospy, a foreign FMI master without feedthrough "
+          "ordering (`ecospy.md`).",
           "- Errors are against the **true** pose FK(q); with sensor noise the RMSE against "
           "the noisy measured `Pa` is `position_rmse_measured_mm`. RMSE = sqrt(mean |e|^2) "
           "over all samples, position in mm, orientation over the norm of the two angle "
@@ -70,11 +94,22 @@ def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick
                 L.append(verdict_line(rows, path, dist, plant))
     L += ["", "## What the numbers show", ""]
     L += findings(rows)
+    L += ["", "## The causal ZNN", ""]
+    L += causal_findings(rows, lag, filt, foreign)
+    for title, data, md in (("Lag sweep", lag, lag_markdown),
+                            ("Pa noise and the low-pass", filt, filter_markdown),
+                            ("Under ecospy", foreign, foreign_markdown)):
+        if data:
+            L += ["", f"### {title}", "", md(data).rstrip("\n")]
+    if not foreign:
+        L += ["", "ecospy is not installed here, so the foreign-master runs were skipped "
+              "(`pip install ecospy tbb`)."]
     L += ["", "## Limits", "",
-          "- One seed, one lag (20 ms), one noise level, one gain (gamma = 5), one step size "
-          "(1 ms); no parameter of any controller was adjusted for a plant. A different lag "
-          "or a Broyden `dq_min` (its README suggests one for noisy poses) may change a "
-          "verdict.",
+          "- The grid: one seed, one lag (20 ms), one noise level, one gain (gamma = 5), one "
+          "step size (1 ms); no parameter of any controller was adjusted for a plant (the "
+          "causal ZNN's filter is off in the grid; its settings are varied only in the "
+          "filter study, over a few seeds). A Broyden `dq_min` (its README suggests one for "
+          "noisy poses) may change a verdict.",
           f"- The `diverged` threshold ({grid.LOST_MM:g} mm on the true position error) is a fixed "
           "rule, not fitted; the maximum errors are in the table for any other cut.",
           "- `J(0) rel. err` and `J end rel. err` compare the controller's `J` output with the "
