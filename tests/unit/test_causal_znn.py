@@ -59,7 +59,7 @@ def test_backward_difference_of_degree_2_is_the_midpoint_rate(c, t0, h):
     got = backward_difference(np.array([x0]), np.array([x1]), h)[0]
     scale = 1e-9 * (1 + abs(x0) + abs(x1)) / h
     assert got == pytest.approx(d_mid, abs=scale)
-    if abs(c[2]) * h > 1e-3:  # and it is not the rate at t itself
+    if abs(c[2]) * h > 20 * scale:  # x'(t) - x'(t - h/2) = c2 h: not the rate at t itself
         assert abs(got - d0) > 10 * scale
 
 
