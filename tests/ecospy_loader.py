@@ -1,18 +1,15 @@
-"""ecospy for the tests, or a skip: its native library needs libtbb.so.12 (the ``tbb``
-package) loaded first, which it does not declare."""
+"""ecospy for the tests, or a skip (it needs libtbb.so.12 from the ``tbb`` package loaded
+first; ``orchestrator.studies.compare.foreign.load_ecospy`` does that)."""
 
 from __future__ import annotations
 
-import ctypes
-import sys
-from pathlib import Path
-
 import pytest
+
+from orchestrator.studies.compare.foreign import load_ecospy as _load
 
 
 def load_ecospy():
-    lib = Path(sys.prefix) / "lib" / "libtbb.so.12"
-    if not lib.exists():
-        pytest.skip("tbb (libtbb.so.12) is not installed: pip install '.[test]'")
-    ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
-    return pytest.importorskip("ecospy")
+    module = _load()
+    if module is None:
+        pytest.skip("ecospy or tbb (libtbb.so.12) is not installed: pip install '.[test]'")
+    return module
