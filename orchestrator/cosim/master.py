@@ -13,6 +13,7 @@ at ``t_end`` are evaluated and recorded too, so a run of N steps has N + 1 sampl
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -133,8 +134,9 @@ class Master:
 
     def __init__(self, units: Sequence[Unit], connections: Sequence[Connection],
                  start: float, stop: float, step: float):
-        if step <= 0:
-            raise ValueError("step must be > 0 s")
+        if not (step > 0 and math.isfinite(step) and math.isfinite(stop - start)):
+            raise ValueError(f"start, stop and step must be finite and step > 0 s (got "
+                             f"{start}, {stop}, {step})")
         self.units = list(units)
         self.start, self.step_size = float(start), float(step)
         self.n_steps = int(round((stop - start) / step))

@@ -18,6 +18,9 @@ from orchestrator.cosim.units import VariableQueries
 _TOP = {"simulation", "components", "connections", "logging", "calibration", "description"}
 _COMPONENT_KEYS = {"fmu", "component", "parameters", "description"}
 _LOGGING = {"rerun": True, "mcap": True, "every": 1}
+# the master keeps every output at every step in memory: 2e6 steps (2000 s at 1 ms) of
+# ~50 signals is 0.8 GB
+MAX_STEPS = 2_000_000
 
 
 class _StaticUnit(VariableQueries):
@@ -74,10 +77,14 @@ def _check_simulation(sim, stop_time, problems, step_time=None):
             problems.append(f"[simulation]: {key} = {v!r} must be a finite number (s)")
             v = 1.0
         vals[key] = float(v)
-    if stop_time is not None:
-        vals["stop"] = float(stop_time)
-    if step_time is not None:
-        vals["step"] = float(step_time)
+    for key, given, option in (("stop", stop_time, "--stop-time"), ("step", step_time, "step")):
+        if given is None:
+            continue
+        if isinstance(given, bool) or not isinstance(given, int | float) \
+                or not math.isfinite(given):
+            problems.append(f"{option} {given!r}: must be a finite number (s)")
+            return vals["start"], 1.0, 1.0
+        vals[key] = float(given)
     start, stop, step = vals["start"], vals["stop"], vals["step"]
     if step <= 0:
         problems.append(f"[simulation]: step = {step} must be > 0 s")
@@ -85,9 +92,16 @@ def _check_simulation(sim, stop_time, problems, step_time=None):
         problems.append(f"[simulation]: stop = {stop} must be > start = {start} s")
     else:
         n = (stop - start) / step
-        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        if not math.isfinite(n) or n > MAX_STEPS:
+            problems.append(f"[simulation]: (stop - start) / step = {n:.6g} steps is more "
+                            f"than the {MAX_STEPS:.0e} a run may have (every output is kept "
+                            "in memory at every step); raise step or lower stop")
+        elif abs(n - round(n)) > 1e-9 * max(1.0, n):
             problems.append(f"[simulation]: (stop - start) / step = {n:.6g} is not a whole "
                             "number of steps")
+        elif round(n) < 1:
+            problems.append(f"[simulation]: step = {step} s is longer than the run "
+                            f"({stop - start} s)")
     return start, stop, step
 
 
