@@ -150,10 +150,14 @@ def _safe(name: str) -> str:
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and check a sweep spec; every problem is reported at once (ScenarioError)."""
+    from orchestrator.cosim.scenario.load import read_text
+
     path = Path(path)
+    if not path.exists():
+        raise ScenarioError(["sweep spec not found"], str(path))
     try:
-        doc = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        doc = tomllib.loads(read_text(path, "sweep spec"))
+    except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"cannot read sweep spec: {exc}"], str(path)) from exc
     problems = [f"unknown key {k!r} (known: {', '.join(sorted(_SPEC_KEYS))})"
                 for k in doc if k not in _SPEC_KEYS]

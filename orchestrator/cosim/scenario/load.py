@@ -35,10 +35,23 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
         path = SCENARIO_DIR / f"{path}.toml"
     if not path.exists():
         raise ScenarioError([f"scenario file not found: {source}"], str(source))
-    text = path.read_text()
+    text = read_text(path, "scenario")
     if build and not inprocess:
         build_fmus(text, path.parent)
     return check_scenario(text, path, overrides, stop_time, inprocess, step)
+
+
+def read_text(path: Path, what: str = "file") -> str:
+    """The UTF-8 text of ``path``; ScenarioError if it is a folder, unreadable or binary."""
+    if path.is_dir():
+        raise ScenarioError([f"{path} is a folder, not a {what} file"], str(path))
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([f"not a UTF-8 text file (byte {exc.start}: {exc.reason}); "
+                             f"a {what} is TOML text"], str(path)) from None
+    except OSError as exc:
+        raise ScenarioError([f"cannot read {what}: {exc.strerror or exc}"], str(path)) from None
 
 
 def build_fmus(text: str, base: Path | None = None) -> None:
