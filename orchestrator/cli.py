@@ -50,7 +50,13 @@ def _fmt(v, unit):
 
 def cmd_run(args) -> int:
     from orchestrator.cosim.units import UnitError
-    from orchestrator.run.runner import FmuLog, Interrupted, execute, run_folder
+    from orchestrator.run.runner import (
+        FmuLog,
+        Interrupted,
+        deferred_signals,
+        execute,
+        run_folder,
+    )
     from orchestrator.run.session import Simulation
 
     scenario = load_scenario(args.scenario, _parse_sets(args.set), args.stop_time,
@@ -62,26 +68,37 @@ def cmd_run(args) -> int:
     if every < 1:
         raise ScenarioError([f"--every {every}: must be an integer >= 1"], "--every")
 
-    folder = run_folder(scenario.path, Path(args.out) if args.out else None)
-    fmu_log = FmuLog(folder)
+    claim = run_folder(scenario.path, Path(args.out) if args.out else None, args.overwrite)
+    folder = claim.path
+    started = False
     try:
+        fmu_log = FmuLog(folder)
         try:
-            sim = Simulation(scenario, log_sink=fmu_log)
-        except UnitError as exc:
-            print(f"error: setting up the run failed: {exc} (FMU messages: "
-                  f"{folder / 'fmu.log'})", file=sys.stderr)
-            return EXIT_FAILED
-        try:
-            result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
-        except Interrupted as exc:
-            terminated = exc.signum == signal.SIGTERM
-            print(f"{'terminated' if terminated else 'interrupted'}: logs kept in {folder}",
-                  file=sys.stderr)
-            return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+            # signals wait until setup is over: raised inside an FMU they would fail it
+            with deferred_signals() as pending:
+                try:
+                    sim = Simulation(scenario, log_sink=fmu_log)
+                except UnitError as exc:
+                    started = True  # keep fmu.log: it holds the FMU's messages
+                    print(f"error: setting up the run failed: {exc} (FMU messages: "
+                          f"{folder / 'fmu.log'})", file=sys.stderr)
+                    return EXIT_FAILED
+            try:
+                if pending:
+                    raise Interrupted(pending[0])
+                started = True
+                result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
+            except Interrupted as exc:
+                terminated = exc.signum == signal.SIGTERM
+                word = "terminated" if terminated else "interrupted"
+                print(f"{word}: logs kept in {folder}" if started else word, file=sys.stderr)
+                return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+            finally:
+                sim.close()
         finally:
-            sim.close()
+            fmu_log.close()
     finally:
-        fmu_log.close()
+        claim.release(discard=not started)
     print(f"run folder: {folder}")
     _print_summary(result.summary)
     if not result.ok:
@@ -115,8 +132,7 @@ def cmd_info(args) -> int:
 def cmd_build(args) -> int:
     from components.fmu.build import build_all
 
-    for path in build_all(args.out, force=args.force):
-        print(path)
+    build_all(args.out, force=args.force, log=print)  # one line per FMU
     return 0
 
 
@@ -132,6 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="FMI 2.0 co-simulation of the ZNN model-free tracking controller for a "
                     "space in-cabin robot with a pneumatic continuum arm.",
         epilog="Exit status: 0 ok, 1 run failed, 2 invalid input, 130 Ctrl-C, 143 SIGTERM.")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of any error")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("run", help="run a scenario into a run folder under logs/",
@@ -143,6 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a parameter (TOML value syntax; repeatable)")
     p.add_argument("--stop-time", type=float, metavar="T", help="stop time (s)")
     p.add_argument("--out", metavar="DIR", help="run folder (default: logs/<scenario>-<time>)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="reuse a non-empty --out: replace an earlier run's files there")
     p.add_argument("--no-rerun", action="store_true", help="do not write run.rrd")
     p.add_argument("--no-mcap", action="store_true", help="do not write run.mcap")
     p.add_argument("--every", type=int, metavar="N", help="log every Nth step")
@@ -186,16 +206,53 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(KeyboardInterrupt):
+    signum = signal.SIGTERM
+
+
+def _terminate_as_interrupt() -> None:
+    """SIGTERM unwinds like Ctrl-C (closing files, removing temporary folders) instead of
+    killing the process where it stands."""
+    def handler(signum, frame):
+        raise _Terminated()
+
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run one command. Input problems: one message, exit 2; a failed run: exit 1; Ctrl-C:
+    exit 130. No traceback reaches the user unless ``--debug`` is given."""
+    from orchestrator.cosim.model_info import ModelInfoError
+
+    _terminate_as_interrupt()
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     try:
         return args.func(args)
-    except ScenarioError as exc:
+    except (ScenarioError, ModelInfoError) as exc:
+        if args.debug:
+            raise
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INVALID
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt as exc:  # outside the run loop (imports, checks, builds)
+        if args.debug:
+            raise
+        terminated = getattr(exc, "signum", None) == signal.SIGTERM
+        print("terminated" if terminated else "interrupted", file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+    except Exception as exc:  # a bug or an unforeseen failure: one line, not a traceback
+        if args.debug:
+            raise
+        print(f"error: {type(exc).__name__}: {exc} (run with --debug for the traceback)",
+              file=sys.stderr)
+        return EXIT_FAILED
 
 
 def entry_point() -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import signal
 import threading
 import time
@@ -20,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.cosim.model_info import status_name
-from orchestrator.cosim.scenario import PROJECT_ROOT
+from orchestrator.cosim.scenario import PROJECT_ROOT, ScenarioError
 from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
@@ -76,15 +77,114 @@ def sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def run_folder(scenario_path: Path | None, out: Path | None) -> Path:
+LOCK_NAME = ".znn-cosim.lock"
+RUN_FILES = ("scenario.toml", "summary.json", "run.rrd", "run.mcap", "fmu.log")
+
+
+def run_folder(scenario_path: Path | None, out: Path | None, overwrite: bool = False
+               ) -> RunFolder:
+    """Claim the run folder (default ``logs/<scenario>-<UTC time>``); see :class:`RunFolder`."""
     if out is not None:
         folder = Path(out)
     else:
         stem = scenario_path.stem if scenario_path else "scenario"
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S-%f")
         folder = LOG_DIR / f"{stem}-{stamp}"
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder
+    return RunFolder(folder, overwrite)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, owned by someone else
+        return True
+    return True
+
+
+class RunFolder:
+    """A run folder held by this process: created if missing, refused (ScenarioError) when
+    it is a file, lies under a file, is in use by another run (a lock file holding that
+    run's process id, removed by :meth:`release`) or is not empty. With ``overwrite`` a
+    non-empty folder is reused: only the files a run writes (``RUN_FILES``) are replaced,
+    anything else in it is left alone."""
+
+    def __init__(self, path: Path, overwrite: bool = False):
+        self.path = path
+        where = "--out"
+        for p in (path, *path.parents):
+            if p.exists() and not p.is_dir():
+                what = "is a file" if p == path else f"cannot be created: {p} is a file"
+                raise ScenarioError([f"{path} {what}, not a folder"], where)
+            if p.exists():
+                break
+        self.created = not path.exists()
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError([f"cannot create {path}: {exc.strerror or exc}"], where) \
+                from None
+        self.lock = path / LOCK_NAME
+        self._take_lock(overwrite, where)
+        try:
+            others = sorted(p.name for p in path.iterdir() if p.name != LOCK_NAME)
+            if others and not overwrite:
+                shown = ", ".join(others[:5]) + (", ..." if len(others) > 5 else "")
+                raise ScenarioError([f"{path} is not empty ({shown}); give a new folder, or "
+                                     "--overwrite to replace the files of an earlier run "
+                                     "there (other files are left alone)"], where)
+            for name in RUN_FILES:  # an earlier run's files: none may survive into this one
+                if name in others:
+                    (path / name).unlink()
+        except BaseException:  # refused: the lock goes, everything else stays as it was
+            self.release()
+            if self.created:
+                self.path.rmdir()
+            raise
+
+    def _take_lock(self, overwrite: bool, where: str) -> None:
+        text = f"{os.getpid()}\n"
+        try:
+            fd = os.open(self.lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                pid = int(self.lock.read_text().strip() or "0")
+            except (OSError, ValueError):
+                pid = 0
+            if pid == 0 or _pid_alive(pid):  # 0: its owner is writing it right now
+                raise ScenarioError([f"{self.path} is in use by another run (process "
+                                     f"{pid or '?'}); give another --out"], where) from None
+            if not overwrite:
+                raise ScenarioError([f"{self.path} holds the lock of a run that did not "
+                                     f"finish (process {pid}); --overwrite reuses the "
+                                     "folder"], where) from None
+            tmp = self.path / f"{LOCK_NAME}.{os.getpid()}"
+            tmp.write_text(text)
+            os.replace(tmp, self.lock)
+            return
+        except OSError as exc:
+            raise ScenarioError([f"cannot write in {self.path}: {exc.strerror or exc}"],
+                                where) from None
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+
+    def release(self, discard: bool = False) -> None:
+        """Remove the lock; ``discard``: also this run's files, and the folder if this run
+        created it and nothing else is in it."""
+        try:
+            if self.lock.read_text().strip() == str(os.getpid()):
+                self.lock.unlink()
+        except OSError:
+            pass
+        if discard:
+            for name in RUN_FILES:
+                (self.path / name).unlink(missing_ok=True)
+            if self.created:
+                try:
+                    self.path.rmdir()
+                except OSError:  # not empty: something else is in it now
+                    pass
 
 
 class FmuLog:

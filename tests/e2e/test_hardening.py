@@ -1,0 +1,167 @@
+"""Hostile input to the ``znn-cosim`` command: one message and exit 2 for any input problem,
+exit 1 for a failed run, never a traceback (unless --debug), never a user's file touched."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from orchestrator.run.runner import LOCK_NAME
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def cli(*args: str, timeout: float = 300, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT, **kw)
+
+
+def assert_input_error(proc: subprocess.CompletedProcess, *words: str) -> None:
+    """Exit 2, a message naming ``words``, and no traceback."""
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith("error: "), proc.stderr
+    for w in words:
+        assert w in proc.stderr, (w, proc.stderr)
+
+
+# --- the scenario file itself -------------------------------------------------------------
+@pytest.mark.parametrize("command", ["run", "validate", "info"])
+def test_a_folder_as_scenario_is_an_input_error(command, tmp_path):
+    proc = cli(command, str(tmp_path))
+    assert_input_error(proc, "is a folder, not a scenario file")
+
+
+@pytest.mark.parametrize("command", ["run", "validate", "info"])
+def test_a_binary_file_as_scenario_is_an_input_error(command, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe[simulation]\x00")
+    proc = cli(command, str(bad))
+    assert_input_error(proc, "not a UTF-8 text file")
+
+
+def test_a_binary_sweep_spec_is_an_input_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe")
+    assert_input_error(cli("sweep", str(bad), "--out", str(tmp_path / "o")),
+                       "not a UTF-8 text file")
+    assert_input_error(cli("sweep", str(tmp_path), "--out", str(tmp_path / "o")), "folder")
+    assert not (tmp_path / "o").exists()
+
+
+# --- the time grid ------------------------------------------------------------------------
+@pytest.mark.parametrize("value, words", [
+    ("nan", "--stop-time nan: must be a finite number"),
+    ("inf", "--stop-time inf: must be a finite number"),
+    ("-1", "stop = -1.0 must be > start = 0.0"),
+    ("0", "stop = 0.0 must be > start = 0.0"),
+    ("1e9", "steps is more than the 2e+06 a run may have"),
+])
+def test_bad_stop_time_is_an_input_error(value, words, tmp_path):
+    out = tmp_path / "never"
+    proc = cli("run", "--stop-time", value, "--out", str(out), "-q")
+    assert_input_error(proc, words)
+    assert not out.exists()
+
+
+def test_a_tiny_step_is_refused_with_the_step_count(tmp_path):
+    text = (ROOT / "scenarios" / "paper_circle.toml").read_text()
+    sc = tmp_path / "tiny.toml"
+    sc.write_text(text.replace("step = 0.001", "step = 1e-300")
+                  .replace('"../fmus/', f'"{ROOT}/fmus/'))
+    proc = cli("validate", str(sc))
+    assert_input_error(proc, "2e+301 steps is more than the 2e+06")
+
+
+# --- the run folder -----------------------------------------------------------------------
+def test_out_that_is_a_file_or_under_one_is_an_input_error(tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("mine")
+    assert_input_error(cli("run", "--stop-time", "0.01", "--out", str(f), "-q"),
+                       "is a file, not a folder")
+    assert_input_error(cli("run", "--stop-time", "0.01", "--out", str(f / "x"), "-q"),
+                       f"cannot be created: {f} is a file")
+    assert f.read_text() == "mine"
+
+
+def test_a_non_empty_out_is_refused_and_overwrite_spares_other_files(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    (out / "summary.json").write_text("{}")
+    proc = cli("run", "--stop-time", "0.01", "--out", str(out), "-q", "--no-rerun",
+               "--no-mcap")
+    assert_input_error(proc, "is not empty (notes.txt, summary.json)", "--overwrite")
+    assert (out / "summary.json").read_text() == "{}"
+    proc = cli("run", "--stop-time", "0.01", "--out", str(out), "-q", "--no-rerun",
+               "--no-mcap", "--overwrite")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "summary.json").read_text())["steps"] == 10
+    assert (out / "notes.txt").read_text() == "mine"
+    assert not (out / LOCK_NAME).exists()
+
+
+def test_a_folder_in_use_is_refused_even_with_overwrite(tmp_path):
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / LOCK_NAME).write_text(f"{os.getpid()}\n")  # a live process holds it
+    for extra in ((), ("--overwrite",)):
+        proc = cli("run", "--stop-time", "0.01", "--out", str(out), "-q", *extra)
+        assert_input_error(proc, f"is in use by another run (process {os.getpid()})")
+    assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME]
+
+
+def test_a_stale_lock_needs_overwrite(tmp_path):
+    out = tmp_path / "stale"
+    out.mkdir()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    (out / LOCK_NAME).write_text(dead + "\n")
+    proc = cli("run", "--stop-time", "0.01", "--out", str(out), "-q", "--no-rerun",
+               "--no-mcap")
+    assert_input_error(proc, f"lock of a run that did not finish (process {dead})")
+    proc = cli("run", "--stop-time", "0.01", "--out", str(out), "-q", "--no-rerun",
+               "--no-mcap", "--overwrite")
+    assert proc.returncode == 0, proc.stderr
+    assert not (out / LOCK_NAME).exists()
+
+
+def test_two_runs_into_one_folder_at_once_one_is_refused(tmp_path):
+    out = tmp_path / "race"
+    args = [sys.executable, "-m", "orchestrator.cli", "run", "--stop-time", "0.5", "--out",
+            str(out), "-q"]
+    procs = [subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    codes = sorted(code for code, _ in results)
+    assert codes == [0, 2], results
+    refused = next(err for code, err in results if code == 2)
+    assert "in use by another run" in refused or "is not empty" in refused, refused
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["steps"] == 500
+    assert not (out / LOCK_NAME).exists()
+
+
+# --- broken FMUs given to info ------------------------------------------------------------
+def test_info_on_broken_fmus_is_an_input_error(tmp_path):
+    not_zip = tmp_path / "NotZip.fmu"
+    not_zip.write_text("hello")
+    assert_input_error(cli("info", str(not_zip)), "not an FMU (not a zip archive)")
+    no_md = tmp_path / "NoMd.fmu"
+    with zipfile.ZipFile(no_md, "w") as z:
+        z.writestr("binaries/readme.txt", "x")
+    assert_input_error(cli("info", str(no_md)), "modelDescription.xml")
+    assert_input_error(cli("info", str(tmp_path / "Missing.fmu")), "FMU not found")
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    not_zip = tmp_path / "NotZip.fmu"
+    not_zip.write_text("hello")
+    proc = cli("--debug", "info", str(not_zip))
+    assert proc.returncode != 0 and "Traceback" in proc.stderr
