@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -35,10 +36,28 @@ def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
     return FmuUnit(spec.name, spec.fmu, log_sink=log_sink)
 
 
+def _open(method):
+    """Refuse a closed simulation: its units are freed, and an FMU called after
+    fmi2FreeInstance crashes the process."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        if self._closed:
+            raise RuntimeError(f"the simulation is closed: {method.__name__}() needs an open "
+                               "one (call it inside the with block, or load it again)")
+        return method(self, *args, **kwargs)
+
+    return wrapper
+
+
 class Simulation:
-    """A checked scenario with its units set up and a master ready at the start time."""
+    """A checked scenario with its units set up and a master ready at the start time.
+
+    After :meth:`close` (the end of its ``with`` block) every method raises RuntimeError.
+    """
 
     def __init__(self, scenario: Scenario, log_sink=None):
+        self._closed = False
         self.scenario = scenario
         self._log_sink = log_sink
         self.units: list[Unit] = []
@@ -80,18 +99,22 @@ class Simulation:
 
     # --- stepping -------------------------------------------------------------------------
     @property
+    @_open
     def time(self) -> float:
         """Current communication point (s)."""
         return self.master.time()
 
+    @_open
     def step(self) -> None:
         self.master.step()
 
+    @_open
     def run_until(self, t: float) -> None:
         """Advance to the communication point nearest t (s) and evaluate its outputs."""
         tick = int(round((t - self.master.start) / self.master.step_size))
         self.master.run(until_tick=tick)
 
+    @_open
     def run(self, on_tick=None) -> None:
         self.master.run(on_tick=on_tick)
 
@@ -102,6 +125,7 @@ class Simulation:
                 return u
         raise KeyError(f"unknown component {comp!r}")
 
+    @_open
     def get(self, ref: str) -> Any:
         """Current value of ``component.port`` or ``component.port[i]``, any type (a vector
         port returns an array), read from the unit now: after ``run_until`` these are the
@@ -114,6 +138,7 @@ class Simulation:
             values = list(unit.get_values(names).values())
         return values[0] if scalar else np.asarray(values)
 
+    @_open
     def set(self, ref: str, value) -> None:
         """Set an input or a tunable variable. Unconnected inputs keep the value; connected
         ones are overwritten by the master at the next evaluation."""
@@ -135,6 +160,7 @@ class Simulation:
         return unit, names, parsed.name in unit.variables
 
     # --- results ----------------------------------------------------------------------------
+    @_open
     def results(self) -> dict[str, np.ndarray]:
         """Recorded signals keyed by ``component.port``; vectors are (ticks, size) arrays."""
         m = self.master
@@ -150,16 +176,19 @@ class Simulation:
                 else block.copy()
         return out
 
+    @_open
     def summary(self) -> dict[str, Any]:
         return summarize(self.results())
 
     def close(self) -> None:
+        self._closed = True
         for u in self.units:
             try:
                 u.close()
             except Exception:  # closing must not hide the original failure
                 pass
 
+    @_open
     def __enter__(self):
         return self
 
