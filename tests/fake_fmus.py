@@ -28,9 +28,11 @@ ME = '<ModelExchange modelIdentifier="{name}"/>'
 
 
 def write_fake_fmu(path: Path, name: str, variables: list[dict], *, version: str = "2.0",
-                   cosim: bool = True, can_get_state: bool = True) -> Path:
+                   cosim: bool = True, can_get_state: bool = True, binary: bool = True) -> Path:
     """``variables``: dicts with name, causality, type (Real/Integer), unit, start, deps
-    (list of 1-based indices of inputs an output depends on; None = attribute absent)."""
+    (list of 1-based indices of inputs an output depends on; None = attribute absent).
+    ``binary``: an empty placeholder for this platform's shared library, which the checks
+    require to exist (it is never loaded)."""
     rows, outs = [], []
     for i, v in enumerate(variables, start=1):
         typ = v.get("type", "Real")
@@ -55,6 +57,10 @@ def write_fake_fmu(path: Path, name: str, variables: list[dict], *, version: str
                         outputs="\n".join(outs))
     with zipfile.ZipFile(path, "w") as z:
         z.writestr("modelDescription.xml", text)
+        if binary:
+            import fmpy
+
+            z.writestr(f"binaries/{fmpy.platform}/{name}{fmpy.sharedLibraryExtension}", b"")
     return path
 
 

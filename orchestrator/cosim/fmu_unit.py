@@ -44,8 +44,10 @@ from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 
 from orchestrator.cosim.model_info import (
+    check_runnable,
     check_supported,
     dependencies_from,
+    dir_has,
     status_name,
     variables_from,
 )
@@ -152,6 +154,7 @@ class FmuUnit(Unit):
         try:
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
+            check_runnable(dir_has(self.unzip_dir), md, str(self.fmu_path))
             self.model_description = md
             self.model_name = md.modelName
             cs = md.coSimulation

@@ -9,6 +9,7 @@ version and kind, status names) live here too, for ``fmu_unit`` to share.
 from __future__ import annotations
 
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,35 @@ def check_supported(md, name: str) -> None:
     _check_version(md.fmiVersion, name)
     if md.coSimulation is None:
         raise ModelInfoError(f"{name} is not a co-simulation FMU (model exchange only)")
+
+
+def check_runnable(has: Callable[[str], bool], md, name: str) -> None:
+    """Raise ModelInfoError unless the FMU (``has(relative path)`` tells whether a file is
+    in it) carries the shared library of this platform, and the resources its kind needs:
+    a PythonFMU binary loads its slave script from ``resources/`` and crashes the process
+    when it is gone."""
+    import fmpy
+
+    ident = md.coSimulation.modelIdentifier
+    binary = f"binaries/{fmpy.platform}/{ident}{fmpy.sharedLibraryExtension}"
+    if not has(binary):
+        raise ModelInfoError(f"{name} has no binary for this platform ({binary} is missing); "
+                             "it cannot run here")
+    if "pythonfmu" in (md.generationTool or "").lower():
+        if not has("resources/slavemodule.txt"):
+            raise ModelInfoError(f"{name} is a PythonFMU without its resources "
+                                 "(resources/slavemodule.txt is missing); it cannot run")
+
+
+def _zip_has(path: Path) -> Callable[[str], bool]:
+    with zipfile.ZipFile(path) as z:
+        names = set(z.namelist())
+    return names.__contains__
+
+
+def dir_has(folder: Path) -> Callable[[str], bool]:
+    """``has`` for an unzipped FMU folder."""
+    return lambda rel: (folder / rel).is_file()
 
 
 @dataclass
@@ -142,6 +172,7 @@ def from_fmu(path: str | Path) -> ModelInfo:
     except Exception as exc:  # fmpy raises various types for broken archives
         raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
     check_supported(md, path.name)
+    check_runnable(_zip_has(path), md, path.name)
     variables = variables_from(md)
     ranges = {}
     for sv in md.modelVariables:

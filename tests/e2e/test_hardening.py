@@ -165,3 +165,39 @@ def test_debug_shows_the_traceback(tmp_path):
     not_zip.write_text("hello")
     proc = cli("--debug", "info", str(not_zip))
     assert proc.returncode != 0 and "Traceback" in proc.stderr
+
+
+# --- a foreign FMU missing its binaries or resources --------------------------------------
+def strip_fmu(src: Path, dst: Path, drop: str) -> Path:
+    """A copy of FMU ``src`` without the entries under ``drop``."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            if not item.filename.startswith(drop):
+                zout.writestr(item, zin.read(item))
+    return dst
+
+
+def swapped_scenario(tmp_path: Path, fmu: Path) -> Path:
+    """The paper circle with its path generator replaced by ``fmu``."""
+    text = (ROOT / "scenarios" / "paper_circle.toml").read_text()
+    text = text.replace('"../fmus/Path.fmu"', f'"{fmu}"').replace('"../fmus/', f'"{ROOT}/fmus/')
+    sc = tmp_path / "swapped.toml"
+    sc.write_text(text)
+    return sc
+
+
+@pytest.mark.parametrize("drop, words", [
+    ("resources/", "without its resources (resources/slavemodule.txt is missing)"),
+    ("binaries/", "has no binary for this platform (binaries/linux64/Path.so is missing)"),
+    ("binaries/linux64/", "binaries/linux64/Path.so is missing"),
+])
+def test_an_fmu_without_binaries_or_resources_is_refused(drop, words, tmp_path, project_fmus):
+    broken = strip_fmu(project_fmus / "Path.fmu", tmp_path / "Path.fmu", drop)
+    sc = swapped_scenario(tmp_path, broken)
+    proc = cli("validate", str(sc))
+    assert_input_error(proc, "component 'path'", words)
+    # exactly one problem: no follow-on errors about the connections of "path"
+    assert "1 problem(s)" in proc.stderr, proc.stderr
+    out = tmp_path / "never"
+    assert_input_error(cli("run", str(sc), "--out", str(out), "-q"), words)
+    assert not out.exists()

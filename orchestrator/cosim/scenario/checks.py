@@ -49,11 +49,19 @@ def check_scenario(text: str, path: Path | None = None,
     start, stop, step = _check_simulation(doc.get("simulation"), stop_time, problems, step)
     components = _check_components(doc.get("components"), base, overrides or {}, inprocess,
                                    problems)
-    connections = _check_connections(doc.get("connections", {}), components, problems)
-    warnings = _check_inputs_driven(components, connections, problems)
+    # components that failed their own checks: their problem is reported once, not again
+    # by every connection, input or calibration that names them
+    table = doc.get("components")
+    broken = {str(n) for n in table if n not in components} if isinstance(table, dict) \
+        else set()
+    excused: set[tuple[str, str]] = set()  # inputs wired to a broken component
+    connections = _check_connections(doc.get("connections", {}), components, problems,
+                                     broken, excused)
+    warnings = _check_inputs_driven(components, connections, problems, excused)
     order = _check_cycles(components, connections, problems)
     logging = _check_logging(doc.get("logging", {}), problems)
-    calibration = _check_calibration(doc.get("calibration"), components, problems, warnings)
+    calibration = _check_calibration(doc.get("calibration"), components, problems, warnings,
+                                     broken)
     if problems:
         raise ScenarioError(problems, src)
     return Scenario(path, text, start, stop, step, components, connections, logging,
@@ -255,7 +263,8 @@ def _resolve(ref, components, causality, problems, where):
     return comp, names
 
 
-def _check_connections(table, components, problems) -> list[Connection]:
+def _check_connections(table, components, problems, broken=frozenset(),
+                       excused=None) -> list[Connection]:
     result: list[Connection] = []
     if not isinstance(table, dict):
         problems.append("[connections] must be a table of \"source.output\" = \"target.input\"")
@@ -280,6 +289,12 @@ def _check_connections(table, components, problems) -> list[Connection]:
                 problems.append(f"connection {src_ref!r}: target must be \"component.input\"")
                 continue
             where = f"connection {src_ref} -> {item}"
+            ends = [parse_port_ref(r) for r in (src_ref, item)]
+            if any(e is not None and e.component in broken for e in ends):
+                dst = _resolve(item, components, "input", [], where)
+                if dst is not None and excused is not None:
+                    excused.update((dst[0], n) for n in dst[1])
+                continue
             src = _resolve(src_ref, components, "output", problems, where)
             dst = _resolve(item, components, "input", problems, where)
             if src is None or dst is None:
@@ -322,9 +337,9 @@ def _check_connections(table, components, problems) -> list[Connection]:
     return result
 
 
-def _check_inputs_driven(components, connections, problems) -> list[str]:
+def _check_inputs_driven(components, connections, problems, excused=frozenset()) -> list[str]:
     """Undriven inputs without a start value are errors; with one, a warning."""
-    driven = {(c.target, c.input) for c in connections}
+    driven = {(c.target, c.input) for c in connections} | set(excused)
     warnings = []
     for name, spec in components.items():
         loose: dict[str, list[str]] = {}
@@ -368,7 +383,7 @@ def _check_logging(table, problems):
     return result
 
 
-def _check_calibration(table, components, problems, warnings):
+def _check_calibration(table, components, problems, warnings, broken=frozenset()):
     if table is None:
         return None
     if not isinstance(table, dict):
@@ -380,6 +395,12 @@ def _check_calibration(table, components, problems, warnings):
     if not table.get("enabled", True):
         return None
     plant, ctrl = table.get("plant"), table.get("controller")
+    if not isinstance(plant, str) or not isinstance(ctrl, str):
+        problems.append("[calibration]: plant and controller must name components "
+                        f"(got plant = {plant!r}, controller = {ctrl!r})")
+        return None
+    if plant in broken or ctrl in broken:
+        return None
     delta = table.get("delta", 1e-4)
     plant_ports = components[plant].info.ports() if plant in components else {}
     ctrl_ports = components[ctrl].info.ports() if ctrl in components else {}
