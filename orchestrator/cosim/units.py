@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -171,16 +172,31 @@ class InProcessUnit(Unit):
                 self.params[port.name] = port.coerce(self._values[self._slices[port.name]])
             else:
                 self.params[port.name] = self._other[port.name]
-        errors = self.component.check(self.params)
-        if errors:
-            raise UnitError(self.name, "exitInitializationMode", "fmi2Error", start_time,
-                            "; ".join(errors))
-        self.state = self.component.initial_state(self.params)
         self.time = start_time
+        with self._failing_as("fmi2ExitInitializationMode"):
+            errors = self.component.check(self.params)
+            if errors:
+                raise UnitError(self.name, "fmi2ExitInitializationMode", "fmi2Error",
+                                start_time, "; ".join(errors))
+            self.state = self.component.initial_state(self.params)
         self._dirty = True
 
+    @contextmanager
+    def _failing_as(self, function: str):
+        """An exception of the component's code becomes the UnitError an FMU gives (unit,
+        FMI function, time, cause), so in-process and FMU runs fail alike."""
+        try:
+            yield
+        except UnitError:
+            raise
+        except Exception as exc:
+            raise UnitError(self.name, function, "fmi2Error", self.time,
+                            f"{type(exc).__name__}: {exc}") from exc
+
     def _refresh(self):
-        outs = self.component.outputs(self.time, self.state, self._input_values(), self.params)
+        with self._failing_as("fmi2GetReal"):
+            outs = self.component.outputs(self.time, self.state, self._input_values(),
+                                          self.params)
         values = self._values
         for name, sl in self._output_slices:
             values[sl] = outs[name]
@@ -216,7 +232,10 @@ class InProcessUnit(Unit):
                 self._other[var.port] = self.component_cls.port(var.port).coerce(value)
 
     def do_step(self, t, h):
-        self.state = self.component.advance(t, h, self.state, self._input_values(), self.params)
+        self.time = t
+        with self._failing_as("fmi2DoStep"):
+            self.state = self.component.advance(t, h, self.state, self._input_values(),
+                                                self.params)
         self.time = t + h
         self._dirty = True
 
