@@ -10,14 +10,18 @@ import argparse
 import os
 import signal
 import sys
+import warnings
 from pathlib import Path
 
-from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_value
+# nothing heavy at import time: a Ctrl-C while numpy and the FMU libraries load must reach
+# main()'s handler (see main)
 
 EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
 
 def _parse_sets(items: list[str]) -> dict:
+    from orchestrator.cosim.scenario import ScenarioError, parse_value
+
     sets = {}
     for item in items or []:
         key, eq, value = item.partition("=")
@@ -49,6 +53,7 @@ def _fmt(v, unit):
 
 
 def cmd_run(args) -> int:
+    from orchestrator.cosim.scenario import ScenarioError, load_scenario
     from orchestrator.cosim.units import UnitError
     from orchestrator.run.runner import (
         FmuLog,
@@ -108,6 +113,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from orchestrator.cosim.scenario import load_scenario
+
     scenario = load_scenario(args.scenario, _parse_sets(args.set))
     ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
              for c in scenario.connections}
@@ -119,6 +126,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_info(args) -> int:
+    from orchestrator.cosim.scenario import load_scenario
     from orchestrator.run import info
 
     target = Path(args.target)
@@ -210,28 +218,44 @@ class _Terminated(KeyboardInterrupt):
     signum = signal.SIGTERM
 
 
-def _terminate_as_interrupt() -> None:
-    """SIGTERM unwinds like Ctrl-C (closing files, removing temporary folders) instead of
-    killing the process where it stands."""
-    def handler(signum, frame):
-        raise _Terminated()
+def _raise_terminated(signum, frame):
+    raise _Terminated()
 
-    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, handler)
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    terminated = getattr(exc, "signum", None) == signal.SIGTERM
+    print("terminated" if terminated else "interrupted", file=sys.stderr)
+    return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Input problems: one message, exit 2; a failed run: exit 1; Ctrl-C:
-    exit 130. No traceback reaches the user unless ``--debug`` is given."""
-    from orchestrator.cosim.model_info import ModelInfoError
+    exit 130. No traceback reaches the user unless ``--debug`` is given. SIGTERM unwinds
+    like Ctrl-C (closing files, removing temporary folders) instead of killing the process
+    where it stands."""
+    import threading
 
-    _terminate_as_interrupt()
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return _main(argv)
+    signal.signal(signal.SIGTERM, _raise_terminated)
     try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _main(argv: list[str] | None) -> int:
+    try:
+        from orchestrator.cosim.model_info import ModelInfoError
+        from orchestrator.cosim.scenario import ScenarioError
+
         parser = build_parser()
         args = parser.parse_args(argv)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
+    if not args.debug:  # numpy's overflow chatter: a failed run says what went wrong
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
     try:
         return args.func(args)
     except (ScenarioError, ModelInfoError) as exc:
@@ -244,9 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # outside the run loop (imports, checks, builds)
         if args.debug:
             raise
-        terminated = getattr(exc, "signum", None) == signal.SIGTERM
-        print("terminated" if terminated else "interrupted", file=sys.stderr)
-        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+        return _interrupted(exc)
     except Exception as exc:  # a bug or an unforeseen failure: one line, not a traceback
         if args.debug:
             raise

@@ -204,6 +204,9 @@ def build_fmu(component_cls: type[Component], out_dir: str | Path = "fmus",
         try:
             FmuBuilder.build_FMU(script, dest=partial,
                                  project_files=[bundle, stage / HASH_FILE])
+        except BaseException:  # failed or interrupted: no half-written archive stays
+            partial.unlink(missing_ok=True)
+            raise
         finally:
             # the builder imports the script by name and leaves its folder on sys.path
             sys.path[:] = path_before

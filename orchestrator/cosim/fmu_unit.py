@@ -22,6 +22,7 @@ from __future__ import annotations
 import ctypes
 import itertools
 import shutil
+import tempfile
 import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
@@ -138,7 +139,10 @@ class FmuUnit(Unit):
         self.name = name
         self.fmu_path = Path(fmu)
         self._own_dir = not self.fmu_path.is_dir()
-        self.unzip_dir = Path(extract(self.fmu_path)) if self._own_dir else self.fmu_path
+        # our own temporary folder, removed on every exit path (also when the extraction
+        # itself is interrupted)
+        self.unzip_dir = Path(tempfile.mkdtemp(prefix="znn_fmu_")) if self._own_dir \
+            else self.fmu_path
         self._c = None
         self._fmu = None
         self._failed: str | None = None
@@ -152,6 +156,8 @@ class FmuUnit(Unit):
         self._live_states: dict[int, fmi2FMUstate] = {}
         self._bufs: dict[bytes, _Buffers] = {}
         try:
+            if self._own_dir:
+                extract(self.fmu_path, unzipdir=str(self.unzip_dir))
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
             check_runnable(dir_has(self.unzip_dir), md, str(self.fmu_path))

@@ -201,3 +201,76 @@ def test_an_fmu_without_binaries_or_resources_is_refused(drop, words, tmp_path, 
     out = tmp_path / "never"
     assert_input_error(cli("run", str(sc), "--out", str(out), "-q"), words)
     assert not out.exists()
+
+
+# --- a failing model: the same message in-process and through FMUs ------------------------
+@pytest.mark.parametrize("inprocess", [False, True])
+def test_a_diverging_controller_names_unit_time_and_cause(inprocess, tmp_path):
+    out = tmp_path / "diverged"
+    proc = cli("run", "--stop-time", "0.5", "--set", "controller.gamma=1e300", "--out", str(out),
+               "-q", *(["--inprocess"] if inprocess else []))
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr and "RuntimeWarning" not in proc.stderr
+    first = proc.stderr.splitlines()[0]
+    assert first.startswith("error: controller: fmi2GetReal returned fmi2"), first
+    assert "at t = 0.001 s" in first and "SVD did not converge" in proc.stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "error"
+
+
+# --- Ctrl-C and SIGTERM at any moment of the setup ----------------------------------------
+@pytest.mark.parametrize("delay", [0.3, 1.0, 2.0, 3.0])
+def test_ctrl_c_during_setup_leaves_nothing_behind(delay, tmp_path):
+    import signal
+    import time
+
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    out = tmp_path / "run"
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
+                             "-q", "--stop-time", "2"], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip(f"the run finished within {delay} s")
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("interrupted"), err
+    assert list(tmp.iterdir()) == [], "temporary FMU folders left behind"
+    if out.exists():  # the run had started: its files are kept, and closed
+        assert json.loads((out / "summary.json").read_text())["error"] == "interrupted"
+        assert not (out / LOCK_NAME).exists()
+
+
+def test_temporary_fmu_folders_are_removed_after_success_and_failure(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    ok = cli("run", "--stop-time", "0.05", "--out", str(tmp_path / "a"), "-q", env=env)
+    assert ok.returncode == 0, ok.stderr
+    failed = cli("run", "--stop-time", "0.5", "--set", "controller.gamma=1e300", "--out",
+                 str(tmp_path / "b"), "-q", env=env)
+    assert failed.returncode == 1, failed.stderr
+    assert list(tmp.iterdir()) == []
+
+
+def test_sigterm_during_setup_exits_143_and_leaves_nothing_behind(tmp_path):
+    import signal
+    import time
+
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    out = tmp_path / "run"
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
+                             "-q"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert err.startswith("terminated") and len(err.strip().splitlines()) == 1, err
+    assert list(tmp.iterdir()) == []
+    assert not out.exists() or not (out / LOCK_NAME).exists()
