@@ -237,7 +237,11 @@ def run_cases(cases: Sequence[Case], executor: Executor | None = None,
     Results come back in the order of ``cases``, whatever order they finish in. The longest
     runs are submitted first so that the workers finish close together.
     """
-    _build_fmus_once(cases)
+    for scenario in sorted({c.scenario for c in cases if not c.inprocess}):
+        try:  # build in this process, so workers never build the same FMU at once
+            load_scenario(scenario)
+        except ScenarioError:
+            pass  # the workers report it in the rows of this scenario
     own = executor is None
     if own:
         executor = ProcessPoolExecutor(max_workers=workers)
@@ -270,13 +274,52 @@ def _cost(case: Case) -> float:
     return (case.stop_time or 20.0) / (case.step or 1e-3)
 
 
-def _build_fmus_once(cases: Sequence[Case]) -> None:
-    """Build missing or stale FMUs in this process, so workers never build them at once."""
-    for scenario in sorted({c.scenario for c in cases if not c.inprocess}):
-        try:
-            load_scenario(scenario)
-        except ScenarioError:
-            pass  # the workers report it in the rows of this scenario
+def check_cases(cases: Sequence[Case]) -> None:
+    """Before anything runs (and building the FMUs the workers need, so they never build
+    at once): every scenario, with its stop time and step, must pass its checks, and
+    every overridden parameter, kept series and metrics function must exist. Values are
+    left to each run: a sweep may cross into a range its model refuses, and those points
+    become rows with their error. Raises one ScenarioError listing every problem."""
+    from orchestrator.cosim.ports import parse_port_ref
+
+    problems: dict[str, None] = {}
+    loaded: dict[tuple, Any] = {}
+    for case in cases:
+        key = (case.scenario, case.stop_time, case.step, case.inprocess)
+        if key not in loaded:
+            try:
+                loaded[key] = load_scenario(case.scenario, stop_time=case.stop_time,
+                                            inprocess=case.inprocess, step=case.step)
+            except ScenarioError as exc:
+                loaded[key] = None
+                problems.update(dict.fromkeys(f"{case.scenario}: {p}" for p in exc.problems))
+        sc = loaded[key]
+        if sc is None:
+            continue
+        for ref in case.overrides:
+            parsed = parse_port_ref(ref)
+            spec = sc.components.get(parsed.component) if parsed else None
+            names = spec.info.port_names(parsed.name) if spec else []
+            if not names or spec.info.variables[names[0]].causality != "parameter":
+                known = ", ".join(sorted(sc.components)) if spec is None else ", ".join(
+                    p for p, n in spec.info.ports("parameter").items())
+                what = "component" if spec is None else f"parameter of {spec.info.model_name}"
+                problems[f"{ref}: unknown {what} in {case.scenario} (known: {known})"] = None
+        for ref in case.series:
+            if ref == "time":
+                continue
+            parsed = parse_port_ref(ref)
+            spec = sc.components.get(parsed.component) if parsed else None
+            if spec is None or not spec.info.ports("output").get(parsed.name):
+                problems[f"series {ref!r}: not an output port of {case.scenario}"] = None
+        if case.metrics:
+            try:
+                resolve(case.metrics)
+            except Exception as exc:
+                problems[f"metrics = {case.metrics!r}: cannot be loaded "
+                         f"({type(exc).__name__}: {exc})"] = None
+    if problems:
+        raise ScenarioError(list(problems), "sweep")
 
 
 # --- the table ------------------------------------------------------------------------------
@@ -316,6 +359,7 @@ def cmd_sweep(args) -> int:
         spec = replace(spec, inprocess=True)
     out = Path(args.out) if args.out else _default_out(Path(args.spec).stem)
     cases = spec.expand(out)
+    check_cases(cases)  # a misspelled name fails here, before any run
     results = run_cases(cases, workers=args.workers, progress=not args.quiet)
     rows = table(results)
     written = write_table(rows, out, "sweep")

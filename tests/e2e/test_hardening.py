@@ -274,3 +274,24 @@ def test_sigterm_during_setup_exits_143_and_leaves_nothing_behind(tmp_path):
     assert err.startswith("terminated") and len(err.strip().splitlines()) == 1, err
     assert list(tmp.iterdir()) == []
     assert not out.exists() or not (out / LOCK_NAME).exists()
+
+
+# --- sweeps: names are checked before anything runs ---------------------------------------
+def test_a_sweep_with_a_misspelled_name_is_refused_before_it_runs(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "paper_circle"\nstop_time = 0.05\n'
+                    'series = ["plant.Paa", "time"]\n'
+                    '[set]\n"controler.p" = 3\n'
+                    '[axes]\n"controller.gamam" = [1.0, 5.0]\n"controller.gamma" = [1.0, -1.0]\n')
+    out = tmp_path / "out"
+    proc = cli("sweep", str(spec), "--out", str(out), "-q")
+    assert_input_error(proc, "3 problem(s)",
+                       "controller.gamam: unknown parameter of ZnnController in paper_circle",
+                       "controler.p: unknown component in paper_circle (known: controller,",
+                       "series 'plant.Paa': not an output port")
+    assert not out.exists()
+    spec.write_text('scenario = "paper_circle"\nstop_time = nan\n'
+                    '[axes]\n"controller.gamma" = [1.0]\n')
+    assert_input_error(cli("sweep", str(spec), "--out", str(out), "-q"),
+                       "--stop-time nan: must be a finite number")
+    assert not out.exists()
