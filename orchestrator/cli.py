@@ -33,19 +33,28 @@ def _parse_sets(items: list[str]) -> dict:
 
 def _print_summary(summary: dict) -> None:
     rows = [
-        ("status", summary.get("status")),
+        ("status", f"{summary.get('status')}" + (
+            f" ({len(summary['warnings'])} plausibility warning(s), below)"
+            if summary.get("warnings") else "")),
         ("steps", summary.get("steps")),
         ("position RMSE", _fmt(summary.get("position_rmse_mm"), "mm")),
         ("orientation RMSE", _fmt(summary.get("orientation_rmse_rad"), "rad")),
-        ("max position error", _fmt(summary.get("position_max_mm"), "mm")),
+        ("max position error", _fmt(summary.get("position_max_mm"), "mm")
+         + (f" (after t = {summary['transient_s']:g} s: "
+            f"{_fmt(summary['position_max_after_transient_mm'], 'mm')})"
+            if summary.get("position_max_after_transient_mm") is not None else "")),
         ("max orientation error", _fmt(summary.get("orientation_max_rad"), "rad")),
         ("bellow range", f"{_fmt(summary.get('bellow_min_mm'), '')}.."
                          f"{_fmt(summary.get('bellow_max_mm'), 'mm')}"),
+        ("bellows on a limit", "n/a" if summary.get("saturated_fraction") is None
+         else f"{summary['saturated_fraction']:.1%} of the time"),
         ("base displacement (max)", _fmt(summary.get("base_displacement_max_mm"), "mm")),
         ("wall time", _fmt(summary.get("wall_time_s"), "s")),
     ]
     for name, value in rows:
         print(f"  {name:<24} {value}")
+    for w in summary.get("warnings") or []:
+        print(f"warning: {w}", file=sys.stderr)
 
 
 def _fmt(v, unit):

@@ -83,8 +83,9 @@ class ArmPlant(Component):
         check_range(errs, "q_min", lo, lo > 0, "q_min > 0 m")
         check_range(errs, "q_max", hi, hi > lo, f"q_max > q_min = {lo} m")
         q0 = params["q0"]
-        check_range(errs, "q0", list(q0), bool(np.all((q0 >= lo) & (q0 <= hi))),
-                    f"q_min <= q0[i] <= q_max ({lo}..{hi} m)")
+        # strictly inside: a bellow that starts on its limit is saturated from the start
+        check_range(errs, "q0", [float(x) for x in q0], bool(np.all((q0 > lo) & (q0 < hi))),
+                    f"q_min < q0[i] < q_max ({lo}..{hi} m)")
         return errs
 
     def initial_state(self, params: Mapping[str, Any]) -> State:

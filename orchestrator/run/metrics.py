@@ -39,17 +39,32 @@ def error_figures(ep: np.ndarray, eo: np.ndarray) -> dict[str, float]:
             "position_final_mm": float(ep[-1])}
 
 
+SUMMARY_TRANSIENT_S = 2.0  # s; the summary's "after the transient" window starts here
+# plausibility: a run that finishes can still be meaningless
+PLAUSIBLE_ERROR_MM = 100.0      # after the transient; the paper's paths are 50 mm in size
+PLAUSIBLE_SATURATED = 0.5       # fraction of the samples with a bellow on q_min or q_max
+
+
 def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
     """Tracking figures of a run against the measured pose: RMSE over all samples.
 
     Position in mm, orientation in rad (norm of the two angle errors), bellow lengths in
-    mm, base displacement = max |r0(t) - r0(0)| in mm.
+    mm, base displacement = max |r0(t) - r0(0)| in mm. ``*_after_transient``: over
+    t >= t0 + ``transient_s`` (2 s, or half the run when it is shorter): the maximum over
+    the whole run is usually the offset at t = 0. ``saturated_fraction``: the share of
+    samples with a bellow on its limit. ``warnings``: see :func:`plausibility`.
     """
     s: dict[str, Any] = {"samples": int(len(results["time"])),
                          "t_end_s": float(results["time"][-1]) if len(results["time"]) else 0.0}
     pd, pa = find_port(results, "Pd"), find_port(results, "Pa")
-    if pd is not None and pa is not None:
-        s.update(error_figures(*pose_error_norms(pd - pa)))
+    if pd is not None and pa is not None and len(pd):
+        ep, eo = pose_error_norms(pd - pa)
+        s.update(error_figures(ep, eo))
+        t = results["time"]
+        s["transient_s"] = min(SUMMARY_TRANSIENT_S, float(t[-1] - t[0]) / 2)
+        late = t >= t[0] + s["transient_s"]
+        s.update(position_rmse_after_transient_mm=rmse(ep[late]),
+                 position_max_after_transient_mm=float(ep[late].max()))
     q = find_port(results, "q")
     if q is not None and q.ndim == 2:
         s.update(bellow_min_mm=float(q.min() * 1e3), bellow_max_mm=float(q.max() * 1e3))
@@ -59,7 +74,24 @@ def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
     sat = find_port(results, "saturated")
     if sat is not None:
         s["saturated_steps"] = int(np.sum(sat > 0.5))
+        s["saturated_fraction"] = float(np.mean(sat > 0.5)) if len(sat) else 0.0
+    s["warnings"] = plausibility(s)
     return s
+
+
+def plausibility(s: dict[str, Any]) -> list[str]:
+    """Why a finished run's figures may not mean what they seem (empty when none)."""
+    out = []
+    frac = s.get("saturated_fraction")
+    if frac is not None and frac > PLAUSIBLE_SATURATED:
+        out.append(f"a bellow was on its limit (q_min or q_max) for {frac:.0%} of the run: "
+                   "the arm could not follow the commands")
+    err = s.get("position_max_after_transient_mm")
+    if err is not None and not err <= PLAUSIBLE_ERROR_MM:
+        out.append(f"the position error after the transient (t >= {s['transient_s']:g} s) "
+                   f"reaches {err:.3g} mm (> {PLAUSIBLE_ERROR_MM:g} mm): the arm does not "
+                   "track the path")
+    return out
 
 
 def transient_figures(results: dict[str, np.ndarray], transient_s: float) -> dict[str, Any]:

@@ -295,3 +295,52 @@ def test_a_sweep_with_a_misspelled_name_is_refused_before_it_runs(tmp_path):
     assert_input_error(cli("sweep", str(spec), "--out", str(out), "-q"),
                        "--stop-time nan: must be a finite number")
     assert not out.exists()
+
+
+# --- runs that finish but mean nothing ----------------------------------------------------
+def test_bellows_on_their_limits_are_reported(tmp_path):
+    out = tmp_path / "sat"
+    proc = cli("run", "--stop-time", "3", "--out", str(out), "-q", "--no-rerun", "--no-mcap",
+               "--set", "plant.q_min=0.1899", "--set", "plant.q_max=0.2101")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["saturated_fraction"] > 0.9
+    assert any("was on its limit" in w for w in summary["warnings"])
+    assert "1 plausibility warning(s)" in proc.stdout
+    assert f"{summary['saturated_fraction']:.1%} of the time" in proc.stdout
+    assert proc.stderr.startswith("warning: a bellow was on its limit (q_min or q_max) for")
+
+
+def test_a_huge_error_after_the_transient_is_reported(tmp_path):
+    out = tmp_path / "far"
+    proc = cli("run", "--stop-time", "3", "--out", str(out), "-q", "--no-rerun", "--no-mcap",
+               "--set", "plant.q_max=100", "--set", "controller.gamma=50",
+               "--set", "controller.xi=100")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    late = summary["position_max_after_transient_mm"]
+    assert late > 100 and summary["transient_s"] == 1.5
+    assert f"(after t = 1.5 s: {late:.6g} mm)" in proc.stdout
+    assert "the position error after the transient (t >= 1.5 s) reaches" in proc.stderr
+
+
+def test_a_normal_run_has_no_warning_and_prints_the_late_error(tmp_path):
+    out = tmp_path / "fine"
+    proc = cli("run", "--stop-time", "0.5", "--out", str(out), "-q", "--no-rerun", "--no-mcap")
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["warnings"] == [] and summary["saturated_fraction"] == 0.0
+    # the maximum over the whole run is the t = 0 offset; after 0.25 s it is smaller
+    assert summary["position_max_after_transient_mm"] < summary["position_max_mm"]
+
+
+@pytest.mark.parametrize("sets, words", [
+    (["plant.q_min=0.19"], "q_min < q0[i] < q_max (0.19..0.28 m)"),   # q0 has a 0.19
+    (["plant.q_min=0"], "q_min = 0.0 is out of range"),
+    (["plant.q_min=0.3"], "q_max = 0.28 is out of range: allowed q_max > q_min = 0.3"),
+])
+def test_implausible_bellow_limits_are_refused(sets, words, tmp_path):
+    args = [a for s in sets for a in ("--set", s)]
+    proc = cli("validate", "paper_circle", *args)
+    assert_input_error(proc, words)
+    assert "np.float64" not in proc.stderr
