@@ -344,3 +344,35 @@ def test_implausible_bellow_limits_are_refused(sets, words, tmp_path):
     proc = cli("validate", "paper_circle", *args)
     assert_input_error(proc, words)
     assert "np.float64" not in proc.stderr
+
+
+@pytest.mark.parametrize("ref, words", [
+    ("plant.q0[9]", "plant.q0[9]: index 9 is out of range (q0 has q0[1]..q0[6])"),
+    ("plant.q[9]", "plant.q[9]: output of CabinRobot, not a parameter: index 9 is out of "
+                   "range (q has q[1]..q[6])"),
+    ("plant.q", "plant.q: output of CabinRobot, not a parameter (parameters: b0, d,"),
+])
+def test_a_wrong_element_or_port_gives_the_valid_range(ref, words):
+    assert_input_error(cli("validate", "paper_circle", "--set", f"{ref}=0.2"), words)
+
+
+def test_a_connection_past_a_port_end_gives_the_valid_range(tmp_path):
+    text = (ROOT / "scenarios" / "paper_circle.toml").read_text()
+    text = text.replace('"plant.q" = "controller.q"', '"plant.q[9]" = "controller.q[1]"')
+    sc = tmp_path / "q9.toml"
+    sc.write_text(text.replace('"../fmus/', f'"{ROOT}/fmus/'))
+    assert_input_error(cli("validate", str(sc)),
+                       "CabinRobot has no port plant.q[9]: index 9 is out of range "
+                       "(q has q[1]..q[6])")
+
+
+def test_build_prints_each_fmu_once(fmu_dir):
+    proc = cli("build", "--out", str(fmu_dir))
+    assert proc.returncode == 0, proc.stderr
+    import re
+
+    from components import REGISTRY
+
+    for name in REGISTRY:
+        lines = [ln for ln in proc.stdout.splitlines() if re.search(rf"/{name}\.fmu\b", ln)]
+        assert len(lines) == 1, proc.stdout

@@ -11,7 +11,7 @@ from typing import Any
 from components import REGISTRY
 from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
-from orchestrator.cosim.ports import parse_port_ref
+from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.scenario.model import ComponentSpec, Scenario, ScenarioError, our_fmu
 from orchestrator.cosim.units import VariableQueries
 
@@ -180,7 +180,17 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
         if not names or info.variables[names[0]].causality != "parameter":
             known = sorted(p for p, n in ports.items()
                            if info.variables[n[0]].causality == "parameter")
-            problems.append(f"{comp}.{pname}: unknown parameter of {info.model_name} "
+            port, _ = split_index(pname)
+            whole = info.port_names(port)
+            if whole and info.variables[whole[0]].causality == "parameter":
+                problems.append(f"{comp}.{pname}{_index_detail(info, pname)}")
+                continue
+            if whole:
+                what = f"{info.variables[whole[0]].causality} of {info.model_name}, not a " \
+                       "parameter"
+            else:
+                what = f"unknown parameter of {info.model_name}"
+            problems.append(f"{comp}.{pname}: {what}{_index_detail(info, pname)} "
                             f"(parameters: {', '.join(known)})")
             continue
         values = value if isinstance(value, list) else [value]
@@ -240,6 +250,16 @@ def _type_problem(ftype: str, v: Any) -> str | None:
     return None
 
 
+def _index_detail(info, name) -> str:
+    """``": index 9 is out of range (q has q[1]..q[6])"`` for an element past a vector
+    port's end, else ""."""
+    port, index = split_index(name)
+    whole = info.port_names(port) if port != name else []
+    if not whole:
+        return ""
+    return f": index {index + 1} is out of range ({port} has {port}[1]..{port}[{len(whole)}])"
+
+
 def _resolve(ref, components, causality, problems, where):
     """Flat names of ``comp.port`` (or ``comp.port[i]``), with a problem if it fails."""
     parsed = parse_port_ref(ref)
@@ -254,7 +274,8 @@ def _resolve(ref, components, causality, problems, where):
     info = spec.info
     names = info.port_names(port)  # a port, or one element such as "Pa[3]"
     if not names:
-        problems.append(f"{where}: {info.model_name} has no port {comp}.{port}")
+        problems.append(f"{where}: {info.model_name} has no port {comp}.{port}"
+                        f"{_index_detail(info, port)}")
         return None
     actual = info.variables[names[0]].causality
     if actual != causality:
