@@ -117,6 +117,10 @@ def _model_info(name, spec, base, inprocess, problems):
     if "fmu" in spec and "component" in spec:
         problems.append(f"component {name!r}: give either fmu or component, not both")
         return None, None
+    for key in ("fmu", "component"):
+        if key in spec and not isinstance(spec[key], str):
+            problems.append(f"component {name!r}: {key} = {spec[key]!r} must be a string")
+            return None, None
     if "component" in spec:
         cls = REGISTRY.get(spec["component"])
         if cls is None:
@@ -163,7 +167,12 @@ def _check_components(comps, base, overrides, inprocess, problems):
         info, fmu = _model_info(name, spec, base, inprocess, problems)
         if info is None:
             continue
-        params = dict(spec.get("parameters", {}))
+        params = spec.get("parameters", {})
+        if not isinstance(params, dict):
+            problems.append(f"component {name!r}: parameters must be a table of "
+                            "name = value")
+            params = {}
+        params = dict(params)
         params.update(by_comp.get(name, {}))
         flat = _check_parameters(name, info, params, problems)
         result[name] = ComponentSpec(name, info, flat, fmu,

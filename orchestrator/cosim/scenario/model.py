@@ -64,7 +64,7 @@ def parse_value(text: str) -> Any:
 
 def our_fmu(spec: Any, base: Path) -> Path | None:
     """The FMU path of a component table if it names one of our models under fmus/."""
-    if not isinstance(spec, dict) or "component" in spec or "fmu" not in spec:
+    if not isinstance(spec, dict) or "component" in spec or not isinstance(spec.get("fmu"), str):
         return None
     fmu = (base / spec["fmu"]).resolve()
     return fmu if fmu.parent == FMU_DIR.resolve() and fmu.stem in REGISTRY else None
