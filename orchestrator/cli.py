@@ -85,20 +85,21 @@ def cmd_run(args) -> int:
     claim = run_folder(scenario.path, Path(args.out) if args.out else None, args.overwrite)
     folder = claim.path
     started = False
+    fmu_log = None
     try:
         fmu_log = FmuLog(folder)
-        try:
-            # signals wait until setup is over: raised inside an FMU they would fail it
-            with deferred_signals() as pending:
-                try:
-                    sim = Simulation(scenario, log_sink=fmu_log)
-                except UnitError as exc:
-                    started = True  # keep fmu.log: it holds the FMU's messages
-                    print(f"error: setting up the run failed: {exc} (FMU messages: "
-                          f"{folder / 'fmu.log'})", file=sys.stderr)
-                    return EXIT_FAILED
+        # signals wait for the end of a step: raised inside an FMU (setup included) they
+        # would fail it
+        with deferred_signals() as pending:
             try:
-                if pending:
+                sim = Simulation(scenario, log_sink=fmu_log)
+            except UnitError as exc:
+                started = True  # keep fmu.log: it holds the FMU's messages
+                print(f"error: setting up the run failed: {exc} (FMU messages: "
+                      f"{folder / 'fmu.log'})", file=sys.stderr)
+                return EXIT_FAILED
+            try:
+                if pending:  # during setup: nothing to keep
                     raise Interrupted(pending[0])
                 started = True
                 result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
@@ -109,9 +110,9 @@ def cmd_run(args) -> int:
                 return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
             finally:
                 sim.close()
-        finally:
-            fmu_log.close()
     finally:
+        if fmu_log is not None:
+            fmu_log.close()
         claim.release(discard=not started)
     print(f"run folder: {folder}")
     _print_summary(result.summary)
@@ -148,8 +149,9 @@ def cmd_info(args) -> int:
 
 def cmd_build(args) -> int:
     from components.fmu.build import build_all
+    from orchestrator.cosim.scenario import FMU_DIR
 
-    build_all(args.out, force=args.force, log=print)  # one line per FMU
+    build_all(args.out or FMU_DIR, force=args.force, log=print)  # one line per FMU
     return 0
 
 
@@ -204,8 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build", help="build our FMUs into fmus/",
                        description="Build CabinRobot, ZnnController, Path, Disturbance (and "
                                    "the swap-in components) as FMI 2.0 co-simulation FMUs.")
-    p.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "fmus"),
-                   help="output folder (default: the project's fmus/)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default: the project's fmus/, or the user cache "
+                        "$XDG_CACHE_HOME/znn-cosim/fmus for an installed package)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
     p.set_defaults(func=cmd_build)
 

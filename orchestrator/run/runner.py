@@ -22,11 +22,13 @@ from typing import Any
 
 from orchestrator.cosim.model_info import status_name
 from orchestrator.cosim.scenario import PROJECT_ROOT, ScenarioError
+from orchestrator.cosim.scenario.model import is_source_checkout
 from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
 
-LOG_DIR = PROJECT_ROOT / "logs"
+# run folders: the project's logs/, or logs/ in the working folder for an installed package
+LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
 
 
 class Interrupted(KeyboardInterrupt):
@@ -38,9 +40,16 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(signal.Signals(signum).name)
 
 
+_DEFERRED: list[list[int]] = []  # the pending list of the outermost deferred_signals
+
+
 @contextmanager
 def deferred_signals():
-    """Turn SIGINT/SIGTERM into a flag that the run loop checks after each step."""
+    """Turn SIGINT/SIGTERM into a flag that the run loop checks after each step. Nested
+    uses share the outer flag, so a signal between setup and the run loop is not lost."""
+    if _DEFERRED:
+        yield _DEFERRED[0]
+        return
     pending: list[int] = []
     if threading.current_thread() is not threading.main_thread():
         yield pending
@@ -48,9 +57,11 @@ def deferred_signals():
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for s in previous:
         signal.signal(s, lambda signum, frame: pending.append(signum))
+    _DEFERRED.append(pending)
     try:
         yield pending
     finally:
+        _DEFERRED.clear()
         for s, handler in previous.items():
             signal.signal(s, handler)
 

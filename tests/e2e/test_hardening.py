@@ -228,7 +228,7 @@ def test_ctrl_c_during_setup_leaves_nothing_behind(delay, tmp_path):
     out = tmp_path / "run"
     env = {**os.environ, "TMPDIR": str(tmp)}
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
-                             "-q", "--stop-time", "2"], cwd=ROOT, env=env,
+                             "-q", "--stop-time", "10"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)

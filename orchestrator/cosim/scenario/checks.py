@@ -12,7 +12,13 @@ from components import REGISTRY
 from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
 from orchestrator.cosim.ports import parse_port_ref, split_index
-from orchestrator.cosim.scenario.model import ComponentSpec, Scenario, ScenarioError, our_fmu
+from orchestrator.cosim.scenario.model import (
+    ComponentSpec,
+    Scenario,
+    ScenarioError,
+    our_fmu,
+    resolve_fmu,
+)
 from orchestrator.cosim.units import VariableQueries
 
 _TOP = {"simulation", "components", "connections", "logging", "calibration", "description"}
@@ -131,7 +137,7 @@ def _model_info(name, spec, base, inprocess, problems):
     if "fmu" not in spec:
         problems.append(f"component {name!r}: missing fmu = \"path/to/model.fmu\"")
         return None, None
-    fmu = (base / spec["fmu"]).resolve()
+    fmu = resolve_fmu(base, spec["fmu"])
     if inprocess and our_fmu(spec, base) is not None:
         return from_component(REGISTRY[fmu.stem]), None
     try:

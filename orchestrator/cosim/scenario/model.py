@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,9 +13,30 @@ from orchestrator.cosim.master import Connection
 from orchestrator.cosim.model_info import ModelInfo
 
 PROJECT_ROOT = Path(__file__).resolve().parents[3]
-SCENARIO_DIR = PROJECT_ROOT / "scenarios"
-FMU_DIR = PROJECT_ROOT / "fmus"
+_PACKAGE_DIR = Path(__file__).resolve().parents[2]  # orchestrator/
+
+
+def is_source_checkout(root: Path = PROJECT_ROOT) -> bool:
+    """True when running from a writable project folder (a clone, or ``pip install -e``);
+    False for an installed package (``root`` is then site-packages) or a read-only clone."""
+    return (root / "pyproject.toml").is_file() and os.access(root, os.W_OK)
+
+
+def user_cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/znn-cosim`` (default ``~/.cache/znn-cosim``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "znn-cosim"
+
+
+# the bundled scenarios: the project's scenarios/, or the copy installed with the package
+# (orchestrator/scenarios, a link to scenarios/ in the source tree)
+SCENARIO_DIR = PROJECT_ROOT / "scenarios" if (PROJECT_ROOT / "scenarios").is_dir() \
+    else _PACKAGE_DIR / "scenarios"
+# our FMUs are built here: the project's fmus/, else a user cache (never site-packages)
+FMU_DIR = PROJECT_ROOT / "fmus" if is_source_checkout() else user_cache_dir() / "fmus"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_circle.toml"
+# where the bundled scenarios point for our FMUs ("../fmus/<name>.fmu")
+_BUNDLED_FMU_REF = SCENARIO_DIR.parent / "fmus"
 
 
 class ScenarioError(ValueError):
@@ -62,9 +84,19 @@ def parse_value(text: str) -> Any:
         return text
 
 
+def resolve_fmu(base: Path, ref: str) -> Path:
+    """The FMU file of ``fmu = ref`` in a scenario in folder ``base``. One of our models
+    named where the bundled scenarios point (``../fmus/<name>.fmu``) is the one in FMU_DIR,
+    which is elsewhere for an installed package."""
+    fmu = (base / ref).resolve()
+    if fmu.stem in REGISTRY and fmu.parent == _BUNDLED_FMU_REF.resolve():
+        return FMU_DIR.resolve() / fmu.name
+    return fmu
+
+
 def our_fmu(spec: Any, base: Path) -> Path | None:
-    """The FMU path of a component table if it names one of our models under fmus/."""
+    """The FMU path of a component table if it names one of our models under FMU_DIR."""
     if not isinstance(spec, dict) or "component" in spec or not isinstance(spec.get("fmu"), str):
         return None
-    fmu = (base / spec["fmu"]).resolve()
+    fmu = resolve_fmu(base, spec["fmu"])
     return fmu if fmu.parent == FMU_DIR.resolve() and fmu.stem in REGISTRY else None
