@@ -101,7 +101,8 @@ def test_single_elements_of_vector_parameters_can_be_set():
     assert sc.components["controller"].parameters["J0[3]"] == 0.25
     with pytest.raises(ScenarioError) as info:
         load_scenario("paper_circle", {"controller.J0[31]": 0.25}, inprocess=True)
-    assert "controller.J0[31]: unknown parameter" in str(info.value)
+    assert "controller.J0[31]: index 31 is out of range (J0 has J0[1]..J0[30])" \
+        in str(info.value)
 
 
 def test_calibration_over_a_given_J0_is_a_warning():
