@@ -104,6 +104,20 @@ def run_folder(scenario_path: Path | None, out: Path | None, overwrite: bool = F
     return RunFolder(folder, overwrite)
 
 
+def check_out_folder(path: Path, option: str = "--out") -> None:
+    """ScenarioError unless ``path`` is a folder or can be created as one (checked before
+    any run, so a study does not fail after its runs)."""
+    path = Path(path)
+    for p in (path, *path.parents):
+        if p.exists() and not p.is_dir():
+            what = "is a file" if p == path else f"cannot be created: {p} is a file"
+            raise ScenarioError([f"{path} {what}, not a folder"], option)
+        if p.exists():
+            if not os.access(p, os.W_OK):
+                raise ScenarioError([f"{path}: {p} is not writable"], option)
+            return
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -124,12 +138,7 @@ class RunFolder:
     def __init__(self, path: Path, overwrite: bool = False):
         self.path = path
         where = "--out"
-        for p in (path, *path.parents):
-            if p.exists() and not p.is_dir():
-                what = "is a file" if p == path else f"cannot be created: {p} is a file"
-                raise ScenarioError([f"{path} {what}, not a folder"], where)
-            if p.exists():
-                break
+        check_out_folder(path, where)
         self.created = not path.exists()
         try:
             path.mkdir(parents=True, exist_ok=True)

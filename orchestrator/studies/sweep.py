@@ -354,10 +354,13 @@ def write_series(results: Sequence[CaseResult], path: Path) -> Path:
 
 # --- CLI ------------------------------------------------------------------------------------
 def cmd_sweep(args) -> int:
+    from orchestrator.run.runner import check_out_folder
+
     spec = load_spec(args.spec)
     if args.inprocess:
         spec = replace(spec, inprocess=True)
     out = Path(args.out) if args.out else _default_out(Path(args.spec).stem)
+    check_out_folder(out)  # before any run
     cases = spec.expand(out)
     check_cases(cases)  # a misspelled name fails here, before any run
     results = run_cases(cases, workers=args.workers, progress=not args.quiet)

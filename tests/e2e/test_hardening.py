@@ -376,3 +376,13 @@ def test_build_prints_each_fmu_once(fmu_dir):
     for name in REGISTRY:
         lines = [ln for ln in proc.stdout.splitlines() if re.search(rf"/{name}\.fmu\b", ln)]
         assert len(lines) == 1, proc.stdout
+
+
+@pytest.mark.parametrize("command", [["paper", "--quick"], ["compare", "--quick"],
+                                     ["sweep", "scenarios/sweeps/gamma_activation.toml"]])
+def test_a_study_refuses_an_out_that_is_a_file_before_it_runs(command, tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("mine")
+    proc = cli(*command, "--out", str(f), "-q", timeout=60)
+    assert_input_error(proc, "is a file, not a folder")
+    assert f.read_text() == "mine"

@@ -41,12 +41,13 @@ def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
 
 
 def cmd_compare(args) -> int:
-    from orchestrator.run.runner import LOG_DIR
+    from orchestrator.run.runner import LOG_DIR, check_out_folder
 
     out = Path(args.out) if args.out else LOG_DIR / "compare"
     command = "znn-cosim compare" + (f" --out {args.out}" if args.out else "") \
         + (" --quick" if args.quick else "") + (" --inprocess" if args.inprocess else "") \
         + (f" --workers {args.workers}" if args.workers != DEFAULT_WORKERS else "")
+    check_out_folder(out)  # before any run
     rows = compare(out, args.quick, args.workers, args.inprocess, progress=not args.quiet,
                    command=command)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("tracks", "diverged", "failed")}
