@@ -197,7 +197,7 @@ def test_an_fmu_without_binaries_or_resources_is_refused(drop, words, tmp_path, 
     proc = cli("validate", str(sc))
     assert_input_error(proc, "component 'path'", words)
     # exactly one problem: no follow-on errors about the connections of "path"
-    assert "1 problem(s)" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     out = tmp_path / "never"
     assert_input_error(cli("run", str(sc), "--out", str(out), "-q"), words)
     assert not out.exists()

@@ -44,8 +44,11 @@ class ScenarioError(ValueError):
 
     def __init__(self, problems: list[str], source: str = "scenario"):
         self.problems = problems
-        super().__init__(f"{source}: {len(problems)} problem(s)\n"
-                         + "\n".join(f"  - {p}" for p in problems))
+        if len(problems) == 1:  # one line: the message a user sees first
+            super().__init__(f"{source}: {problems[0]}")
+        else:
+            super().__init__(f"{source}: {len(problems)} problem(s)\n"
+                             + "\n".join(f"  - {p}" for p in problems))
 
 
 @dataclass
