@@ -7,6 +7,7 @@ input (scenario, FMU or option), 130 interrupted (Ctrl-C), 143 terminated (SIGTE
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import sys
@@ -17,18 +18,6 @@ from pathlib import Path
 # main()'s handler (see main)
 
 EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
-
-
-def _parse_sets(items: list[str]) -> dict:
-    from orchestrator.cosim.scenario import ScenarioError, parse_value
-
-    sets = {}
-    for item in items or []:
-        key, eq, value = item.partition("=")
-        if not eq:
-            raise ScenarioError([f"--set {item!r}: expected component.parameter=value"], "--set")
-        sets[key.strip()] = parse_value(value.strip())
-    return sets
 
 
 def _print_summary(summary: dict) -> None:
@@ -53,8 +42,20 @@ def _print_summary(summary: dict) -> None:
     ]
     for name, value in rows:
         print(f"  {name:<24} {value}")
+    print_timing(summary.get("unit_timing"))
     for w in summary.get("warnings") or []:
         print(f"warning: {w}", file=sys.stderr)
+
+
+def print_timing(timing: dict | None) -> None:
+    """The per-unit wall-time table of a summary's ``unit_timing``."""
+    if not timing:
+        return
+    print(f"  {'wall time per unit':<24} {'doStep':>9} {'get':>9} {'set':>9} {'share':>7}")
+    for unit, t in timing.items():
+        cols = [f"{t[k]:8.3f}s" if k in t else f"{'':9}" for k in ("doStep_s", "get_s", "set_s")]
+        share = f"{100 * t['share']:6.1f}%" if t.get("share") is not None else "    n/a"
+        print(f"    {unit:<22} {' '.join(cols)} {share}")
 
 
 def _fmt(v, unit):
@@ -62,7 +63,7 @@ def _fmt(v, unit):
 
 
 def cmd_run(args) -> int:
-    from orchestrator.cosim.scenario import ScenarioError, load_scenario
+    from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
     from orchestrator.cosim.units import UnitError
     from orchestrator.run.runner import (
         FmuLog,
@@ -73,7 +74,7 @@ def cmd_run(args) -> int:
     )
     from orchestrator.run.session import Simulation
 
-    scenario = load_scenario(args.scenario, _parse_sets(args.set), args.stop_time,
+    scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time,
                              inprocess=args.inprocess)
     logging = scenario.logging
     rerun = logging["rerun"] and not args.no_rerun
@@ -123,9 +124,9 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from orchestrator.cosim.scenario import load_scenario
+    from orchestrator.cosim.scenario import load_scenario, parse_overrides
 
-    scenario = load_scenario(args.scenario, _parse_sets(args.set))
+    scenario = load_scenario(args.scenario, parse_overrides(args.set))
     ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
              for c in scenario.connections}
     print(f"{scenario.path}: valid ({len(scenario.components)} components, {len(ports)} "
@@ -142,6 +143,9 @@ def cmd_info(args) -> int:
     target = Path(args.target)
     if target.suffix == ".fmu":
         print(info.describe_fmu(target))
+    elif (target / "summary.json").is_file():  # a run folder
+        print(info.describe_run(target))
+        print_timing(json.loads((target / "summary.json").read_text()).get("unit_timing"))
     else:
         print(info.describe_scenario(load_scenario(target)))
     return 0
@@ -149,9 +153,16 @@ def cmd_info(args) -> int:
 
 def cmd_build(args) -> int:
     from components.fmu.build import build_all
+    from components.fmu.native.build import BuildError, parse_platforms
     from orchestrator.cosim.scenario import FMU_DIR
 
-    build_all(args.out or FMU_DIR, force=args.force, log=print)  # one line per FMU
+    try:
+        platforms = parse_platforms(args.platform)
+        build_all(args.out or FMU_DIR, force=args.force, platforms=platforms,
+                  python=not args.no_python, log=print)  # one line per FMU
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -197,19 +208,28 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a parameter before checking")
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("info", help="ports of an FMU, or a scenario's wiring and order",
-                       description="Describe an FMU (ports, units, feedthrough) or a scenario "
-                                   "(components, connections, execution order).")
-    p.add_argument("target", help="an .fmu or a scenario file")
+    p = sub.add_parser("info", help="an FMU's ports, a scenario's wiring, or a run folder",
+                       description="Describe an FMU (ports, units, feedthrough), a scenario "
+                                   "(components, connections, execution order) or a run "
+                                   "folder (status, figures, wall time per unit).")
+    p.add_argument("target", help="an .fmu, a scenario (.toml, .ssp) or a run folder")
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("build", help="build our FMUs into fmus/",
                        description="Build CabinRobot, ZnnController, Path, Disturbance (and "
-                                   "the swap-in components) as FMI 2.0 co-simulation FMUs.")
+                                   "the swap-in components) as FMI 2.0 co-simulation FMUs: "
+                                   "native C FMUs where a model has a C file, pythonfmu "
+                                   "FMUs for the others and, for every model, under "
+                                   "OUT/python/.")
     p.add_argument("--out", default=None,
                    help="output folder (default: the project's fmus/, or the user cache "
                         "$XDG_CACHE_HOME/znn-cosim/fmus for an installed package)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p.add_argument("--platform", default=None, metavar="LIST",
+                   help="native binaries for these platforms, comma-separated: linux64, "
+                        "win64, darwin64 (default: this machine's; others need ziglang)")
+    p.add_argument("--no-python", action="store_true",
+                   help="skip the pythonfmu FMUs under OUT/python/")
     p.set_defaults(func=cmd_build)
 
     p = sub.add_parser("replay", help="open a run's recording in the Rerun viewer",
@@ -219,9 +239,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     # the studies register their own subcommands; imported directly so a broken module
     # fails loudly instead of its command vanishing
+    from orchestrator.run import export
     from orchestrator.studies import compare, paper, sweep
 
-    for study in (paper, compare, sweep):
+    for study in (export, paper, compare, sweep):
         study.add_command(sub)
     return parser
 

@@ -212,8 +212,12 @@ def test_a_diverging_controller_names_unit_time_and_cause(inprocess, tmp_path):
     assert proc.returncode == 1, proc.stderr
     assert "Traceback" not in proc.stderr and "RuntimeWarning" not in proc.stderr
     first = proc.stderr.splitlines()[0]
-    assert first.startswith("error: controller: fmi2GetReal returned fmi2"), first
-    assert "at t = 0.001 s" in first and "SVD did not converge" in proc.stderr
+    # unit, FMI function, time, then the cause: the native FMU's outputs turn non-finite,
+    # the Python model raises
+    assert first.startswith("error: controller: fmi2GetReal returned "), first
+    assert "at t = 0.001 s: " in first, first
+    cause = "SVD did not converge" if inprocess else "non-finite values in qdot[1]"
+    assert cause in proc.stderr, proc.stderr
     assert json.loads((out / "summary.json").read_text())["status"] == "error"
 
 

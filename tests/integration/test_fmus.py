@@ -130,7 +130,10 @@ def _quiet_callbacks(messages: list):
 
 
 @pytest.mark.parametrize("name", PAPER)
-def test_fmu_stepped_by_fmpy_equals_in_process(fmu_dir, name, capfd):
+def test_fmu_stepped_by_fmpy_equals_in_process(python_fmu_dir, name, capfd):
+    """The pythonfmu FMU runs the component itself: bitwise. (The native FMUs are compared
+    within 1e-9 in test_native_fmus.py and tests/unit/test_native_models.py.)"""
+    fmu_dir = python_fmu_dir
     cls = PAPER[name]
     ref = InProcessUnit(name, cls)
     ref.setup(0.0, PARAMS[name])
@@ -286,14 +289,14 @@ def test_host_components_untouched_by_fmu_import(fmu_dir):
     assert sys.path == path_before
 
 
-def test_many_instances_of_one_fmu(fmu_dir):
+def test_many_instances_of_one_fmu(python_fmu_dir):
     """pythonfmu 0.7.0 drops a reference to the slave module's dict per instantiation; the
     generated script balances it, so instantiating often does not crash the host."""
     import sys
 
     counts = []
     for _ in range(30):
-        unit = FmuUnit("p", fmu_dir / "Path.fmu")
+        unit = FmuUnit("p", python_fmu_dir / "Path.fmu")
         unit.setup(0.0, {})
         unit.close()
         module = next(m for k, m in sys.modules.items() if k.startswith("path_slave_"))

@@ -20,7 +20,8 @@ from orchestrator.cosim.scenario.model import (
 def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
                   stop_time: float | None = None, inprocess: bool = False,
                   build: bool = True, step: float | None = None) -> Scenario:
-    """Read and check a scenario file (default: the bundled paper circle).
+    """Read and check a scenario file, TOML or an SSP archive (``.ssp``, see
+    :mod:`orchestrator.cosim.scenario.ssp`); default: the bundled paper circle.
 
     ``overrides`` maps ``component.parameter`` to values (as with ``--set``);
     ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
@@ -35,6 +36,10 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
         path = SCENARIO_DIR / f"{path}.toml"
     if not path.exists():
         raise ScenarioError([f"scenario file not found: {source}"], str(source))
+    if path.suffix == ".ssp":  # an SSP archive: its own FMUs, the same checks
+        from orchestrator.cosim.scenario.ssp import ssp_to_toml
+
+        return check_scenario(ssp_to_toml(path), path, overrides, stop_time, inprocess, step)
     text = read_text(path, "scenario")
     if build and not inprocess:
         build_fmus(text, path.parent)
@@ -65,8 +70,11 @@ def build_fmus(text: str, base: Path | None = None) -> None:
     if not isinstance(comps, dict):
         return
     base = base if base is not None else Path.cwd()
-    names = [f.stem for f in (our_fmu(spec, base) for spec in comps.values()) if f]
-    if names:
+    fmus = [f for f in (our_fmu(spec, base) for spec in comps.values()) if f]
+    if fmus:
         from components.fmu.build import ensure_built
 
-        ensure_built(list(dict.fromkeys(names)), FMU_DIR)
+        for folder in dict.fromkeys(f.parent for f in fmus):
+            names = [f.stem for f in fmus if f.parent == folder]
+            ensure_built(list(dict.fromkeys(names)), folder,
+                         flavour="auto" if folder == FMU_DIR.resolve() else "python")

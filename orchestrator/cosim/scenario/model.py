@@ -87,19 +87,33 @@ def parse_value(text: str) -> Any:
         return text
 
 
+def parse_overrides(items: list[str] | None) -> dict[str, Any]:
+    """``--set component.parameter=value`` items as the overrides ``load_scenario`` takes."""
+    sets = {}
+    for item in items or []:
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise ScenarioError([f"--set {item!r}: expected component.parameter=value"], "--set")
+        sets[key.strip()] = parse_value(value.strip())
+    return sets
+
+
 def resolve_fmu(base: Path, ref: str) -> Path:
     """The FMU file of ``fmu = ref`` in a scenario in folder ``base``. One of our models
-    named where the bundled scenarios point (``../fmus/<name>.fmu``) is the one in FMU_DIR,
-    which is elsewhere for an installed package."""
+    named where the bundled scenarios point (``../fmus/<name>.fmu``, or ``python/`` under
+    it) is the one in FMU_DIR, which is elsewhere for an installed package."""
     fmu = (base / ref).resolve()
-    if fmu.stem in REGISTRY and fmu.parent == _BUNDLED_FMU_REF.resolve():
-        return FMU_DIR.resolve() / fmu.name
+    ref_dir = _BUNDLED_FMU_REF.resolve()
+    if fmu.stem in REGISTRY and fmu.parent in (ref_dir, ref_dir / "python"):
+        return FMU_DIR.resolve() / fmu.relative_to(ref_dir)
     return fmu
 
 
 def our_fmu(spec: Any, base: Path) -> Path | None:
-    """The FMU path of a component table if it names one of our models under FMU_DIR."""
+    """The FMU path of a component table if it names one of our models under FMU_DIR
+    (native where the model has a C file) or FMU_DIR/python/ (pythonfmu)."""
     if not isinstance(spec, dict) or "component" in spec or not isinstance(spec.get("fmu"), str):
         return None
     fmu = resolve_fmu(base, spec["fmu"])
-    return fmu if fmu.parent == FMU_DIR.resolve() and fmu.stem in REGISTRY else None
+    ours = fmu.parent in (FMU_DIR.resolve(), (FMU_DIR / "python").resolve())
+    return fmu if ours and fmu.stem in REGISTRY else None
