@@ -186,13 +186,17 @@ def swapped_scenario(tmp_path: Path, fmu: Path) -> Path:
     return sc
 
 
-@pytest.mark.parametrize("drop, words", [
-    ("resources/", "without its resources (resources/slavemodule.txt is missing)"),
-    ("binaries/", "has no binary for this platform (binaries/linux64/Path.so is missing)"),
-    ("binaries/linux64/", "binaries/linux64/Path.so is missing"),
+@pytest.mark.parametrize("fmu, drop, words", [
+    ("python/Path.fmu", "resources/",
+     "without its resources (resources/slavemodule.txt is missing)"),
+    ("python/Path.fmu", "binaries/",
+     "has no binary for this platform (binaries/linux64/Path.so is missing)"),
+    ("python/Path.fmu", "binaries/linux64/", "binaries/linux64/Path.so is missing"),
+    ("Path.fmu", "binaries/", "binaries/linux64/Path.so is missing"),   # native C
 ])
-def test_an_fmu_without_binaries_or_resources_is_refused(drop, words, tmp_path, project_fmus):
-    broken = strip_fmu(project_fmus / "Path.fmu", tmp_path / "Path.fmu", drop)
+def test_an_fmu_without_binaries_or_resources_is_refused(fmu, drop, words, tmp_path,
+                                                         project_fmus):
+    broken = strip_fmu(project_fmus / fmu, tmp_path / "Path.fmu", drop)
     sc = swapped_scenario(tmp_path, broken)
     proc = cli("validate", str(sc))
     assert_input_error(proc, "component 'path'", words)
@@ -201,6 +205,15 @@ def test_an_fmu_without_binaries_or_resources_is_refused(drop, words, tmp_path, 
     out = tmp_path / "never"
     assert_input_error(cli("run", str(sc), "--out", str(out), "-q"), words)
     assert not out.exists()
+
+
+def test_a_native_fmu_needs_no_resources(tmp_path, project_fmus):
+    """Only a PythonFMU loads code from resources/: a C FMU without them still runs."""
+    broken = strip_fmu(project_fmus / "Path.fmu", tmp_path / "Path.fmu", "resources/")
+    sc = swapped_scenario(tmp_path, broken)
+    proc = cli("run", str(sc), "--stop-time", "0.05", "--out", str(tmp_path / "run"), "-q",
+               "--no-rerun", "--no-mcap")
+    assert proc.returncode == 0, proc.stderr
 
 
 # --- a failing model: the same message in-process and through FMUs ------------------------
@@ -373,13 +386,14 @@ def test_a_connection_past_a_port_end_gives_the_valid_range(tmp_path):
 def test_build_prints_each_fmu_once(fmu_dir):
     proc = cli("build", "--out", str(fmu_dir))
     assert proc.returncode == 0, proc.stderr
-    import re
-
     from components import REGISTRY
 
-    for name in REGISTRY:
-        lines = [ln for ln in proc.stdout.splitlines() if re.search(rf"/{name}\.fmu\b", ln)]
-        assert len(lines) == 1, proc.stdout
+    paths = [ln.split(": ", 1)[0] for ln in proc.stdout.splitlines() if ln.strip()]
+    assert len(paths) == len(set(paths)), proc.stdout   # no FMU printed twice
+    for name in REGISTRY:  # the native (or pythonfmu) one and the one under python/
+        assert {str(fmu_dir / f"{name}.fmu"), str(fmu_dir / "python" / f"{name}.fmu")} \
+            <= set(paths), proc.stdout
+
 
 
 @pytest.mark.parametrize("command", [["paper", "--quick"], ["compare", "--quick"],
