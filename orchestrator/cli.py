@@ -11,29 +11,40 @@ import json
 import os
 import signal
 import sys
+import warnings
 from pathlib import Path
 
-from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
+# nothing heavy at import time: a Ctrl-C while numpy and the FMU libraries load must reach
+# main()'s handler (see main)
 
 EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
 
 def _print_summary(summary: dict) -> None:
     rows = [
-        ("status", summary.get("status")),
+        ("status", f"{summary.get('status')}" + (
+            f" ({len(summary['warnings'])} plausibility warning(s), below)"
+            if summary.get("warnings") else "")),
         ("steps", summary.get("steps")),
         ("position RMSE", _fmt(summary.get("position_rmse_mm"), "mm")),
         ("orientation RMSE", _fmt(summary.get("orientation_rmse_rad"), "rad")),
-        ("max position error", _fmt(summary.get("position_max_mm"), "mm")),
+        ("max position error", _fmt(summary.get("position_max_mm"), "mm")
+         + (f" (after t = {summary['transient_s']:g} s: "
+            f"{_fmt(summary['position_max_after_transient_mm'], 'mm')})"
+            if summary.get("position_max_after_transient_mm") is not None else "")),
         ("max orientation error", _fmt(summary.get("orientation_max_rad"), "rad")),
         ("bellow range", f"{_fmt(summary.get('bellow_min_mm'), '')}.."
                          f"{_fmt(summary.get('bellow_max_mm'), 'mm')}"),
+        ("bellows on a limit", "n/a" if summary.get("saturated_fraction") is None
+         else f"{summary['saturated_fraction']:.1%} of the time"),
         ("base displacement (max)", _fmt(summary.get("base_displacement_max_mm"), "mm")),
         ("wall time", _fmt(summary.get("wall_time_s"), "s")),
     ]
     for name, value in rows:
         print(f"  {name:<24} {value}")
     print_timing(summary.get("unit_timing"))
+    for w in summary.get("warnings") or []:
+        print(f"warning: {w}", file=sys.stderr)
 
 
 def print_timing(timing: dict | None) -> None:
@@ -52,8 +63,15 @@ def _fmt(v, unit):
 
 
 def cmd_run(args) -> int:
+    from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
     from orchestrator.cosim.units import UnitError
-    from orchestrator.run.runner import FmuLog, Interrupted, execute, run_folder
+    from orchestrator.run.runner import (
+        FmuLog,
+        Interrupted,
+        deferred_signals,
+        execute,
+        run_folder,
+    )
     from orchestrator.run.session import Simulation
 
     scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time,
@@ -70,26 +88,38 @@ def cmd_run(args) -> int:
     if args.out and is_unfinished(Path(args.out)):  # writing there would lose its data
         raise ScenarioError([unfinished_note(Path(args.out)) + ", or choose another --out"],
                             "--out")
-    folder = run_folder(scenario.path, Path(args.out) if args.out else None)
-    fmu_log = FmuLog(folder)
+    claim = run_folder(scenario.path, Path(args.out) if args.out else None, args.overwrite)
+    folder = claim.path
+    started = False
+    fmu_log = None
     try:
-        try:
-            sim = Simulation(scenario, log_sink=fmu_log)
-        except UnitError as exc:
-            print(f"error: setting up the run failed: {exc} (FMU messages: "
-                  f"{folder / 'fmu.log'})", file=sys.stderr)
-            return EXIT_FAILED
-        try:
-            result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
-        except Interrupted as exc:
-            terminated = exc.signum == signal.SIGTERM
-            print(f"{'terminated' if terminated else 'interrupted'}: logs kept in {folder}",
-                  file=sys.stderr)
-            return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
-        finally:
-            sim.close()
+        fmu_log = FmuLog(folder)
+        # signals wait for the end of a step: raised inside an FMU (setup included) they
+        # would fail it
+        with deferred_signals() as pending:
+            try:
+                sim = Simulation(scenario, log_sink=fmu_log)
+            except UnitError as exc:
+                started = True  # keep fmu.log: it holds the FMU's messages
+                print(f"error: setting up the run failed: {exc} (FMU messages: "
+                      f"{folder / 'fmu.log'})", file=sys.stderr)
+                return EXIT_FAILED
+            try:
+                if pending:  # during setup: nothing to keep
+                    raise Interrupted(pending[0])
+                started = True
+                result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
+            except Interrupted as exc:
+                terminated = exc.signum == signal.SIGTERM
+                word = "terminated" if terminated else "interrupted"
+                print(f"{word}: logs kept in {folder}" if started else word, file=sys.stderr)
+                return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+            finally:
+                sim.close()
     finally:
-        fmu_log.close()
+        if fmu_log is not None:
+            fmu_log.close()
+        claim.release(discard=not started)
     print(f"run folder: {folder}")
     _print_summary(result.summary)
     if not result.ok:
@@ -99,6 +129,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from orchestrator.cosim.scenario import load_scenario, parse_overrides
+
     scenario = load_scenario(args.scenario, parse_overrides(args.set))
     ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
              for c in scenario.connections}
@@ -158,6 +190,7 @@ def _available_memory() -> int | None:
 
 
 def cmd_info(args) -> int:
+    from orchestrator.cosim.scenario import load_scenario
     from orchestrator.run import info
 
     target = Path(args.target)
@@ -174,16 +207,15 @@ def cmd_info(args) -> int:
 def cmd_build(args) -> int:
     from components.fmu.build import build_all
     from components.fmu.native.build import BuildError, parse_platforms
+    from orchestrator.cosim.scenario import FMU_DIR
 
     try:
         platforms = parse_platforms(args.platform)
-        paths = build_all(args.out, force=args.force, platforms=platforms,
-                          python=not args.no_python)
+        build_all(args.out or FMU_DIR, force=args.force, platforms=platforms,
+                  python=not args.no_python, log=print)  # one line per FMU
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    for path in paths:
-        print(path)
     return 0
 
 
@@ -219,6 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="FMI 2.0 co-simulation of the ZNN model-free tracking controller for a "
                     "space in-cabin robot with a pneumatic continuum arm.",
         epilog="Exit status: 0 ok, 1 run failed, 2 invalid input, 130 Ctrl-C, 143 SIGTERM.")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of any error")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("run", help="run a scenario into a run folder under logs/",
@@ -232,6 +266,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a parameter (TOML value syntax; repeatable)")
     p.add_argument("--stop-time", type=float, metavar="T", help="stop time (s)")
     p.add_argument("--out", metavar="DIR", help="run folder (default: logs/<scenario>-<time>)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="reuse a non-empty --out: replace an earlier run's files there")
     p.add_argument("--no-rerun", action="store_true", help="do not write run.rrd")
     p.add_argument("--no-mcap", action="store_true", help="do not write run.mcap")
     p.add_argument("--every", type=int, metavar="N", help="log every Nth step")
@@ -260,8 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "native C FMUs where a model has a C file, pythonfmu "
                                    "FMUs for the others and, for every model, under "
                                    "OUT/python/.")
-    p.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "fmus"),
-                   help="output folder (default: the project's fmus/)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default: the project's fmus/, or the user cache "
+                        "$XDG_CACHE_HOME/znn-cosim/fmus for an installed package)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
     p.add_argument("--platform", default=None, metavar="LIST",
                    help="native binaries for these platforms, comma-separated: linux64, "
@@ -292,16 +329,67 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(KeyboardInterrupt):
+    signum = signal.SIGTERM
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated()
+
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    terminated = getattr(exc, "signum", None) == signal.SIGTERM
+    print("terminated" if terminated else "interrupted", file=sys.stderr)
+    return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run one command. Input problems: one message, exit 2; a failed run: exit 1; Ctrl-C:
+    exit 130. No traceback reaches the user unless ``--debug`` is given. SIGTERM unwinds
+    like Ctrl-C (closing files, removing temporary folders) instead of killing the process
+    where it stands."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return _main(argv)
+    signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _main(argv: list[str] | None) -> int:
+    try:
+        from orchestrator.cosim.model_info import ModelInfoError
+        from orchestrator.cosim.scenario import ScenarioError
+
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
+    if not args.debug:  # numpy's overflow chatter: a failed run says what went wrong
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
     try:
         return args.func(args)
-    except ScenarioError as exc:
+    except (ScenarioError, ModelInfoError) as exc:
+        if args.debug:
+            raise
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INVALID
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt as exc:  # outside the run loop (imports, checks, builds)
+        if args.debug:
+            raise
+        return _interrupted(exc)
+    except Exception as exc:  # a bug or an unforeseen failure: one line, not a traceback
+        if args.debug:
+            raise
+        print(f"error: {type(exc).__name__}: {exc} (run with --debug for the traceback)",
+              file=sys.stderr)
+        return EXIT_FAILED
 
 
 def entry_point() -> None:

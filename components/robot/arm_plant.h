@@ -31,10 +31,11 @@ static int cabin_check(ModelInstance *m) {
     snprintf(allowed, sizeof allowed, "q_max > q_min = %s m", py_repr(lo, buf));
     n += real_range(m, hi > lo, "q_max", hi, allowed);
     int ok = 1;
-    for (int i = 0; i < N_q0; i++) ok &= r[VR_q0 + i] >= lo && r[VR_q0 + i] <= hi;
+    /* strictly inside, as the Python model: a bellow on its limit starts saturated */
+    for (int i = 0; i < N_q0; i++) ok &= r[VR_q0 + i] > lo && r[VR_q0 + i] < hi;
     if (!ok) {
         char los[PY_REPR_LEN], his[PY_REPR_LEN];
-        snprintf(allowed, sizeof allowed, "q_min <= q0[i] <= q_max (%s..%s m)",
+        snprintf(allowed, sizeof allowed, "q_min < q0[i] < q_max (%s..%s m)",
                  py_repr(lo, los), py_repr(hi, his));
         n += range_error(m, 0, "q0", py_list(r + VR_q0, N_q0, list, sizeof list), allowed);
     }

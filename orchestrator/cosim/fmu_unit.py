@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import tempfile
 import time
 import weakref
 from collections import deque
@@ -50,8 +51,10 @@ from orchestrator.cosim.fmi2_api import (
     Buffers,
 )
 from orchestrator.cosim.model_info import (
+    check_runnable,
     check_supported,
     dependencies_from,
+    dir_has,
     status_name,
     variables_from,
 )
@@ -84,7 +87,10 @@ class FmuUnit(Unit):
         self.name = name
         self.fmu_path = Path(fmu)
         self._own_dir = not self.fmu_path.is_dir()
-        self.unzip_dir = Path(extract(self.fmu_path)) if self._own_dir else self.fmu_path
+        # our own temporary folder, removed on every exit path (also when the extraction
+        # itself is interrupted)
+        self.unzip_dir = Path(tempfile.mkdtemp(prefix="znn_fmu_")) if self._own_dir \
+            else self.fmu_path
         self._c = None
         self._fmu = None
         self._failed: str | None = None
@@ -101,8 +107,11 @@ class FmuUnit(Unit):
         # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
         self.wall_ns: dict[str, int] = dict.fromkeys(PROTOTYPES, 0)
         try:
+            if self._own_dir:
+                extract(self.fmu_path, unzipdir=str(self.unzip_dir))
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
+            check_runnable(dir_has(self.unzip_dir), md, str(self.fmu_path))
             self.model_description = md
             self.model_name = md.modelName
             cs = md.coSimulation

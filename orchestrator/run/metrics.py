@@ -39,16 +39,26 @@ def error_figures(ep: np.ndarray, eo: np.ndarray) -> dict[str, float]:
             "position_final_mm": float(ep[-1])}
 
 
+SUMMARY_TRANSIENT_S = 2.0  # s; the summary's "after the transient" window starts here
+# plausibility: a run that finishes can still be meaningless
+PLAUSIBLE_ERROR_MM = 100.0      # after the transient; the paper's paths are 50 mm in size
+PLAUSIBLE_SATURATED = 0.5       # fraction of the samples with a bellow on q_min or q_max
+
+
 class RunningSummary:
     """The figures of :func:`summarize`, accumulated block by block, so a run that keeps
     no history still gets them (memory does not grow with the run length).
 
     ``add(results)`` takes the next consecutive ticks in the layout of ``results`` (the
     same keys every time); RMSEs come from running sums of squares, so they can differ from
-    a one-block sum in the last bits.
+    a one-block sum in the last bits. ``transient_s`` (s after the first tick) starts the
+    "after the transient" window; a streaming run knows it from its planned length.
     """
 
-    def __init__(self):
+    def __init__(self, transient_s: float = SUMMARY_TRANSIENT_S):
+        self.transient_s = float(transient_s)
+        self.t0: float | None = None
+        self._ss_late, self._n_late, self._emax_late = 0.0, 0, -np.inf
         self.n = 0
         self.t_end = 0.0
         self._ss = np.zeros(2)        # sums of |e_pos|^2 (mm^2), |e_ori|^2 (rad^2)
@@ -64,6 +74,8 @@ class RunningSummary:
         t = results["time"]
         if not len(t):
             return
+        if self.t0 is None:
+            self.t0 = float(t[0])
         self.n += len(t)
         self.t_end = float(t[-1])
         pd, pa = find_port(results, "Pd"), find_port(results, "Pa")
@@ -73,6 +85,11 @@ class RunningSummary:
             self._ss += (np.sum(ep**2), np.sum(eo**2))
             self._emax = np.maximum(self._emax, (ep.max(), eo.max()))
             self._efinal = float(ep[-1])
+            late = ep[t >= self.t0 + self.transient_s]
+            if len(late):
+                self._ss_late += float(np.sum(late**2))
+                self._n_late += len(late)
+                self._emax_late = max(self._emax_late, float(late.max()))
         q = find_port(results, "q")
         if q is not None and q.ndim == 2:
             self._has.add("q")
@@ -96,13 +113,19 @@ class RunningSummary:
             s.update(position_rmse_mm=float(rp), orientation_rmse_rad=float(ro),
                      position_max_mm=float(self._emax[0]),
                      orientation_max_rad=float(self._emax[1]),
-                     position_final_mm=self._efinal)
+                     position_final_mm=self._efinal, transient_s=self.transient_s)
+            if self._n_late:
+                s.update(position_rmse_after_transient_mm=float(
+                             np.sqrt(self._ss_late / self._n_late)),
+                         position_max_after_transient_mm=self._emax_late)
         if "q" in self._has:
             s.update(bellow_min_mm=self._q[0] * 1e3, bellow_max_mm=self._q[1] * 1e3)
         if "r0" in self._has:
             s["base_displacement_max_mm"] = self._r0_max
         if "sat" in self._has:
             s["saturated_steps"] = self._sat
+            s["saturated_fraction"] = self._sat / self.n if self.n else 0.0
+        s["warnings"] = plausibility(s)
         return s
 
 
@@ -110,11 +133,31 @@ def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
     """Tracking figures of a run against the measured pose: RMSE over all samples.
 
     Position in mm, orientation in rad (norm of the two angle errors), bellow lengths in
-    mm, base displacement = max |r0(t) - r0(0)| in mm.
+    mm, base displacement = max |r0(t) - r0(0)| in mm. ``*_after_transient``: over
+    t >= t0 + ``transient_s`` (2 s, or half the run when it is shorter): the maximum over
+    the whole run is usually the offset at t = 0. ``saturated_fraction``: the share of
+    samples with a bellow on its limit. ``warnings``: see :func:`plausibility`.
     """
-    acc = RunningSummary()
+    t = results["time"]
+    acc = RunningSummary(min(SUMMARY_TRANSIENT_S, float(t[-1] - t[0]) / 2) if len(t)
+                         else SUMMARY_TRANSIENT_S)
     acc.add(results)
     return acc.figures()
+
+
+def plausibility(s: dict[str, Any]) -> list[str]:
+    """Why a finished run's figures may not mean what they seem (empty when none)."""
+    out = []
+    frac = s.get("saturated_fraction")
+    if frac is not None and frac > PLAUSIBLE_SATURATED:
+        out.append(f"a bellow was on its limit (q_min or q_max) for {frac:.0%} of the run: "
+                   "the arm could not follow the commands")
+    err = s.get("position_max_after_transient_mm")
+    if err is not None and not err <= PLAUSIBLE_ERROR_MM:
+        out.append(f"the position error after the transient (t >= {s['transient_s']:g} s) "
+                   f"reaches {err:.3g} mm (> {PLAUSIBLE_ERROR_MM:g} mm): the arm does not "
+                   "track the path")
+    return out
 
 
 def transient_figures(results: dict[str, np.ndarray], transient_s: float) -> dict[str, Any]:

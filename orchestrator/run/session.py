@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,7 @@ from orchestrator.cosim.master import HistoryNotKept, Master
 from orchestrator.cosim.ports import parse_port_ref
 from orchestrator.cosim.scenario import ComponentSpec, Scenario, load_scenario
 from orchestrator.cosim.units import InProcessUnit, Unit, UnitError
-from orchestrator.run.metrics import RunningSummary, summarize
+from orchestrator.run.metrics import SUMMARY_TRANSIENT_S, RunningSummary, summarize
 
 
 def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
@@ -39,14 +40,32 @@ def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
     return FmuUnit(spec.name, spec.fmu, log_sink=log_sink)
 
 
+def _open(method):
+    """Refuse a closed simulation: its units are freed, and an FMU called after
+    fmi2FreeInstance crashes the process."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        if self._closed:
+            raise RuntimeError(f"the simulation is closed: {method.__name__}() needs an open "
+                               "one (call it inside the with block, or load it again)")
+        return method(self, *args, **kwargs)
+
+    return wrapper
+
+
 class Simulation:
     """A checked scenario with its units set up and a master ready at the start time.
 
     ``keep_results``: keep every tick for :meth:`results` (memory grows with the run:
     8 bytes per signal and tick); without it the master holds a bounded window and the
-    summary is accumulated as the run goes."""
+    summary is accumulated as the run goes.
+
+    After :meth:`close` (the end of its ``with`` block) every method raises RuntimeError.
+    """
 
     def __init__(self, scenario: Scenario, log_sink=None, keep_results: bool = False):
+        self._closed = False
         self.scenario = scenario
         self._log_sink = log_sink
         self.units: list[Unit] = []
@@ -56,7 +75,9 @@ class Simulation:
             self.master = Master(self.units, scenario.connections, scenario.start,
                                  scenario.stop, scenario.step, keep=keep_results)
             self._columns = self._port_columns()
-            self._summary = RunningSummary()
+            # the summary's "after the transient" window: 2 s, or half of a shorter run
+            self._summary = RunningSummary(min(SUMMARY_TRANSIENT_S,
+                                               (scenario.stop - scenario.start) / 2))
             self._tap = _SummaryTap(self)
             self.master.taps.append(self._tap)
         except BaseException:
@@ -93,18 +114,22 @@ class Simulation:
 
     # --- stepping -------------------------------------------------------------------------
     @property
+    @_open
     def time(self) -> float:
         """Current communication point (s)."""
         return self.master.time()
 
+    @_open
     def step(self) -> None:
         self.master.step()
 
+    @_open
     def run_until(self, t: float) -> None:
         """Advance to the communication point nearest t (s) and evaluate its outputs."""
         tick = int(round((t - self.master.start) / self.master.step_size))
         self.master.run(until_tick=tick)
 
+    @_open
     def run(self, on_tick=None) -> None:
         self.master.run(on_tick=on_tick)
 
@@ -115,6 +140,7 @@ class Simulation:
                 return u
         raise KeyError(f"unknown component {comp!r}")
 
+    @_open
     def get(self, ref: str) -> Any:
         """Current value of ``component.port`` or ``component.port[i]``, any type (a vector
         port returns an array), read from the unit now: after ``run_until`` these are the
@@ -127,6 +153,7 @@ class Simulation:
             values = list(unit.get_values(names).values())
         return values[0] if scalar else np.asarray(values)
 
+    @_open
     def set(self, ref: str, value) -> None:
         """Set an input or a tunable variable. Unconnected inputs keep the value; connected
         ones are overwritten by the master at the next evaluation."""
@@ -165,6 +192,7 @@ class Simulation:
             out[key] = block[:, 0] if scalar else block
         return out
 
+    @_open
     def results(self) -> dict[str, np.ndarray]:
         """Recorded signals keyed by ``component.port``; vectors are (ticks, size) arrays.
         Only on a simulation loaded with ``keep_results=True``."""
@@ -177,18 +205,21 @@ class Simulation:
                 "summary() and get() work without it")
         return self._as_ports(m.times, m.results[: m.ticks_done])
 
+    @_open
     def summary(self) -> dict[str, Any]:
         """Tracking figures (see :func:`summarize`) of the ticks recorded so far."""
         self._tap.catch_up()  # not a flush: a failing sink must not stop the summary
         return self._summary.figures()
 
     def close(self) -> None:
+        self._closed = True
         for u in self.units:
             try:
                 u.close()
             except Exception:  # closing must not hide the original failure
                 pass
 
+    @_open
     def __enter__(self):
         return self
 

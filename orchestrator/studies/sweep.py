@@ -212,10 +212,14 @@ def _safe(name: str) -> str:
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and check a sweep spec; every problem is reported at once (ScenarioError)."""
+    from orchestrator.cosim.scenario.load import read_text
+
     path = Path(path)
+    if not path.exists():
+        raise ScenarioError(["sweep spec not found"], str(path))
     try:
-        doc = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        doc = tomllib.loads(read_text(path, "sweep spec"))
+    except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"cannot read sweep spec: {exc}"], str(path)) from exc
     problems = [f"unknown key {k!r} (known: {', '.join(sorted(_SPEC_KEYS))})"
                 for k in doc if k not in _SPEC_KEYS]
@@ -338,6 +342,54 @@ def _build_fmus_once(cases: Sequence[Case]) -> None:
             pass  # the workers report it in the rows of this scenario
 
 
+def check_cases(cases: Sequence[Case]) -> None:
+    """Before anything runs (and building the FMUs the workers need, so they never build
+    at once): every scenario, with its stop time and step, must pass its checks, and
+    every overridden parameter, kept series and metrics function must exist. Values are
+    left to each run: a sweep may cross into a range its model refuses, and those points
+    become rows with their error. Raises one ScenarioError listing every problem."""
+    from orchestrator.cosim.ports import parse_port_ref
+
+    problems: dict[str, None] = {}
+    loaded: dict[tuple, Any] = {}
+    for case in cases:
+        key = (case.scenario, case.stop_time, case.step, case.inprocess)
+        if key not in loaded:
+            try:
+                loaded[key] = load_scenario(case.scenario, stop_time=case.stop_time,
+                                            inprocess=case.inprocess, step=case.step)
+            except ScenarioError as exc:
+                loaded[key] = None
+                problems.update(dict.fromkeys(f"{case.scenario}: {p}" for p in exc.problems))
+        sc = loaded[key]
+        if sc is None:
+            continue
+        for ref in case.overrides:
+            parsed = parse_port_ref(ref)
+            spec = sc.components.get(parsed.component) if parsed else None
+            names = spec.info.port_names(parsed.name) if spec else []
+            if not names or spec.info.variables[names[0]].causality != "parameter":
+                known = ", ".join(sorted(sc.components)) if spec is None else ", ".join(
+                    p for p, n in spec.info.ports("parameter").items())
+                what = "component" if spec is None else f"parameter of {spec.info.model_name}"
+                problems[f"{ref}: unknown {what} in {case.scenario} (known: {known})"] = None
+        for ref in case.series:
+            if ref == "time":
+                continue
+            parsed = parse_port_ref(ref)
+            spec = sc.components.get(parsed.component) if parsed else None
+            if spec is None or not spec.info.ports("output").get(parsed.name):
+                problems[f"series {ref!r}: not an output port of {case.scenario}"] = None
+        if case.metrics:
+            try:
+                resolve(case.metrics)
+            except Exception as exc:
+                problems[f"metrics = {case.metrics!r}: cannot be loaded "
+                         f"({type(exc).__name__}: {exc})"] = None
+    if problems:
+        raise ScenarioError(list(problems), "sweep")
+
+
 # --- the table ------------------------------------------------------------------------------
 def table(results: Sequence[CaseResult]) -> list[dict[str, Any]]:
     """One row per run; every row has every column (missing values are None)."""
@@ -370,11 +422,15 @@ def write_series(results: Sequence[CaseResult], path: Path) -> Path:
 
 # --- CLI ------------------------------------------------------------------------------------
 def cmd_sweep(args) -> int:
+    from orchestrator.run.runner import check_out_folder
+
     spec = load_spec(args.spec)
     if args.inprocess:
         spec = replace(spec, inprocess=True)
     out = Path(args.out) if args.out else _default_out(Path(args.spec).stem)
+    check_out_folder(out)  # before any run
     cases = spec.expand(out)
+    check_cases(cases)  # a misspelled name fails here, before any run
     if args.scheduler:
         results = run_on_dask(cases, args.scheduler, progress=not args.quiet)
     else:

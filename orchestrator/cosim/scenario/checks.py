@@ -12,13 +12,23 @@ from typing import Any
 from components import REGISTRY
 from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
-from orchestrator.cosim.ports import parse_port_ref
-from orchestrator.cosim.scenario.model import ComponentSpec, Scenario, ScenarioError, our_fmu
+from orchestrator.cosim.ports import parse_port_ref, split_index
+from orchestrator.cosim.scenario.model import (
+    ComponentSpec,
+    Scenario,
+    ScenarioError,
+    our_fmu,
+    resolve_fmu,
+)
 from orchestrator.cosim.units import VariableQueries
 
 _TOP = {"simulation", "components", "connections", "logging", "calibration", "description"}
 _COMPONENT_KEYS = {"fmu", "component", "parameters", "description"}
 _LOGGING = {"rerun": True, "mcap": True, "every": 1, "signals": []}
+# a sane bound on the time grid: tick times are integer ns (int64), and 1e12 steps of 1 ms
+# is 30 years of simulated time; memory is no limit (the master streams, see validate's
+# size figures)
+MAX_STEPS = 10**12
 
 
 class _StaticUnit(VariableQueries):
@@ -47,11 +57,19 @@ def check_scenario(text: str, path: Path | None = None,
     start, stop, step = _check_simulation(doc.get("simulation"), stop_time, problems, step)
     components = _check_components(doc.get("components"), base, overrides or {}, inprocess,
                                    problems)
-    connections = _check_connections(doc.get("connections", {}), components, problems)
-    warnings = _check_inputs_driven(components, connections, problems)
+    # components that failed their own checks: their problem is reported once, not again
+    # by every connection, input or calibration that names them
+    table = doc.get("components")
+    broken = {str(n) for n in table if n not in components} if isinstance(table, dict) \
+        else set()
+    excused: set[tuple[str, str]] = set()  # inputs wired to a broken component
+    connections = _check_connections(doc.get("connections", {}), components, problems,
+                                     broken, excused)
+    warnings = _check_inputs_driven(components, connections, problems, excused)
     order = _check_cycles(components, connections, problems)
     logging = _check_logging(doc.get("logging", {}), components, problems)
-    calibration = _check_calibration(doc.get("calibration"), components, problems, warnings)
+    calibration = _check_calibration(doc.get("calibration"), components, problems, warnings,
+                                     broken)
     if problems:
         raise ScenarioError(problems, src)
     return Scenario(path, text, start, stop, step, components, connections, logging,
@@ -75,10 +93,14 @@ def _check_simulation(sim, stop_time, problems, step_time=None):
             problems.append(f"[simulation]: {key} = {v!r} must be a finite number (s)")
             v = 1.0
         vals[key] = float(v)
-    if stop_time is not None:
-        vals["stop"] = float(stop_time)
-    if step_time is not None:
-        vals["step"] = float(step_time)
+    for key, given, option in (("stop", stop_time, "--stop-time"), ("step", step_time, "step")):
+        if given is None:
+            continue
+        if isinstance(given, bool) or not isinstance(given, int | float) \
+                or not math.isfinite(given):
+            problems.append(f"{option} {given!r}: must be a finite number (s)")
+            return vals["start"], 1.0, 1.0
+        vals[key] = float(given)
     start, stop, step = vals["start"], vals["stop"], vals["step"]
     if step <= 0:
         problems.append(f"[simulation]: step = {step} must be > 0 s")
@@ -86,9 +108,16 @@ def _check_simulation(sim, stop_time, problems, step_time=None):
         problems.append(f"[simulation]: stop = {stop} must be > start = {start} s")
     else:
         n = (stop - start) / step
-        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        if not math.isfinite(n) or n > MAX_STEPS:
+            problems.append(f"[simulation]: (stop - start) / step = {n:.6g} steps is more "
+                            f"than the {MAX_STEPS:.0e} a run may have (tick times are integer "
+                            "ns); raise step or lower stop")
+        elif abs(n - round(n)) > 1e-9 * max(1.0, n):
             problems.append(f"[simulation]: (stop - start) / step = {n:.6g} is not a whole "
                             "number of steps")
+        elif round(n) < 1:
+            problems.append(f"[simulation]: step = {step} s is longer than the run "
+                            f"({stop - start} s)")
     return start, stop, step
 
 
@@ -96,6 +125,10 @@ def _model_info(name, spec, base, inprocess, problems):
     if "fmu" in spec and "component" in spec:
         problems.append(f"component {name!r}: give either fmu or component, not both")
         return None, None
+    for key in ("fmu", "component"):
+        if key in spec and not isinstance(spec[key], str):
+            problems.append(f"component {name!r}: {key} = {spec[key]!r} must be a string")
+            return None, None
     if "component" in spec:
         cls = REGISTRY.get(spec["component"])
         if cls is None:
@@ -106,7 +139,7 @@ def _model_info(name, spec, base, inprocess, problems):
     if "fmu" not in spec:
         problems.append(f"component {name!r}: missing fmu = \"path/to/model.fmu\"")
         return None, None
-    fmu = (base / spec["fmu"]).resolve()
+    fmu = resolve_fmu(base, spec["fmu"])
     if inprocess and our_fmu(spec, base) is not None:
         return from_component(REGISTRY[fmu.stem]), None
     try:
@@ -142,7 +175,12 @@ def _check_components(comps, base, overrides, inprocess, problems):
         info, fmu = _model_info(name, spec, base, inprocess, problems)
         if info is None:
             continue
-        params = dict(spec.get("parameters", {}))
+        params = spec.get("parameters", {})
+        if not isinstance(params, dict):
+            problems.append(f"component {name!r}: parameters must be a table of "
+                            "name = value")
+            params = {}
+        params = dict(params)
         params.update(by_comp.get(name, {}))
         flat = _check_parameters(name, info, params, problems)
         result[name] = ComponentSpec(name, info, flat, fmu,
@@ -159,7 +197,17 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
         if not names or info.variables[names[0]].causality != "parameter":
             known = sorted(p for p, n in ports.items()
                            if info.variables[n[0]].causality == "parameter")
-            problems.append(f"{comp}.{pname}: unknown parameter of {info.model_name} "
+            port, _ = split_index(pname)
+            whole = info.port_names(port)
+            if whole and info.variables[whole[0]].causality == "parameter":
+                problems.append(f"{comp}.{pname}{_index_detail(info, pname)}")
+                continue
+            if whole:
+                what = f"{info.variables[whole[0]].causality} of {info.model_name}, not a " \
+                       "parameter"
+            else:
+                what = f"unknown parameter of {info.model_name}"
+            problems.append(f"{comp}.{pname}: {what}{_index_detail(info, pname)} "
                             f"(parameters: {', '.join(known)})")
             continue
         values = value if isinstance(value, list) else [value]
@@ -219,6 +267,16 @@ def _type_problem(ftype: str, v: Any) -> str | None:
     return None
 
 
+def _index_detail(info, name) -> str:
+    """``": index 9 is out of range (q has q[1]..q[6])"`` for an element past a vector
+    port's end, else ""."""
+    port, index = split_index(name)
+    whole = info.port_names(port) if port != name else []
+    if not whole:
+        return ""
+    return f": index {index + 1} is out of range ({port} has {port}[1]..{port}[{len(whole)}])"
+
+
 def _resolve(ref, components, causality, problems, where):
     """Flat names of ``comp.port`` (or ``comp.port[i]``), with a problem if it fails."""
     parsed = parse_port_ref(ref)
@@ -233,7 +291,8 @@ def _resolve(ref, components, causality, problems, where):
     info = spec.info
     names = info.port_names(port)  # a port, or one element such as "Pa[3]"
     if not names:
-        problems.append(f"{where}: {info.model_name} has no port {comp}.{port}")
+        problems.append(f"{where}: {info.model_name} has no port {comp}.{port}"
+                        f"{_index_detail(info, port)}")
         return None
     actual = info.variables[names[0]].causality
     if actual != causality:
@@ -242,7 +301,8 @@ def _resolve(ref, components, causality, problems, where):
     return comp, names
 
 
-def _check_connections(table, components, problems) -> list[Connection]:
+def _check_connections(table, components, problems, broken=frozenset(),
+                       excused=None) -> list[Connection]:
     result: list[Connection] = []
     if not isinstance(table, dict):
         problems.append("[connections] must be a table of \"source.output\" = \"target.input\"")
@@ -267,6 +327,12 @@ def _check_connections(table, components, problems) -> list[Connection]:
                 problems.append(f"connection {src_ref!r}: target must be \"component.input\"")
                 continue
             where = f"connection {src_ref} -> {item}"
+            ends = [parse_port_ref(r) for r in (src_ref, item)]
+            if any(e is not None and e.component in broken for e in ends):
+                dst = _resolve(item, components, "input", [], where)
+                if dst is not None and excused is not None:
+                    excused.update((dst[0], n) for n in dst[1])
+                continue
             src = _resolve(src_ref, components, "output", problems, where)
             dst = _resolve(item, components, "input", problems, where)
             if src is None or dst is None:
@@ -309,9 +375,9 @@ def _check_connections(table, components, problems) -> list[Connection]:
     return result
 
 
-def _check_inputs_driven(components, connections, problems) -> list[str]:
+def _check_inputs_driven(components, connections, problems, excused=frozenset()) -> list[str]:
     """Undriven inputs without a start value are errors; with one, a warning."""
-    driven = {(c.target, c.input) for c in connections}
+    driven = {(c.target, c.input) for c in connections} | set(excused)
     warnings = []
     for name, spec in components.items():
         loose: dict[str, list[str]] = {}
@@ -382,7 +448,7 @@ def _check_signal_globs(globs, components, problems):
                             f"(component.port, e.g. {', '.join(names[:6])}, ...)")
 
 
-def _check_calibration(table, components, problems, warnings):
+def _check_calibration(table, components, problems, warnings, broken=frozenset()):
     if table is None:
         return None
     if not isinstance(table, dict):
@@ -394,6 +460,12 @@ def _check_calibration(table, components, problems, warnings):
     if not table.get("enabled", True):
         return None
     plant, ctrl = table.get("plant"), table.get("controller")
+    if not isinstance(plant, str) or not isinstance(ctrl, str):
+        problems.append("[calibration]: plant and controller must name components "
+                        f"(got plant = {plant!r}, controller = {ctrl!r})")
+        return None
+    if plant in broken or ctrl in broken:
+        return None
     delta = table.get("delta", 1e-4)
     plant_ports = components[plant].info.ports() if plant in components else {}
     ctrl_ports = components[ctrl].info.ports() if ctrl in components else {}
