@@ -27,8 +27,9 @@ def ecospy():
     return module
 
 
-def test_causal_circle_under_ecospy_tracks_like_our_master(ecospy):
-    sc, mine, J0 = ours("paper_circle_causal", STOP)
+@pytest.mark.parametrize("name", ["paper_circle_causal", "paper_clover_causal"])
+def test_causal_paths_under_ecospy_track_like_our_master(ecospy, name):
+    sc, mine, J0 = ours(name, STOP)
     res = run_ecospy(sc, J0, ecospy)
     theirs = summarize(res)
     assert len(res["time"]) == mine["samples"]
