@@ -26,6 +26,7 @@ import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
 from ctypes import c_char_p, c_size_t, c_void_p
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -98,6 +99,8 @@ class FmuUnit(Unit):
         self._live_states: dict[int, fmi2FMUstate] = {}
         self._bufs: dict[bytes, Buffers] = {}
         self._by_id: dict[int, tuple[np.ndarray, Buffers]] = {}
+        self._bound: list[tuple[Buffers, np.ndarray]] = []  # alive while bound calls are
+        self._fast: dict[str, Any] = {}
         # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
         self.wall_ns: dict[str, int] = dict.fromkeys(PROTOTYPES, 0)
         try:
@@ -113,6 +116,7 @@ class FmuUnit(Unit):
             self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip_dir),
                                   modelIdentifier=cs.modelIdentifier, instanceName=name)
             self._fn = self._bind(self._fmu.dll)
+            self._fast = {k: f for k, f in self._fn.items() if k not in LIFECYCLE}
         except BaseException:
             self._cleanup_dir()
             raise
@@ -133,16 +137,17 @@ class FmuUnit(Unit):
     # --- the choke point -----------------------------------------------------------------
     def _call(self, fname: str, *args: Any) -> Any:
         """Call FMI function ``fname`` with ``args`` (after the instance); check the status."""
-        fn = self._fn.get(fname)
-        if fn is not None and self._failed is None and fname not in LIFECYCLE:
-            # the per-tick case (a healthy instance, a status-returning call), checked first
+        fn = self._fast.get(fname)
+        if fn is not None:
+            # the per-tick case: _fast holds the status-returning calls of a healthy
+            # instance (emptied when it fails), so one lookup decides it
             mark = self._log_seq
             t0 = _perf_ns()
             status = fn(self._c, *args)
             self.wall_ns[fname] += _perf_ns() - t0
             if status <= WARNING:
                 return status
-            self._failed = fname
+            self._fail(fname)
             label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
         if self._failed is not None and fname != "fmi2FreeInstance":
@@ -151,14 +156,14 @@ class FmuUnit(Unit):
                             "may be called on it")
         fn = self._fn.get(fname)
         if fn is None:
-            self._failed = self._failed or fname
+            self._fail(self._failed or fname)
             raise UnitError(self.name, fname, "missing", self.time,
                             f"the FMU does not export {fname}")
         mark = self._log_seq
         if fname == "fmi2Instantiate":
             result = fn(*args)
             if not result:
-                self._failed = fname
+                self._fail(fname)
                 raise UnitError(self.name, fname, "NULL", self.time, self._messages_since(mark))
             return result
         if fname == "fmi2FreeInstance":
@@ -166,10 +171,14 @@ class FmuUnit(Unit):
             return None
         status = fn(self._c, *args)
         if status > WARNING:
-            self._failed = fname
+            self._fail(fname)
             label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
         return status
+
+    def _fail(self, fname: str) -> None:
+        self._failed = fname
+        self._fast = {}
 
     def _messages_since(self, mark: int) -> str:
         new = self._log_seq - mark
@@ -309,6 +318,23 @@ class FmuUnit(Unit):
         b.values[:] = values
         self._call("fmi2SetReal", b.vr_ptr, b.n, b.val_ptr)
 
+    def bind_get_real(self, vrs: np.ndarray, out: np.ndarray) -> Callable[[], Any]:
+        b = self._bound_buffers(vrs, out)
+        return partial(self._call, "fmi2GetReal", b.vr_ptr, b.n, c_void_p(out.ctypes.data))
+
+    def bind_set_real(self, vrs: np.ndarray, src: np.ndarray) -> Callable[[], Any]:
+        b = self._bound_buffers(vrs, src)
+        return partial(self._call, "fmi2SetReal", b.vr_ptr, b.n, c_void_p(src.ctypes.data))
+
+    def _bound_buffers(self, vrs: np.ndarray, values: np.ndarray) -> Buffers:
+        if values.dtype != np.float64 or not values.flags.c_contiguous \
+                or values.size != len(vrs):
+            raise ValueError(f"{self.name}: a bound call needs a contiguous float64 array "
+                             f"of {len(vrs)} values")
+        b = Buffers(np.asarray(vrs, dtype=np.uint32))
+        self._bound.append((b, values))  # the C side keeps raw pointers into both
+        return b
+
     def do_step(self, t: float, h: float) -> None:
         self.time = t
         self._call("fmi2DoStep", t, h, 1)
@@ -383,6 +409,8 @@ class FmuUnit(Unit):
                     pass
                 self._fmu = None
             self._bufs.clear()
+            self._bound.clear()
+            self._fast = {}
             UNITS.pop(getattr(self, "_log_key", 0), None)
             self._cleanup_dir()
 

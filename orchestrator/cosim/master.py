@@ -147,9 +147,20 @@ class Master:
         self.start, self.step_size = float(start), float(step)
         self.n_steps = int(round((stop - start) / step))
         self.plan = compile_plan(self.units, connections)
-        # the plan's actions with their unit methods bound once (the per-tick loop)
-        self._calls = [(isinstance(a, _Get), a.unit.get_real if isinstance(a, _Get)
-                        else a.unit.set_real, a.vrs, a.slots, a) for a in self.plan.actions]
+        # the tick's row, written in place: a get writes straight into its slots when they
+        # are contiguous (else into a scratch array, then scattered), a set reads its slots
+        # from here; each unit call is bound once to those arrays (no per-tick lookups)
+        self._cur = np.full(len(self.plan.signals), np.nan)
+        self._ops = []
+        for a in self.plan.actions:
+            lo = int(a.slots[0]) if len(a.slots) else 0
+            if np.array_equal(a.slots, np.arange(lo, lo + len(a.slots))):
+                view, scatter = self._cur[lo:lo + len(a.slots)], None
+            else:
+                view, scatter = np.empty(len(a.slots)), a.slots
+            is_get = isinstance(a, _Get)
+            bind = a.unit.bind_get_real if is_get else a.unit.bind_set_real
+            self._ops.append((is_get, bind(a.vrs, view), view, scatter, a))
         self.tick = 0
         self.keep = keep
         rows = self.n_steps + 1 if keep else min(self.n_steps + 1, self.flush_every + 1)
@@ -191,23 +202,33 @@ class Master:
             prev = self._buf[self.tick - 1 - self._base]
             for a in self.plan.delayed:
                 a.unit.set_real(a.vrs, prev[a.slots])
-        for is_get, call, vrs, slots, a in self._calls:
+        cur = self._cur
+        for is_get, call, values, scatter, a in self._ops:
             if is_get:
-                values = call(vrs)
+                call()
                 # before it reaches another unit; the dot product is non-finite when any
                 # value is (one cheap call), or on overflow, which the full test clears
                 if not _isfinite(values.dot(values)) and not np.isfinite(values).all():
-                    self._raise_non_finite(a, values)
-                row[slots] = values
+                    self._raise_non_finite(a, values, row)
+                if scatter is not None:
+                    cur[scatter] = values
             else:
-                call(vrs, row[slots])
+                if scatter is not None:
+                    cur.take(scatter, out=values)
+                call()
+        row[:] = cur
         self.ticks_done = self.tick + 1
         self._evaluated = True
         if self.ticks_done - self._flushed >= self.flush_every:
             self.flush()
         return row
 
-    def _raise_non_finite(self, action: _Get, values: np.ndarray) -> None:
+    def _raise_non_finite(self, action: _Get, values: np.ndarray, row: np.ndarray) -> None:
+        for op in self._ops:  # the row as far as it got: the outputs read before this one
+            if op[4] is action:
+                break
+            if op[0]:
+                row[op[4].slots] = self._cur[op[4].slots]
         names = [self.plan.signals[s][1] for s, v in zip(action.slots, values, strict=True)
                  if not np.isfinite(v)]
         raise UnitError(action.unit.name, "fmi2GetReal", "non-finite output", self.time(),

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,6 +114,21 @@ class Unit(VariableQueries, ABC):
 
     @abstractmethod
     def do_step(self, t: float, h: float) -> None: ...
+
+    # the master's per-tick path: calls bound once to fixed arrays (no per-call lookups)
+    def bind_get_real(self, vrs: np.ndarray, out: np.ndarray) -> Callable[[], Any]:
+        """A call that reads ``vrs`` into ``out`` (a contiguous float64 array that outlives
+        the call)."""
+        def get() -> None:
+            out[:] = self.get_real(vrs)
+        return get
+
+    def bind_set_real(self, vrs: np.ndarray, src: np.ndarray) -> Callable[[], Any]:
+        """A call that sets ``vrs`` from ``src`` (a contiguous float64 array, read at each
+        call)."""
+        def set_() -> None:
+            self.set_real(vrs, src)
+        return set_
 
     @abstractmethod
     def get_values(self, names: list[str]) -> dict[str, Any]:
