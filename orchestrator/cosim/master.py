@@ -122,6 +122,9 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     return Plan(actions, delayed, signals, order)
 
 
+_GET, _SET, _SCREEN = "get", "set", "screen"  # the per-tick op kinds
+
+
 class HistoryNotKept(RuntimeError):
     """The run kept only a window of ticks, not its whole history."""
 
@@ -150,9 +153,18 @@ class Master:
         # the tick's row, written in place: a get writes straight into its slots when they
         # are contiguous (else into a scratch array, then scattered), a set reads its slots
         # from here; each unit call is bound once to those arrays (no per-tick lookups)
-        self._cur = np.full(len(self.plan.signals), np.nan)
+        # Finite screen: one dot product over the whole row before each set that follows a
+        # get, and at the end (stale slots hold last tick's values, screened then), so a
+        # non-finite output is caught before it reaches another unit and blamed on the
+        # first get of the tick that produced one (see _screen_failed).
+        self._cur = np.zeros(len(self.plan.signals))
         self._ops = []
+        gets_before: list = []  # the get ops so far, for blame
+        unscreened = False
         for a in self.plan.actions:
+            if isinstance(a, _Set) and unscreened:
+                self._ops.append((_SCREEN, None, None, None, list(gets_before)))
+                unscreened = False
             lo = int(a.slots[0]) if len(a.slots) else 0
             if np.array_equal(a.slots, np.arange(lo, lo + len(a.slots))):
                 view, scatter = self._cur[lo:lo + len(a.slots)], None
@@ -160,7 +172,12 @@ class Master:
                 view, scatter = np.empty(len(a.slots)), a.slots
             is_get = isinstance(a, _Get)
             bind = a.unit.bind_get_real if is_get else a.unit.bind_set_real
-            self._ops.append((is_get, bind(a.vrs, view), view, scatter, a))
+            self._ops.append((_GET if is_get else _SET, bind(a.vrs, view), view, scatter, a))
+            if is_get:
+                gets_before.append(self._ops[-1])
+                unscreened = True
+        if unscreened:
+            self._ops.append((_SCREEN, None, None, None, list(gets_before)))
         self.tick = 0
         self.keep = keep
         rows = self.n_steps + 1 if keep else min(self.n_steps + 1, self.flush_every + 1)
@@ -203,19 +220,19 @@ class Master:
             for a in self.plan.delayed:
                 a.unit.set_real(a.vrs, prev[a.slots])
         cur = self._cur
-        for is_get, call, values, scatter, a in self._ops:
-            if is_get:
+        for kind, call, values, scatter, a in self._ops:
+            if kind is _GET:
                 call()
-                # before it reaches another unit; the dot product is non-finite when any
-                # value is (one cheap call), or on overflow, which the full test clears
-                if not _isfinite(values.dot(values)) and not np.isfinite(values).all():
-                    self._raise_non_finite(a, values, row)
                 if scatter is not None:
                     cur[scatter] = values
-            else:
+            elif kind is _SET:
                 if scatter is not None:
                     cur.take(scatter, out=values)
                 call()
+            # the dot product is non-finite when any value is (one cheap call), or on
+            # overflow, which the full test clears
+            elif not _isfinite(cur.dot(cur)) and not np.isfinite(cur).all():
+                self._screen_failed(a, row)
         row[:] = cur
         self.ticks_done = self.tick + 1
         self._evaluated = True
@@ -223,12 +240,20 @@ class Master:
             self.flush()
         return row
 
-    def _raise_non_finite(self, action: _Get, values: np.ndarray, row: np.ndarray) -> None:
-        for op in self._ops:  # the row as far as it got: the outputs read before this one
-            if op[4] is action:
-                break
-            if op[0]:
-                row[op[4].slots] = self._cur[op[4].slots]
+    def _screen_failed(self, gets: list, row: np.ndarray) -> None:
+        """Raise for the first get of this tick (in plan order) that read a non-finite
+        value, after recording the outputs read before it into ``row``."""
+        cur = self._cur
+        for _, _, _, _, action in gets:
+            values = cur[action.slots]
+            if not np.isfinite(values).all():
+                cur[~np.isfinite(cur)] = 0.0  # the screen's stale-slot premise holds again
+                self._raise_non_finite(action, values)
+            row[action.slots] = values
+        # only stale slots (a screen failed before, caught by the caller): clear them
+        cur[~np.isfinite(cur)] = 0.0
+
+    def _raise_non_finite(self, action: _Get, values: np.ndarray) -> None:
         names = [self.plan.signals[s][1] for s, v in zip(action.slots, values, strict=True)
                  if not np.isfinite(v)]
         raise UnitError(action.unit.name, "fmi2GetReal", "non-finite output", self.time(),

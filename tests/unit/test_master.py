@@ -96,6 +96,28 @@ def test_non_finite_output_names_the_unit_that_produced_it(monkeypatch):
     assert np.isfinite(m.results[:2]).all()
 
 
+def test_non_finite_is_blamed_on_its_producer_when_outputs_are_screened_together(monkeypatch):
+    """a (NaN from 2 ms), b -> g (ft), a unconnected: the gets of a and b share one screen
+    (before g's set); the error still blames a (the first producer), a's NaN is kept out of
+    the recorded row, and g never receives a non-finite input."""
+    monkeypatch.setattr(Source, "nan_at", 0.002)
+    seen = []
+    real_set = InProcessUnit.set_real
+
+    def spy(self, vrs, values):
+        seen.append(np.array(values, float))
+        real_set(self, vrs, values)
+    monkeypatch.setattr(InProcessUnit, "set_real", spy)
+    m = Master(units(("a", Source), ("b", Source), ("g", Gain)),
+               [Connection("b", "y", "g", "u")], 0.0, 0.01, 0.001)
+    with pytest.raises(UnitError) as info:
+        m.run()
+    assert (info.value.unit, info.value.time) == ("a", 0.002)
+    assert np.isfinite(np.concatenate(seen)).all() and len(seen) == 2
+    assert m.ticks_done == 2
+    assert np.isnan(m.results[2]).all()  # nothing of the failed tick read before a
+
+
 class _Collect:
     """A sink that copies every block it is handed."""
 
