@@ -122,9 +122,6 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     return Plan(actions, delayed, signals, order)
 
 
-_GET, _SET, _SCREEN = "get", "set", "screen"  # the per-tick op kinds
-
-
 class HistoryNotKept(RuntimeError):
     """The run kept only a window of ticks, not its whole history."""
 
@@ -150,34 +147,10 @@ class Master:
         self.start, self.step_size = float(start), float(step)
         self.n_steps = int(round((stop - start) / step))
         self.plan = compile_plan(self.units, connections)
-        # the tick's row, written in place: a get writes straight into its slots when they
-        # are contiguous (else into a scratch array, then scattered), a set reads its slots
-        # from here; each unit call is bound once to those arrays (no per-tick lookups)
-        # Finite screen: one dot product over the whole row before each set that follows a
-        # get, and at the end (stale slots hold last tick's values, screened then), so a
-        # non-finite output is caught before it reaches another unit and blamed on the
-        # first get of the tick that produced one (see _screen_failed).
         self._cur = np.zeros(len(self.plan.signals))
-        self._ops = []
-        gets_before: list = []  # the get ops so far, for blame
-        unscreened = False
-        for a in self.plan.actions:
-            if isinstance(a, _Set) and unscreened:
-                self._ops.append((_SCREEN, None, None, None, list(gets_before)))
-                unscreened = False
-            lo = int(a.slots[0]) if len(a.slots) else 0
-            if np.array_equal(a.slots, np.arange(lo, lo + len(a.slots))):
-                view, scatter = self._cur[lo:lo + len(a.slots)], None
-            else:
-                view, scatter = np.empty(len(a.slots)), a.slots
-            is_get = isinstance(a, _Get)
-            bind = a.unit.bind_get_real if is_get else a.unit.bind_set_real
-            self._ops.append((_GET if is_get else _SET, bind(a.vrs, view), view, scatter, a))
-            if is_get:
-                gets_before.append(self._ops[-1])
-                unscreened = True
-        if unscreened:
-            self._ops.append((_SCREEN, None, None, None, list(gets_before)))
+        self._row = self._cur  # the buffer row being evaluated (the failure path fills it)
+        self._ops = self._compile_ops()
+        self._do_steps = [u.do_step for u in self.units]
         self.tick = 0
         self.keep = keep
         rows = self.n_steps + 1 if keep else min(self.n_steps + 1, self.flush_every + 1)
@@ -219,32 +192,76 @@ class Master:
             prev = self._buf[self.tick - 1 - self._base]
             for a in self.plan.delayed:
                 a.unit.set_real(a.vrs, prev[a.slots])
-        cur = self._cur
-        for kind, call, values, scatter, a in self._ops:
-            if kind is _GET:
-                call()
-                if scatter is not None:
-                    cur[scatter] = values
-            elif kind is _SET:
-                if scatter is not None:
-                    cur.take(scatter, out=values)
-                call()
-            # the dot product is non-finite when any value is (one cheap call), or on
-            # overflow, which the full test clears
-            elif not _isfinite(cur.dot(cur)) and not np.isfinite(cur).all():
-                self._screen_failed(a, row)
-        row[:] = cur
+        self._row = row
+        for op in self._ops:
+            op()
+        row[:] = self._cur
         self.ticks_done = self.tick + 1
         self._evaluated = True
         if self.ticks_done - self._flushed >= self.flush_every:
             self.flush()
         return row
 
-    def _screen_failed(self, gets: list, row: np.ndarray) -> None:
+    def _compile_ops(self) -> list[Callable[[], object]]:
+        """The plan's actions as argument-free calls, run in order each tick.
+
+        ``_cur`` is the tick's row, written in place: a get writes straight into its slots
+        when they are contiguous (else into a scratch array, then scattered), a set reads
+        its slots from it; each unit call is bound once to those arrays. Finite screen: one
+        dot product over the whole row before each set that follows a get, and at the end
+        (stale slots hold last tick's values, screened then), so a non-finite output is
+        caught before it reaches another unit and blamed on the first get of the tick that
+        produced one (see _screen_failed)."""
+        cur = self._cur
+        ops: list[Callable[[], object]] = []
+        gets: list[_Get] = []  # in plan order, for blame
+        unscreened = False
+
+        def screen(gets: tuple[_Get, ...]) -> Callable[[], object]:
+            def check() -> None:
+                # non-finite when any value is (one cheap call), or on overflow, which the
+                # full test clears
+                if not _isfinite(cur.dot(cur)) and not np.isfinite(cur).all():
+                    self._screen_failed(gets, self._row)
+            return check
+
+        def scattered(call, view, slots) -> Callable[[], object]:
+            def get() -> None:
+                call()
+                cur[slots] = view
+            return get
+
+        def gathered(call, view, slots) -> Callable[[], object]:
+            def set_() -> None:
+                cur.take(slots, out=view)
+                call()
+            return set_
+
+        for a in self.plan.actions:
+            is_get = isinstance(a, _Get)
+            if not is_get and unscreened:
+                ops.append(screen(tuple(gets)))
+                unscreened = False
+            lo = int(a.slots[0]) if len(a.slots) else 0
+            contiguous = np.array_equal(a.slots, np.arange(lo, lo + len(a.slots)))
+            view = cur[lo:lo + len(a.slots)] if contiguous else np.empty(len(a.slots))
+            if is_get:
+                call = a.unit.bind_get_real(a.vrs, view)
+                ops.append(call if contiguous else scattered(call, view, a.slots))
+                gets.append(a)
+                unscreened = True
+            else:
+                call = a.unit.bind_set_real(a.vrs, view)
+                ops.append(call if contiguous else gathered(call, view, a.slots))
+        if unscreened:
+            ops.append(screen(tuple(gets)))
+        return ops
+
+    def _screen_failed(self, gets: tuple[_Get, ...], row: np.ndarray) -> None:
         """Raise for the first get of this tick (in plan order) that read a non-finite
         value, after recording the outputs read before it into ``row``."""
         cur = self._cur
-        for _, _, _, _, action in gets:
+        for action in gets:
             values = cur[action.slots]
             if not np.isfinite(values).all():
                 cur[~np.isfinite(cur)] = 0.0  # the screen's stale-slot premise holds again
@@ -281,9 +298,9 @@ class Master:
             raise StopIteration("the run is at its stop time")
         if not self._evaluated:
             self.evaluate()
-        t = self.time()
-        for u in self.units:
-            u.do_step(t, self.step_size)
+        t, h = self.start + self.tick * self.step_size, self.step_size  # as self.time()
+        for do_step in self._do_steps:
+            do_step(t, h)
         self.tick += 1
         self._evaluated = False
 
