@@ -15,6 +15,8 @@ instances and dangles once that target is collected, so it is not used).
 The fast path (``get_real``/``set_real``/``do_step``) calls the shared library through
 ctypes prototypes on raw pointers (``fmi2_api``): value references are converted once per
 distinct vr array and cached with their value buffers, so a call does no list building.
+The master's per-tick calls are bound once (``bind_get_real``/``bind_set_real``: partials
+of ``_call`` on raw pointers into the master's row), so they keep the same checks.
 """
 
 from __future__ import annotations
