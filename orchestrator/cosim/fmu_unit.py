@@ -15,6 +15,8 @@ instances and dangles once that target is collected, so it is not used).
 The fast path (``get_real``/``set_real``/``do_step``) calls the shared library through
 ctypes prototypes on raw pointers (``fmi2_api``): value references are converted once per
 distinct vr array and cached with their value buffers, so a call does no list building.
+The master's per-tick calls are bound once (``bind_get_real``/``bind_set_real``: partials
+of ``_call`` on raw pointers into the master's row), so they keep the same checks.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ import time
 import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
-from ctypes import c_char_p, c_size_t, c_void_p
+from ctypes import c_char_p, c_void_p
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +53,7 @@ from orchestrator.cosim.fmi2_api import (
     WARNING,
     Buffers,
 )
+from orchestrator.cosim.fmu_state import FmuState, FmuStates
 from orchestrator.cosim.model_info import (
     check_runnable,
     check_supported,
@@ -63,22 +67,7 @@ from orchestrator.cosim.units import Unit, UnitError, Variable
 _perf_ns = time.perf_counter_ns
 
 
-class FmuState:
-    """An ``fmi2FMUstate`` of one FmuUnit instance; freed when collected or at close."""
-
-    __slots__ = ("pointer", "_unit", "__weakref__")
-
-    def __init__(self, unit: FmuUnit, pointer: fmi2FMUstate):
-        self.pointer = pointer
-        self._unit = weakref.ref(unit)
-
-    def __del__(self):
-        unit = self._unit()
-        if unit is not None:
-            unit._release_state(self)
-
-
-class FmuUnit(Unit):
+class FmuUnit(FmuStates, Unit):
     """Drives one FMI 2.0 co-simulation FMU (a ``.fmu`` file or an unzipped folder)."""
 
     def __init__(self, name: str, fmu: str | Path, *, log_size: int = 200,
@@ -104,6 +93,8 @@ class FmuUnit(Unit):
         self._live_states: dict[int, fmi2FMUstate] = {}
         self._bufs: dict[bytes, Buffers] = {}
         self._by_id: dict[int, tuple[np.ndarray, Buffers]] = {}
+        self._bound: list[tuple[Buffers, np.ndarray]] = []  # alive while bound calls are
+        self._fast: dict[str, Any] = {}
         # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
         self.wall_ns: dict[str, int] = dict.fromkeys(PROTOTYPES, 0)
         try:
@@ -122,6 +113,7 @@ class FmuUnit(Unit):
             self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip_dir),
                                   modelIdentifier=cs.modelIdentifier, instanceName=name)
             self._fn = self._bind(self._fmu.dll)
+            self._fast = {k: f for k, f in self._fn.items() if k not in LIFECYCLE}
         except BaseException:
             self._cleanup_dir()
             raise
@@ -142,16 +134,17 @@ class FmuUnit(Unit):
     # --- the choke point -----------------------------------------------------------------
     def _call(self, fname: str, *args: Any) -> Any:
         """Call FMI function ``fname`` with ``args`` (after the instance); check the status."""
-        fn = self._fn.get(fname)
-        if fn is not None and self._failed is None and fname not in LIFECYCLE:
-            # the per-tick case (a healthy instance, a status-returning call), checked first
+        fn = self._fast.get(fname)
+        if fn is not None:
+            # the per-tick case: _fast holds the status-returning calls of a healthy
+            # instance (emptied when it fails), so one lookup decides it
             mark = self._log_seq
             t0 = _perf_ns()
             status = fn(self._c, *args)
             self.wall_ns[fname] += _perf_ns() - t0
             if status <= WARNING:
                 return status
-            self._failed = fname
+            self._fail(fname)
             label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
         if self._failed is not None and fname != "fmi2FreeInstance":
@@ -160,14 +153,14 @@ class FmuUnit(Unit):
                             "may be called on it")
         fn = self._fn.get(fname)
         if fn is None:
-            self._failed = self._failed or fname
+            self._fail(self._failed or fname)
             raise UnitError(self.name, fname, "missing", self.time,
                             f"the FMU does not export {fname}")
         mark = self._log_seq
         if fname == "fmi2Instantiate":
             result = fn(*args)
             if not result:
-                self._failed = fname
+                self._fail(fname)
                 raise UnitError(self.name, fname, "NULL", self.time, self._messages_since(mark))
             return result
         if fname == "fmi2FreeInstance":
@@ -175,10 +168,14 @@ class FmuUnit(Unit):
             return None
         status = fn(self._c, *args)
         if status > WARNING:
-            self._failed = fname
+            self._fail(fname)
             label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
         return status
+
+    def _fail(self, fname: str) -> None:
+        self._failed = fname
+        self._fast = {}
 
     def _messages_since(self, mark: int) -> str:
         new = self._log_seq - mark
@@ -318,51 +315,29 @@ class FmuUnit(Unit):
         b.values[:] = values
         self._call("fmi2SetReal", b.vr_ptr, b.n, b.val_ptr)
 
+    def bind_get_real(self, vrs: np.ndarray, out: np.ndarray) -> Callable[[], Any]:
+        b = self._bound_buffers(vrs, out)
+        return partial(self._call, "fmi2GetReal", b.vr_ptr, b.n, c_void_p(out.ctypes.data))
+
+    def bind_set_real(self, vrs: np.ndarray, src: np.ndarray) -> Callable[[], Any]:
+        b = self._bound_buffers(vrs, src)
+        return partial(self._call, "fmi2SetReal", b.vr_ptr, b.n, c_void_p(src.ctypes.data))
+
+    def _bound_buffers(self, vrs: np.ndarray, values: np.ndarray) -> Buffers:
+        if values.dtype != np.float64 or not values.flags.c_contiguous \
+                or values.size != len(vrs):
+            raise ValueError(f"{self.name}: a bound call needs a contiguous float64 array "
+                             f"of {len(vrs)} values")
+        b = Buffers(np.asarray(vrs, dtype=np.uint32))
+        self._bound.append((b, values))  # the C side keeps raw pointers into both
+        return b
+
     def do_step(self, t: float, h: float) -> None:
         self.time = t
         self._call("fmi2DoStep", t, h, 1)
         self.time = t + h
 
     # --- state ---------------------------------------------------------------------------
-    def get_state(self) -> FmuState:
-        if not self.can_get_state:
-            raise UnitError(self.name, "fmi2GetFMUstate", "unsupported", self.time,
-                            "the FMU has canGetAndSetFMUstate = false")
-        ptr = fmi2FMUstate()
-        self._call("fmi2GetFMUstate", ctypes.addressof(ptr))
-        state = FmuState(self, ptr)
-        self._live_states[id(state)] = ptr
-        return state
-
-    def set_state(self, state: FmuState | bytes) -> None:
-        if isinstance(state, bytes | bytearray):
-            state = self.deserialize_state(bytes(state))
-        self._call("fmi2SetFMUstate", state.pointer)
-
-    def serialize_state(self, state: FmuState) -> bytes:
-        size = c_size_t()
-        self._call("fmi2SerializedFMUstateSize", state.pointer, ctypes.addressof(size))
-        buf = ctypes.create_string_buffer(size.value)
-        self._call("fmi2SerializeFMUstate", state.pointer, ctypes.addressof(buf), size.value)
-        return buf.raw
-
-    def deserialize_state(self, data: bytes) -> FmuState:
-        buf = ctypes.create_string_buffer(data, len(data))
-        ptr = fmi2FMUstate()
-        self._call("fmi2DeSerializeFMUstate", ctypes.addressof(buf), len(data),
-                   ctypes.addressof(ptr))
-        state = FmuState(self, ptr)
-        self._live_states[id(state)] = ptr
-        return state
-
-    def _release_state(self, state: FmuState) -> None:
-        ptr = self._live_states.pop(id(state), None)
-        if ptr is not None and self._c is not None and not self._closed and not self._failed:
-            try:
-                self._call("fmi2FreeFMUstate", ctypes.addressof(ptr))
-            except UnitError:
-                pass
-
     # --- teardown ------------------------------------------------------------------------
     def close(self) -> None:
         """Terminate (if healthy) and free the instance, unload, delete the unzip folder."""
@@ -392,6 +367,8 @@ class FmuUnit(Unit):
                     pass
                 self._fmu = None
             self._bufs.clear()
+            self._bound.clear()
+            self._fast = {}
             UNITS.pop(getattr(self, "_log_key", 0), None)
             self._cleanup_dir()
 
