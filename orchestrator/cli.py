@@ -85,10 +85,16 @@ def cmd_run(args) -> int:
 
     from orchestrator.run.recover import is_unfinished, unfinished_note
 
-    if args.out and is_unfinished(Path(args.out)):  # writing there would lose its data
-        raise ScenarioError([unfinished_note(Path(args.out)) + ", or choose another --out"],
-                            "--out")
-    claim = run_folder(scenario.path, Path(args.out) if args.out else None, args.overwrite)
+    out = Path(args.out) if args.out else None
+    try:
+        claim = run_folder(scenario.path, out, args.overwrite)
+    except ScenarioError as exc:
+        # a killed run's folder (not one in use): say how to complete its files
+        if out is not None and is_unfinished(out) and not any("in use" in p
+                                                                for p in exc.problems):
+            raise ScenarioError([unfinished_note(out) + ", or choose another --out "
+                                 "(--overwrite replaces it)"], "--out") from exc
+        raise
     folder = claim.path
     started = False
     fmu_log = None

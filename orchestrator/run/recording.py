@@ -101,7 +101,7 @@ MCAP_FIXED, RRD_FIXED = 50_000, 200_000  # schemas, metadata, blueprint, static 
 def log_estimate(scenario) -> dict[str, Any]:
     """What a run of ``scenario`` writes and keeps, in bytes: ``mcap``/``rrd`` (0 when off),
     ``results`` (the whole history, kept only on request in the Python API), per tick."""
-    from orchestrator.cosim.scenario.checks import recorded_ports
+    from orchestrator.cosim.scenario.options import recorded_ports
 
     globs = scenario.logging.get("signals") or ["*"]
     ports = recorded_ports(scenario.components)

@@ -148,7 +148,7 @@ def test_checks_build_nothing_and_load_builds_first(monkeypatch):
 def test_calibration_widths_come_from_the_ports():
     """The J0 width needed is the controller's qdot width times its Pa width."""
     from orchestrator.cosim.scenario import DEFAULT_SCENARIO
-    from orchestrator.cosim.scenario.checks import _check_calibration
+    from orchestrator.cosim.scenario.options import check_calibration as _check_calibration
 
     sc = check_scenario(DEFAULT_SCENARIO.read_text(), DEFAULT_SCENARIO)
     table = {"plant": "plant", "controller": "controller"}

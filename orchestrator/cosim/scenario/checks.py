@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import math
 import tomllib
-from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
 from components import REGISTRY
-from orchestrator.cosim.master import Connection, CycleError, compile_plan
-from orchestrator.cosim.model_info import ModelInfo, ModelInfoError, from_component, from_fmu
+from orchestrator.cosim.model_info import ModelInfoError, from_component, from_fmu
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.scenario.model import (
     ComponentSpec,
@@ -20,22 +18,20 @@ from orchestrator.cosim.scenario.model import (
     our_fmu,
     resolve_fmu,
 )
-from orchestrator.cosim.units import VariableQueries
+from orchestrator.cosim.scenario.options import check_calibration, check_logging
+from orchestrator.cosim.scenario.wiring import (
+    check_connections,
+    check_cycles,
+    check_inputs_driven,
+    index_detail,
+)
 
 _TOP = {"simulation", "components", "connections", "logging", "calibration", "description"}
 _COMPONENT_KEYS = {"fmu", "component", "parameters", "description"}
-_LOGGING = {"rerun": True, "mcap": True, "every": 1, "signals": []}
 # a sane bound on the time grid: tick times are integer ns (int64), and 1e12 steps of 1 ms
 # is 30 years of simulated time; memory is no limit (the master streams, see validate's
 # size figures)
 MAX_STEPS = 10**12
-
-
-class _StaticUnit(VariableQueries):
-    """Just enough of a unit for the evaluation-plan check."""
-
-    def __init__(self, name: str, info: ModelInfo):
-        self.name, self.variables, self.dependencies = name, info.variables, info.dependencies
 
 
 def check_scenario(text: str, path: Path | None = None,
@@ -63,12 +59,12 @@ def check_scenario(text: str, path: Path | None = None,
     broken = {str(n) for n in table if n not in components} if isinstance(table, dict) \
         else set()
     excused: set[tuple[str, str]] = set()  # inputs wired to a broken component
-    connections = _check_connections(doc.get("connections", {}), components, problems,
+    connections = check_connections(doc.get("connections", {}), components, problems,
                                      broken, excused)
-    warnings = _check_inputs_driven(components, connections, problems, excused)
-    order = _check_cycles(components, connections, problems)
-    logging = _check_logging(doc.get("logging", {}), components, problems)
-    calibration = _check_calibration(doc.get("calibration"), components, problems, warnings,
+    warnings = check_inputs_driven(components, connections, problems, excused)
+    order = check_cycles(components, connections, problems)
+    logging = check_logging(doc.get("logging", {}), components, problems)
+    calibration = check_calibration(doc.get("calibration"), components, problems, warnings,
                                      broken)
     if problems:
         raise ScenarioError(problems, src)
@@ -200,14 +196,14 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
             port, _ = split_index(pname)
             whole = info.port_names(port)
             if whole and info.variables[whole[0]].causality == "parameter":
-                problems.append(f"{comp}.{pname}{_index_detail(info, pname)}")
+                problems.append(f"{comp}.{pname}{index_detail(info, pname)}")
                 continue
             if whole:
                 what = f"{info.variables[whole[0]].causality} of {info.model_name}, not a " \
                        "parameter"
             else:
                 what = f"unknown parameter of {info.model_name}"
-            problems.append(f"{comp}.{pname}: {what}{_index_detail(info, pname)} "
+            problems.append(f"{comp}.{pname}: {what}{index_detail(info, pname)} "
                             f"(parameters: {', '.join(known)})")
             continue
         values = value if isinstance(value, list) else [value]
@@ -265,234 +261,3 @@ def _type_problem(ftype: str, v: Any) -> str | None:
     if ftype == "String" and not isinstance(v, str):
         return f"{v!r} must be a string"
     return None
-
-
-def _index_detail(info, name) -> str:
-    """``": index 9 is out of range (q has q[1]..q[6])"`` for an element past a vector
-    port's end, else ""."""
-    port, index = split_index(name)
-    whole = info.port_names(port) if port != name else []
-    if not whole:
-        return ""
-    return f": index {index + 1} is out of range ({port} has {port}[1]..{port}[{len(whole)}])"
-
-
-def _resolve(ref, components, causality, problems, where):
-    """Flat names of ``comp.port`` (or ``comp.port[i]``), with a problem if it fails."""
-    parsed = parse_port_ref(ref)
-    if parsed is None:
-        problems.append(f"{where}: {ref!r} is not of the form component.port")
-        return None
-    comp, port = parsed.component, parsed.name
-    spec = components.get(comp)
-    if spec is None:
-        problems.append(f"{where}: unknown component {comp!r}")
-        return None
-    info = spec.info
-    names = info.port_names(port)  # a port, or one element such as "Pa[3]"
-    if not names:
-        problems.append(f"{where}: {info.model_name} has no port {comp}.{port}"
-                        f"{_index_detail(info, port)}")
-        return None
-    actual = info.variables[names[0]].causality
-    if actual != causality:
-        problems.append(f"{where}: {comp}.{port} is {actual}, not {causality}")
-        return None
-    return comp, names
-
-
-def _check_connections(table, components, problems, broken=frozenset(),
-                       excused=None) -> list[Connection]:
-    result: list[Connection] = []
-    if not isinstance(table, dict):
-        problems.append("[connections] must be a table of \"source.output\" = \"target.input\"")
-        return result
-    driven: dict[tuple[str, str], str] = {}
-    for src_ref, targets in table.items():
-        items = targets if isinstance(targets, list) else [targets]
-        for item in items:
-            delayed = False
-            if isinstance(item, dict):
-                extra = sorted(set(item) - {"to", "delayed"})
-                if extra:
-                    problems.append(f"connection {src_ref!r}: unknown key(s) {extra} "
-                                    "(known: to, delayed)")
-                delayed = item.get("delayed", False)
-                if not isinstance(delayed, bool):
-                    problems.append(f"connection {src_ref!r}: delayed = {delayed!r} must be "
-                                    "true or false")
-                    delayed = False
-                item = item.get("to")
-            if not isinstance(item, str):
-                problems.append(f"connection {src_ref!r}: target must be \"component.input\"")
-                continue
-            where = f"connection {src_ref} -> {item}"
-            ends = [parse_port_ref(r) for r in (src_ref, item)]
-            if any(e is not None and e.component in broken for e in ends):
-                dst = _resolve(item, components, "input", [], where)
-                if dst is not None and excused is not None:
-                    excused.update((dst[0], n) for n in dst[1])
-                continue
-            src = _resolve(src_ref, components, "output", problems, where)
-            dst = _resolve(item, components, "input", problems, where)
-            if src is None or dst is None:
-                continue
-            (sc, snames), (dc, dnames) = src, dst
-            if len(snames) != len(dnames):
-                problems.append(f"{where}: size mismatch ({len(snames)} vs {len(dnames)})")
-                continue
-            sinfo, dinfo = components[sc].info, components[dc].info
-            mismatches: list[str] = []
-            pairs = []
-            for sn, dn in zip(snames, dnames, strict=True):
-                sv, dv = sinfo.variables[sn], dinfo.variables[dn]
-                if sv.type != dv.type:
-                    mismatches.append(f"type mismatch {sc}.{sn} is {sv.type}, "
-                                      f"{dc}.{dn} is {dv.type}")
-                elif sv.type != "Real":
-                    mismatches.append(f"{sc}.{sn} is {sv.type}: the master connects Real "
-                                      "variables only")
-                elif (sv.physical_unit and dv.physical_unit
-                      and sv.physical_unit != dv.physical_unit):
-                    mismatches.append(f"unit mismatch {sc}.{sn} [{sv.physical_unit}] -> "
-                                      f"{dc}.{dn} [{dv.physical_unit}]")
-                else:
-                    pairs.append((sn, dn))
-            if mismatches:
-                more = f" (and {len(mismatches) - 1} more)" if len(mismatches) > 1 else ""
-                problems.append(f"{where}: {mismatches[0]}{more}")
-                continue
-            twice = [(sn, dn) for sn, dn in pairs if (dc, dn) in driven]
-            if twice:
-                sn, dn = twice[0]
-                more = f" (and {len(twice) - 1} more)" if len(twice) > 1 else ""
-                problems.append(f"{dc}.{dn} is driven twice: by {driven[(dc, dn)]} and "
-                                f"by {sc}.{sn}{more}")
-                continue
-            for sn, dn in pairs:
-                driven[(dc, dn)] = f"{sc}.{sn}"
-                result.append(Connection(sc, sn, dc, dn, delayed))
-    return result
-
-
-def _check_inputs_driven(components, connections, problems, excused=frozenset()) -> list[str]:
-    """Undriven inputs without a start value are errors; with one, a warning."""
-    driven = {(c.target, c.input) for c in connections} | set(excused)
-    warnings = []
-    for name, spec in components.items():
-        loose: dict[str, list[str]] = {}
-        for v in spec.info.variables.values():
-            if v.causality == "input" and (name, v.name) not in driven:
-                if v.start is None:
-                    problems.append(f"{name}.{v.name} is an input with no connection and no "
-                                    "start value")
-                else:
-                    loose.setdefault(v.port or v.name, []).append(v.name)
-        warnings += [f"{name}.{port} is not connected: it keeps its start value"
-                     for port in loose]
-    return warnings
-
-
-def _check_cycles(components, connections, problems):
-    units = [_StaticUnit(n, s.info) for n, s in components.items()]
-    try:
-        return compile_plan(units, connections).order
-    except CycleError as exc:
-        problems.append(f"{exc} (declare one connection in the loop delayed: "
-                        "{ to = \"...\", delayed = true })")
-        return []
-
-
-def _check_logging(table, components, problems):
-    result = dict(_LOGGING)
-    if not isinstance(table, dict):
-        problems.append("[logging] must be a table")
-        return result
-    for key, value in table.items():
-        if key not in _LOGGING:
-            problems.append(f"[logging]: unknown key {key!r} (known: {', '.join(_LOGGING)})")
-        elif key == "every" and (not isinstance(value, int) or isinstance(value, bool)
-                                 or value < 1):
-            problems.append(f"[logging]: every = {value!r} must be an integer >= 1")
-        elif key == "signals":
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-                problems.append(f"[logging]: signals = {value!r} must be a list of globs "
-                                'over component.port, e.g. ["plant.*", "controller.e*"]')
-            else:
-                result[key] = value
-                _check_signal_globs(value, components, problems)
-        elif key != "every" and not isinstance(value, bool):
-            problems.append(f"[logging]: {key} = {value!r} must be true or false")
-        else:
-            result[key] = value
-    return result
-
-
-def recorded_ports(components) -> list[str]:
-    """``component.port`` of every recorded output (Real outputs, as the master records)."""
-    out = []
-    for name, spec in components.items():
-        for port, flat in spec.info.ports("output").items():
-            if spec.info.variables[flat[0]].type == "Real":
-                out.append(f"{name}.{port}")
-    return out
-
-
-def _check_signal_globs(globs, components, problems):
-    if any(s.info is None for s in components.values()):
-        return  # a component failed its own check; its ports are unknown
-    names = recorded_ports(components)
-    for g in globs:
-        if not any(fnmatchcase(n, g) for n in names):
-            problems.append(f"[logging]: signals glob {g!r} matches no recorded output "
-                            f"(component.port, e.g. {', '.join(names[:6])}, ...)")
-
-
-def _check_calibration(table, components, problems, warnings, broken=frozenset()):
-    if table is None:
-        return None
-    if not isinstance(table, dict):
-        problems.append("[calibration] must be a table with plant and controller")
-        return None
-    unknown = set(table) - {"plant", "controller", "delta", "enabled"}
-    for key in sorted(unknown):
-        problems.append(f"[calibration]: unknown key {key!r}")
-    if not table.get("enabled", True):
-        return None
-    plant, ctrl = table.get("plant"), table.get("controller")
-    if not isinstance(plant, str) or not isinstance(ctrl, str):
-        problems.append("[calibration]: plant and controller must name components "
-                        f"(got plant = {plant!r}, controller = {ctrl!r})")
-        return None
-    if plant in broken or ctrl in broken:
-        return None
-    delta = table.get("delta", 1e-4)
-    plant_ports = components[plant].info.ports() if plant in components else {}
-    ctrl_ports = components[ctrl].info.ports() if ctrl in components else {}
-    # J0 maps the controller's qdot command to its Pa reading (else the plant's widths);
-    # the plant is driven through ports of the same widths
-    width = {p: len(ctrl_ports.get(p) or plant_ports.get(p) or []) for p in ("qdot", "Pa")}
-    if plant not in components:
-        problems.append(f"[calibration]: plant = {plant!r} is not a component")
-    else:
-        for port, n in width.items():
-            if not n or len(plant_ports.get(port, [])) != n:
-                problems.append(f"[calibration]: plant {plant}.{port}[1..{n or 'n'}] is "
-                                "required")
-    n_j0 = width["qdot"] * width["Pa"]
-    if ctrl not in components:
-        problems.append(f"[calibration]: controller = {ctrl!r} is not a component")
-    elif not n_j0 or len(ctrl_ports.get("J0", [])) != n_j0:
-        problems.append(f"[calibration]: controller {ctrl}.J0[1..{n_j0 or 'n'}] parameter is "
-                        "required")
-    if plant in components and not components[plant].info.can_get_state:
-        problems.append(f"[calibration]: plant {plant} cannot save and restore its state "
-                        "(canGetAndSetFMUstate=false), so it cannot be calibrated without "
-                        f"being changed; give {ctrl}.J0 instead")
-    if ctrl in components and any(n.startswith("J0[") for n in components[ctrl].parameters):
-        warnings.append(f"[calibration] replaces the {ctrl}.J0 given in the scenario or by "
-                        "--set")
-    if not isinstance(delta, int | float) or isinstance(delta, bool) or not delta > 0:
-        problems.append(f"[calibration]: delta = {delta!r} must be > 0 m")
-        return None
-    return {"plant": plant, "controller": ctrl, "delta": float(delta)} if not unknown else None

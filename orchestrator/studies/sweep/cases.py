@@ -1,39 +1,10 @@
-"""Parameter sweeps: many runs of a scenario, in parallel worker processes, into one table.
-
-A sweep spec (TOML)::
-
-    scenario = "paper_circle"      # bundled name or path (relative to the spec file)
-    stop_time = 2.0                # s, optional: replaces the scenario's stop
-    step = 0.001                   # s, optional: replaces the scenario's step
-    inprocess = false              # step our models in-process instead of through FMUs
-    series = ["plant.Pa", "path.Pd"]   # time series to keep per run (optional)
-    every = 10                     # keep every Nth sample of those series
-    run_folders = false            # true: each run writes run.rrd/run.mcap under runs/
-    metrics = "pkg.module:function"    # optional: extra summary fields from full results
-
-    [set]                          # overrides applied to every run
-    "controller.p" = 3
-
-    [axes]                         # Cartesian product of these values
-    "controller.gamma" = [1, 3, 5, 10]
-    "controller.activation" = ["laf", "psaf"]
-
-    [[cases]]                      # optional named cases, each crossed with the axes
-    name = "sinusoidal"
-    set = { "noise.kind" = "sinusoidal" }
-
-Each run is independent and deterministic, so the same spec gives the same numbers whatever
-the number of workers or the order in which runs finish. A run that fails (a ScenarioError,
-a UnitError or any other exception) becomes a row with ``status = "error"`` and its message;
-the other runs are unaffected.
-"""
+"""Sweep cases: one independent, deterministic run each, run in worker processes (or on
+a Dask cluster) into rows of one table."""
 
 from __future__ import annotations
 
-import argparse
 import csv
 import importlib
-import itertools
 import json
 import os
 import shutil
@@ -43,7 +14,6 @@ import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -53,9 +23,10 @@ from orchestrator.cosim.scenario import ScenarioError, load_scenario
 from orchestrator.run.recording import json_safe
 
 DEFAULT_WORKERS = 2  # the target machine has 2 cores (docs/design.md §9)
-_SPEC_KEYS = {"scenario", "stop_time", "step", "inprocess", "series", "every", "run_folders",
-              "metrics", "set", "axes", "cases"}
-_CASE_KEYS = {"name", "scenario", "stop_time", "step", "set"}
+
+
+def is_scalar(value) -> bool:
+    return value is None or isinstance(value, bool | int | float | str)
 
 
 @dataclass(frozen=True)
@@ -156,95 +127,11 @@ class CaseResult:
                                **self.case.swept, "status": self.status,
                                "message": self.message}
         for key, value in self.summary.items():
-            if key not in row and _is_scalar(value) and key not in ("status", "error"):
+            if key not in row and is_scalar(value) and key not in ("status", "error"):
                 row[key] = value
         return row
 
 
-def _is_scalar(value) -> bool:
-    return value is None or isinstance(value, bool | int | float | str)
-
-
-# --- the spec -------------------------------------------------------------------------------
-@dataclass
-class SweepSpec:
-    scenario: str
-    axes: dict[str, list[Any]] = field(default_factory=dict)
-    cases: list[dict[str, Any]] = field(default_factory=list)
-    overrides: dict[str, Any] = field(default_factory=dict)
-    stop_time: float | None = None
-    step: float | None = None
-    inprocess: bool = False
-    series: tuple[str, ...] = ()
-    every: int = 10
-    run_folders: bool = False
-    metrics: str | None = None
-
-    def expand(self, out: Path | None = None) -> list[Case]:
-        """Every run: each named case (or the spec itself) crossed with every axis point."""
-        named = self.cases or [{"name": ""}]
-        keys = list(self.axes)
-        result = []
-        for base in named:
-            for values in itertools.product(*(self.axes[k] for k in keys)):
-                swept = dict(zip(keys, values, strict=True))
-                name = _case_name(base.get("name", ""), swept)
-                folder = str(out / "runs" / _safe(name)) if self.run_folders and out else None
-                result.append(Case(
-                    name=name, scenario=str(base.get("scenario", self.scenario)),
-                    overrides={**self.overrides, **base.get("set", {}), **swept}, swept=swept,
-                    stop_time=base.get("stop_time", self.stop_time),
-                    step=base.get("step", self.step), inprocess=self.inprocess,
-                    series=self.series, every=self.every, metrics=self.metrics,
-                    folder=folder))
-        return result
-
-
-def _case_name(prefix: str, swept: dict[str, Any]) -> str:
-    parts = [prefix] if prefix else []
-    parts += [f"{k}={v}" for k, v in swept.items()]
-    return ",".join(parts) or "run"
-
-
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_.=" else "_" for c in name)
-
-
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read and check a sweep spec; every problem is reported at once (ScenarioError)."""
-    from orchestrator.cosim.scenario.load import read_text
-
-    path = Path(path)
-    if not path.exists():
-        raise ScenarioError(["sweep spec not found"], str(path))
-    try:
-        doc = tomllib.loads(read_text(path, "sweep spec"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"cannot read sweep spec: {exc}"], str(path)) from exc
-    problems = [f"unknown key {k!r} (known: {', '.join(sorted(_SPEC_KEYS))})"
-                for k in doc if k not in _SPEC_KEYS]
-    if not isinstance(doc.get("scenario"), str):
-        problems.append('missing scenario = "name or path"')
-    axes = doc.get("axes", {})
-    for key, values in axes.items():
-        if not isinstance(values, list) or not values:
-            problems.append(f"[axes] {key!r}: expected a non-empty list of values")
-    for i, case in enumerate(doc.get("cases", [])):
-        problems += [f"[[cases]] #{i + 1}: unknown key {k!r}" for k in case if k not in _CASE_KEYS]
-    if problems:
-        raise ScenarioError(problems, str(path))
-    scenario = doc["scenario"]
-    if (path.parent / scenario).exists():  # relative to the spec, else a bundled name
-        scenario = str((path.parent / scenario).resolve())
-    return SweepSpec(scenario=scenario, axes=axes, cases=list(doc.get("cases", [])),
-                     overrides=dict(doc.get("set", {})), stop_time=doc.get("stop_time"),
-                     step=doc.get("step"), inprocess=bool(doc.get("inprocess", False)),
-                     series=tuple(doc.get("series", ())), every=int(doc.get("every", 10)),
-                     run_folders=bool(doc.get("run_folders", False)),
-                     metrics=doc.get("metrics"))
-
-
-# --- one run (in a worker) ------------------------------------------------------------------
 def run_case(case: Case) -> CaseResult:
     """Load, run and summarise one case. Never raises: failures come back as a row."""
     from orchestrator.run.runner import execute
@@ -300,7 +187,7 @@ def run_cases(cases: Sequence[Case], executor: Executor | None = None,
     Results come back in the order of ``cases``, whatever order they finish in. The longest
     runs are submitted first so that the workers finish close together.
     """
-    _build_fmus_once(cases)
+    build_fmus_once(cases)
     own = executor is None
     if own:
         executor = ProcessPoolExecutor(max_workers=workers)
@@ -333,7 +220,7 @@ def _cost(case: Case) -> float:
     return (case.stop_time or 20.0) / (case.step or 1e-3)
 
 
-def _build_fmus_once(cases: Sequence[Case]) -> None:
+def build_fmus_once(cases: Sequence[Case]) -> None:
     """Build missing or stale FMUs in this process, so workers never build them at once."""
     for scenario in sorted({c.scenario for c in cases if not c.inprocess}):
         try:
@@ -421,66 +308,3 @@ def write_series(results: Sequence[CaseResult], path: Path) -> Path:
 
 
 # --- CLI ------------------------------------------------------------------------------------
-def cmd_sweep(args) -> int:
-    from orchestrator.run.runner import check_out_folder
-
-    spec = load_spec(args.spec)
-    if args.inprocess:
-        spec = replace(spec, inprocess=True)
-    out = Path(args.out) if args.out else _default_out(Path(args.spec).stem)
-    check_out_folder(out)  # before any run
-    cases = spec.expand(out)
-    check_cases(cases)  # a misspelled name fails here, before any run
-    if args.scheduler:
-        results = run_on_dask(cases, args.scheduler, progress=not args.quiet)
-    else:
-        results = run_cases(cases, workers=args.workers, progress=not args.quiet)
-    rows = table(results)
-    written = write_table(rows, out, "sweep")
-    if spec.series:
-        written.append(write_series(results, out / "series.npz"))
-    failed = [r for r in results if not r.ok]
-    print(f"{len(results) - len(failed)}/{len(results)} runs ok; wrote "
-          + ", ".join(str(p) for p in written))
-    for r in failed:
-        print(f"  failed: {r.case.name}: {r.message.splitlines()[0]}")
-    return 1 if failed else 0
-
-
-def run_on_dask(cases: Sequence[Case], address: str, progress: bool = True) -> list[CaseResult]:
-    """Run the cases on the Dask distributed cluster whose scheduler is at ``address``
-    (``tcp://host:8786``) through its concurrent.futures executor, each case carrying its
-    scenario and FMUs. The workers need this package installed (``pip install
-    'znn-cosim[dask]'``), not the FMUs or the scenario files."""
-    try:
-        from distributed import Client
-    except ImportError as exc:
-        raise ScenarioError(["--scheduler needs Dask distributed: pip install "
-                             "'znn-cosim[dask]'"], "--scheduler") from exc
-    _build_fmus_once(cases)
-    with Client(address) as client:
-        return run_cases(bundle_cases(cases), executor=client.get_executor(), progress=progress)
-
-
-def _default_out(stem: str) -> Path:
-    from orchestrator.run.runner import LOG_DIR
-
-    return LOG_DIR / f"sweep-{stem}-{datetime.now(UTC).strftime('%Y%m%d-%H%M%S')}"
-
-
-def add_command(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("sweep", help="run a parameter sweep in parallel into one table",
-                       description="Run every case of a sweep spec (TOML: a scenario, [set], "
-                                   "[axes] crossed, optional [[cases]]) in worker processes "
-                                   "and write sweep.csv and sweep.json (and series.npz).")
-    p.add_argument("spec", help="sweep spec file (TOML)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: logs/sweep-<time>)")
-    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, metavar="N",
-                   help=f"worker processes (default: {DEFAULT_WORKERS})")
-    p.add_argument("--inprocess", action="store_true",
-                   help="step our models in-process instead of through their FMUs")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run the cases on a Dask distributed cluster (e.g. tcp://host:8786; "
-                        "needs pip install 'znn-cosim[dask]'); the FMUs travel with the cases")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_sweep)

@@ -1,0 +1,153 @@
+"""Scenario checks of the wiring: every connection resolved to ports of the right
+causality and type, every input driven once, and no feedthrough cycle without a delayed
+connection."""
+
+from __future__ import annotations
+
+from orchestrator.cosim.master import Connection, CycleError, compile_plan
+from orchestrator.cosim.model_info import ModelInfo
+from orchestrator.cosim.ports import parse_port_ref, split_index
+from orchestrator.cosim.units import VariableQueries
+
+
+class _StaticUnit(VariableQueries):
+    """Just enough of a unit for the evaluation-plan check."""
+
+    def __init__(self, name: str, info: ModelInfo):
+        self.name, self.variables, self.dependencies = name, info.variables, info.dependencies
+
+
+def index_detail(info, name) -> str:
+    """``": index 9 is out of range (q has q[1]..q[6])"`` for an element past a vector
+    port's end, else ""."""
+    port, index = split_index(name)
+    whole = info.port_names(port) if port != name else []
+    if not whole:
+        return ""
+    return f": index {index + 1} is out of range ({port} has {port}[1]..{port}[{len(whole)}])"
+
+
+def _resolve(ref, components, causality, problems, where):
+    """Flat names of ``comp.port`` (or ``comp.port[i]``), with a problem if it fails."""
+    parsed = parse_port_ref(ref)
+    if parsed is None:
+        problems.append(f"{where}: {ref!r} is not of the form component.port")
+        return None
+    comp, port = parsed.component, parsed.name
+    spec = components.get(comp)
+    if spec is None:
+        problems.append(f"{where}: unknown component {comp!r}")
+        return None
+    info = spec.info
+    names = info.port_names(port)  # a port, or one element such as "Pa[3]"
+    if not names:
+        problems.append(f"{where}: {info.model_name} has no port {comp}.{port}"
+                        f"{index_detail(info, port)}")
+        return None
+    actual = info.variables[names[0]].causality
+    if actual != causality:
+        problems.append(f"{where}: {comp}.{port} is {actual}, not {causality}")
+        return None
+    return comp, names
+
+
+def check_connections(table, components, problems, broken=frozenset(),
+                       excused=None) -> list[Connection]:
+    result: list[Connection] = []
+    if not isinstance(table, dict):
+        problems.append("[connections] must be a table of \"source.output\" = \"target.input\"")
+        return result
+    driven: dict[tuple[str, str], str] = {}
+    for src_ref, targets in table.items():
+        items = targets if isinstance(targets, list) else [targets]
+        for item in items:
+            delayed = False
+            if isinstance(item, dict):
+                extra = sorted(set(item) - {"to", "delayed"})
+                if extra:
+                    problems.append(f"connection {src_ref!r}: unknown key(s) {extra} "
+                                    "(known: to, delayed)")
+                delayed = item.get("delayed", False)
+                if not isinstance(delayed, bool):
+                    problems.append(f"connection {src_ref!r}: delayed = {delayed!r} must be "
+                                    "true or false")
+                    delayed = False
+                item = item.get("to")
+            if not isinstance(item, str):
+                problems.append(f"connection {src_ref!r}: target must be \"component.input\"")
+                continue
+            where = f"connection {src_ref} -> {item}"
+            ends = [parse_port_ref(r) for r in (src_ref, item)]
+            if any(e is not None and e.component in broken for e in ends):
+                dst = _resolve(item, components, "input", [], where)
+                if dst is not None and excused is not None:
+                    excused.update((dst[0], n) for n in dst[1])
+                continue
+            src = _resolve(src_ref, components, "output", problems, where)
+            dst = _resolve(item, components, "input", problems, where)
+            if src is None or dst is None:
+                continue
+            (sc, snames), (dc, dnames) = src, dst
+            if len(snames) != len(dnames):
+                problems.append(f"{where}: size mismatch ({len(snames)} vs {len(dnames)})")
+                continue
+            sinfo, dinfo = components[sc].info, components[dc].info
+            mismatches: list[str] = []
+            pairs = []
+            for sn, dn in zip(snames, dnames, strict=True):
+                sv, dv = sinfo.variables[sn], dinfo.variables[dn]
+                if sv.type != dv.type:
+                    mismatches.append(f"type mismatch {sc}.{sn} is {sv.type}, "
+                                      f"{dc}.{dn} is {dv.type}")
+                elif sv.type != "Real":
+                    mismatches.append(f"{sc}.{sn} is {sv.type}: the master connects Real "
+                                      "variables only")
+                elif (sv.physical_unit and dv.physical_unit
+                      and sv.physical_unit != dv.physical_unit):
+                    mismatches.append(f"unit mismatch {sc}.{sn} [{sv.physical_unit}] -> "
+                                      f"{dc}.{dn} [{dv.physical_unit}]")
+                else:
+                    pairs.append((sn, dn))
+            if mismatches:
+                more = f" (and {len(mismatches) - 1} more)" if len(mismatches) > 1 else ""
+                problems.append(f"{where}: {mismatches[0]}{more}")
+                continue
+            twice = [(sn, dn) for sn, dn in pairs if (dc, dn) in driven]
+            if twice:
+                sn, dn = twice[0]
+                more = f" (and {len(twice) - 1} more)" if len(twice) > 1 else ""
+                problems.append(f"{dc}.{dn} is driven twice: by {driven[(dc, dn)]} and "
+                                f"by {sc}.{sn}{more}")
+                continue
+            for sn, dn in pairs:
+                driven[(dc, dn)] = f"{sc}.{sn}"
+                result.append(Connection(sc, sn, dc, dn, delayed))
+    return result
+
+
+def check_inputs_driven(components, connections, problems, excused=frozenset()) -> list[str]:
+    """Undriven inputs without a start value are errors; with one, a warning."""
+    driven = {(c.target, c.input) for c in connections} | set(excused)
+    warnings = []
+    for name, spec in components.items():
+        loose: dict[str, list[str]] = {}
+        for v in spec.info.variables.values():
+            if v.causality == "input" and (name, v.name) not in driven:
+                if v.start is None:
+                    problems.append(f"{name}.{v.name} is an input with no connection and no "
+                                    "start value")
+                else:
+                    loose.setdefault(v.port or v.name, []).append(v.name)
+        warnings += [f"{name}.{port} is not connected: it keeps its start value"
+                     for port in loose]
+    return warnings
+
+
+def check_cycles(components, connections, problems):
+    units = [_StaticUnit(n, s.info) for n, s in components.items()]
+    try:
+        return compile_plan(units, connections).order
+    except CycleError as exc:
+        problems.append(f"{exc} (declare one connection in the loop delayed: "
+                        "{ to = \"...\", delayed = true })")
+        return []
