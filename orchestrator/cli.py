@@ -15,51 +15,11 @@ import warnings
 from pathlib import Path
 
 # nothing heavy at import time: a Ctrl-C while numpy and the FMU libraries load must reach
-# main()'s handler (see main)
+# main()'s handler (see main); console and sizes import only the standard library
+from orchestrator.run.console import print_summary, print_timing  # noqa: E402
+from orchestrator.run.sizes import check_sizes  # noqa: E402
 
 EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
-
-
-def _print_summary(summary: dict) -> None:
-    rows = [
-        ("status", f"{summary.get('status')}" + (
-            f" ({len(summary['warnings'])} plausibility warning(s), below)"
-            if summary.get("warnings") else "")),
-        ("steps", summary.get("steps")),
-        ("position RMSE", _fmt(summary.get("position_rmse_mm"), "mm")),
-        ("orientation RMSE", _fmt(summary.get("orientation_rmse_rad"), "rad")),
-        ("max position error", _fmt(summary.get("position_max_mm"), "mm")
-         + (f" (after t = {summary['transient_s']:g} s: "
-            f"{_fmt(summary['position_max_after_transient_mm'], 'mm')})"
-            if summary.get("position_max_after_transient_mm") is not None else "")),
-        ("max orientation error", _fmt(summary.get("orientation_max_rad"), "rad")),
-        ("bellow range", f"{_fmt(summary.get('bellow_min_mm'), '')}.."
-                         f"{_fmt(summary.get('bellow_max_mm'), 'mm')}"),
-        ("bellows on a limit", "n/a" if summary.get("saturated_fraction") is None
-         else f"{summary['saturated_fraction']:.1%} of the time"),
-        ("base displacement (max)", _fmt(summary.get("base_displacement_max_mm"), "mm")),
-        ("wall time", _fmt(summary.get("wall_time_s"), "s")),
-    ]
-    for name, value in rows:
-        print(f"  {name:<24} {value}")
-    print_timing(summary.get("unit_timing"))
-    for w in summary.get("warnings") or []:
-        print(f"warning: {w}", file=sys.stderr)
-
-
-def print_timing(timing: dict | None) -> None:
-    """The per-unit wall-time table of a summary's ``unit_timing``."""
-    if not timing:
-        return
-    print(f"  {'wall time per unit':<24} {'doStep':>9} {'get':>9} {'set':>9} {'share':>7}")
-    for unit, t in timing.items():
-        cols = [f"{t[k]:8.3f}s" if k in t else f"{'':9}" for k in ("doStep_s", "get_s", "set_s")]
-        share = f"{100 * t['share']:6.1f}%" if t.get("share") is not None else "    n/a"
-        print(f"    {unit:<22} {' '.join(cols)} {share}")
-
-
-def _fmt(v, unit):
-    return "n/a" if v is None else f"{v:.6g} {unit}".rstrip()
 
 
 def cmd_run(args) -> int:
@@ -127,7 +87,7 @@ def cmd_run(args) -> int:
             fmu_log.close()
         claim.release(discard=not started)
     print(f"run folder: {folder}")
-    _print_summary(result.summary)
+    print_summary(result.summary)
     if not result.ok:
         print(f"error: {result.error}", file=sys.stderr)
         return EXIT_FAILED
@@ -140,7 +100,7 @@ def cmd_validate(args) -> int:
     scenario = load_scenario(args.scenario, parse_overrides(args.set))
     ports = {(c.source, scenario.components[c.source].info.variables[c.output].port, c.target)
              for c in scenario.connections}
-    lines, problems = _check_sizes(scenario)
+    lines, problems = check_sizes(scenario)
     verdict = "valid" if not problems else "checks pass, but the run does not fit"
     print(f"{scenario.path}: {verdict} ({len(scenario.components)} components, {len(ports)} "
           f"connections of {len(scenario.connections)} values, {scenario.n_steps} steps)")
@@ -150,49 +110,6 @@ def cmd_validate(args) -> int:
     for p in problems:
         print(f"error: {p}", file=sys.stderr)
     return EXIT_INVALID if problems else 0
-
-
-def _check_sizes(scenario) -> tuple[list[str], list[str]]:
-    """What the run writes and would keep (lines), and problems: logs beyond the free disk."""
-    import shutil
-
-    from orchestrator.run.recording import log_estimate
-    from orchestrator.run.runner import LOG_DIR
-
-    est = log_estimate(scenario)
-    logs = est["mcap"] + est["rrd"]
-    where = LOG_DIR if LOG_DIR.exists() else LOG_DIR.parent
-    free = shutil.disk_usage(where).free
-    lines = [f"  logs: at most {_size(logs)} ({est['logged_signals']} of {est['signals']} "
-             f"signals, {est['logged_ticks']} logged ticks; run.mcap {_size(est['mcap'])}, "
-             f"run.rrd {_size(est['rrd'])}); {_size(free)} free at {where}"]
-    memory = _available_memory()
-    note = f"; {_size(memory)} of memory available" if memory else ""
-    lines.append(f"  memory: a CLI run holds a window of ticks; keeping the whole history "
-                 f"(Simulation keep_results=True) needs {_size(est['results'])}{note}")
-    problems = []
-    if logs > free:
-        problems.append(f"the logs would need {_size(logs)} but {where} has {_size(free)} "
-                        "free: log fewer ticks (--every N), fewer signals ([logging] signals "
-                        "= [...]) or none (--no-rerun --no-mcap)")
-    if memory and est["results"] > memory:
-        lines.append("  note: keep_results=True would not fit in memory here")
-    return lines, problems
-
-
-def _size(n: float) -> str:
-    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
-        if abs(n) < 1000 or unit == "PB":
-            return f"{n:.3g} {unit}"
-        n /= 1000
-    return f"{n:.3g} PB"
-
-
-def _available_memory() -> int | None:
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
 
 
 def cmd_info(args) -> int:
