@@ -196,6 +196,10 @@ def swapped_scenario(tmp_path: Path, fmu: Path) -> Path:
 ])
 def test_an_fmu_without_binaries_or_resources_is_refused(fmu, drop, words, tmp_path,
                                                          project_fmus):
+    if fmu.startswith("python/"):  # the pythonfmu build is made on demand, not by default
+        from components.fmu.build import ensure_built
+
+        ensure_built(["Path"], project_fmus / "python", flavour="python")
     broken = strip_fmu(project_fmus / fmu, tmp_path / "Path.fmu", drop)
     sc = swapped_scenario(tmp_path, broken)
     proc = cli("validate", str(sc))
