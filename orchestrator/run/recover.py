@@ -147,34 +147,21 @@ def summary_from_mcap(path: Path) -> dict:
 
 def summary_from_rrd(path: Path) -> dict:
     """The run's figures from the ``Scalars`` logged in ``path`` (when there is no MCAP)."""
-    import rerun as rr
-
     from orchestrator.run.metrics import summarize
+    from orchestrator.run.sinks.rerun_read import rrd_signals
 
-    parts: dict[str, list] = {}
-    for c in rr.chunk.RrdReader(path).stream().to_chunks():
-        if c.is_static:
-            continue
-        rb = c.to_record_batch()
-        if "Scalars:scalars" not in rb.column_names:
-            continue
-        steps = np.asarray(rb.column("step").to_numpy(), dtype=np.int64)
-        ns = rb.column("sim_time").cast("int64").to_numpy()
-        vals = np.array(rb.column("Scalars:scalars").to_pylist(), dtype=float)
-        parts.setdefault(c.entity_path, []).append((steps, ns, vals))
-    if not parts:
+    signals = rrd_signals(path)
+    if not signals:
         return {"samples": 0}
     results: dict[str, np.ndarray] = {}
     ticks = None
-    for ent, p in parts.items():
-        steps = np.concatenate([x[0] for x in p])
-        order = np.argsort(steps, kind="stable")
+    for ent, (steps, ns, vals) in signals.items():
         if ticks is None:
-            ticks = steps[order]
-            results["time"] = np.concatenate([x[1] for x in p])[order] * 1e-9
+            ticks = steps
+            results["time"] = ns * 1e-9
         if len(steps) == len(ticks):
             unit, port = ent.strip("/").split("/", 1)
-            results[f"{unit}.{port}"] = np.concatenate([x[2] for x in p])[order]
+            results[f"{unit}.{port}"] = vals
     s = summarize(results)
     s["steps"] = int(ticks[-1])
     return s

@@ -26,6 +26,7 @@ from orchestrator.run.sinks.mcap_read import (  # noqa: E402
     read_metadata,
     read_signals,
 )
+from orchestrator.run.sinks.rerun_read import rrd_signals  # noqa: E402
 from tests.paper_loop import paper_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -55,28 +56,6 @@ def run_logged(out: Path, stop: float = 0.5, until_tick: int | None = None,
 
 
 # --- readers ------------------------------------------------------------------------------
-def rrd_signals(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """entity -> (step, sim_time ns, values (n, k)) of the temporal Scalars, by step."""
-    parts: dict[str, list] = {}
-    for c in rr.chunk.RrdReader(path).stream().to_chunks():
-        if c.is_static:
-            continue
-        rb = c.to_record_batch()
-        if "Scalars:scalars" not in rb.column_names:
-            continue
-        vals = np.array(rb.column("Scalars:scalars").to_pylist(), dtype=float)
-        steps = np.asarray(rb.column("step").to_numpy(), dtype=np.int64)
-        ns = rb.column("sim_time").cast("int64").to_numpy()
-        parts.setdefault(c.entity_path, []).append((steps, ns, vals))
-    out = {}
-    for ent, p in parts.items():
-        steps = np.concatenate([x[0] for x in p])
-        order = np.argsort(steps, kind="stable")
-        out[ent] = (steps[order], np.concatenate([x[1] for x in p])[order],
-                    np.concatenate([x[2] for x in p])[order])
-    return out
-
-
 def mcap_signals(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """``/<unit>/<port>`` -> (sequence, log_time ns, values (n, k)), decoded by the generic
     protobuf decoder."""
