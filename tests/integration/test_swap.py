@@ -1,4 +1,4 @@
-"""Plant and controller exchanged by editing ``fmu = ...`` lines (issue [F]).
+"""Plant and controller exchanged by editing ``fmu = ...`` lines: the fixed ports at work.
 
 Topology of every variant (the paper circle; the starred slot is the one swapped)::
 

@@ -2,8 +2,8 @@
  *
  * A model file (components/<model>/<FmuName>.c) includes this header and its generated
  * ports header (<FmuName>_ports.h: value references, sizes, start values, all from the
- * Python port declaration). It implements the five functions below; it contains no FMI
- * code. Variables live in three arrays indexed by value reference (one value reference per
+ * Python port declaration). It defines MODEL_N_STATE and the four functions below; it
+ * contains no FMI code. Variables live in three arrays indexed by value reference (one value reference per
  * flat element, declaration order, vectors flattened, as components.contract.Component.layout).
  * Units are those of the port declaration (SI: m, rad, s).
  *

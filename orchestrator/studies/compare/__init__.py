@@ -1,7 +1,7 @@
 """Controllers x plants through the co-simulation: ``znn-cosim compare``.
 
 Every run is the paper's circle or clover scenario, parsed, with plant and/or controller
-swapped in the data (``swaps.swap_components``; issue [F]: fixed ports make plant and
+swapped in the data (``swaps.swap_components``: the fixed ports make plant and
 controller exchangeable), plus ``--set`` overrides for the plant model, the controller
 variant and the disturbance. The grid:
 

@@ -10,7 +10,7 @@ from orchestrator.studies.compare.grid import LOST_MM, TAU_S
 from orchestrator.studies.compare.table import num, status_of, where
 from orchestrator.studies.sweep import CaseResult
 
-TARGET_LAG_MM = 0.15      # issue [H]: circle, causal PSAF, gamma = 5, 20 ms lag
+TARGET_LAG_MM = 0.15      # the target: circle, causal PSAF, gamma = 5, 20 ms lag
 STUDY_COLUMNS = ("position_rmse_mm", "position_max_mm", "orientation_rmse_rad",
                  "position_rmse_measured_mm", "lost_at_s", "J_end_rel_error", "samples")
 
