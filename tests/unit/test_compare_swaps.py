@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from orchestrator.cosim.scenario import FMU_DIR, SCENARIO_DIR, load_scenario
-from orchestrator.studies.compare.swaps import dumps, relocate, swap_components
+from orchestrator.cosim.scenario.toml_text import dumps
+from orchestrator.studies.compare.swaps import relocate, swap_components
 
 
 def _paper(stem="paper_circle") -> dict:

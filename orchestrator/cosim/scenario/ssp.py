@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import re
 import shutil
@@ -28,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.cosim.scenario.model import Scenario, ScenarioError
+from orchestrator.cosim.scenario.toml_text import dumps
 
 ANNOTATION = "org.znn-cosim.experiment"
 FMU_MIME = "application/x-fmu-sharedlibrary"
@@ -260,7 +260,7 @@ def ssp_to_toml(path: str | Path) -> str:
         doc["connections"].setdefault(src, []).append(dst)
     if problems:
         raise ScenarioError(problems, str(path))
-    return to_toml(doc)
+    return dumps(doc)
 
 
 def _binding_values(folder, comp, binding, problems) -> dict[str, Any]:
@@ -294,38 +294,3 @@ def _binding_values(folder, comp, binding, problems) -> dict[str, Any]:
         except (KeyError, TypeError, ValueError):
             problems.append(f"{comp}.{name}: {typ} value {raw!r} cannot be read")
     return values
-
-
-# --- a small TOML writer (for documents of tables, strings, numbers, booleans, lists) -------
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else
-                                                 ("inf" if v > 0 else "-inf"))
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return json.dumps(str(v))
-
-
-def to_toml(doc: dict[str, Any]) -> str:
-    """TOML text of a scenario document (one level of tables, plus components.NAME and
-    components.NAME.parameters)."""
-    lines: list[str] = []
-
-    def table(header: str, items: dict[str, Any]) -> None:
-        lines.append(f"[{header}]")
-        for k, v in items.items():
-            if not isinstance(v, dict):
-                lines.append(f"{json.dumps(k)} = {_toml_value(v)}")
-        lines.append("")
-        for k, v in items.items():
-            if isinstance(v, dict):
-                table(f"{header}.{json.dumps(k)}", v)
-
-    for section, items in doc.items():
-        table(section, items)
-    return "\n".join(lines)
-

@@ -7,7 +7,8 @@ import tomllib
 from pathlib import Path
 
 from orchestrator.cosim.scenario import SCENARIO_DIR
-from orchestrator.studies.compare.swaps import dumps, relocate, swap_components
+from orchestrator.cosim.scenario.toml_text import dumps
+from orchestrator.studies.compare.swaps import relocate, swap_components
 from orchestrator.studies.sweep import Case
 
 LOST_MM = 10.0            # a run whose true position error ever exceeds this has diverged

@@ -2,22 +2,20 @@
 
 A scenario here is the dict ``tomllib`` reads from a scenario file; the swap replaces a
 component's FMU (or in-process component) and drops what the new one does not declare,
-and :func:`dumps` writes the result back as TOML for the workers to load.
+and ``toml_text.dumps`` writes the result back as TOML for the workers to load.
 """
 
 from __future__ import annotations
 
 import copy
-import json
-import math
 import os
-import re
 from pathlib import Path
 from typing import Any
 
 from components import REGISTRY
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.scenario import FMU_DIR
+from orchestrator.cosim.scenario.toml_text import toml_value
 
 
 def swap_components(doc: dict[str, Any], models: dict[str, str]) -> tuple[dict, list[str]]:
@@ -43,7 +41,7 @@ def swap_components(doc: dict[str, Any], models: dict[str, str]) -> tuple[dict, 
         if params is not None:
             gone = [k for k in params if k.partition("[")[0] not in declared]
             comp["parameters"] = {k: v for k, v in params.items() if k not in gone}
-            notes += [f"dropped {role}.parameters.{k} = {_value(params[k])} (not a "
+            notes += [f"dropped {role}.parameters.{k} = {toml_value(params[k])} (not a "
                       f"parameter of {model})" for k in gone]
         connections = {}
         for src, dst in out.get("connections", {}).items():
@@ -76,39 +74,3 @@ def relocate(doc: dict[str, Any], source_dir: Path, target_dir: Path) -> dict[st
 
 
 # --- a TOML writer for scenario dicts (tables, scalars, arrays; no arrays of tables) -----
-def dumps(doc: dict[str, Any], comments: list[str] = ()) -> str:
-    lines = [f"# {c}" for c in comments]
-    _table(doc, [], lines)
-    return "\n".join(lines) + "\n"
-
-
-def _table(table: dict[str, Any], path: list[str], lines: list[str]) -> None:
-    scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
-    tables = {k: v for k, v in table.items() if isinstance(v, dict)}
-    if path and (scalars or not tables):
-        lines += ["", "[" + ".".join(_key(k) for k in path) + "]"] if lines else \
-            ["[" + ".".join(_key(k) for k in path) + "]"]
-    lines += [f"{_key(k)} = {_value(v)}" for k, v in scalars.items()]
-    for k, v in tables.items():
-        _table(v, [*path, k], lines)
-
-
-def _key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k, ensure_ascii=False)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else "nan" if math.isnan(v) else \
-            ("inf" if v > 0 else "-inf")
-    if isinstance(v, str):  # JSON's escapes are TOML basic-string escapes
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, list):
-        if any(isinstance(x, dict) for x in v):
-            raise TypeError("arrays of tables are not written")
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} {v!r} as TOML")
