@@ -22,6 +22,9 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import free as _free
 
 WARNING = 1  # the last passing status, fmi2Warning
+DISCARD = 2  # fmi2Discard: from fmi2DoStep, the step ended early (maybe by request)
+# fmi2StatusKind values of the status queries
+LAST_SUCCESSFUL_TIME, TERMINATED = 2, 3
 
 _P = c_void_p
 # (restype, argtypes) of the functions we call; pointers are passed raw (c_void_p)
@@ -41,6 +44,8 @@ PROTOTYPES: dict[str, tuple[Any, tuple]] = {
     "fmi2SetBoolean": (c_int, (_P, _P, c_size_t, _P)),
     "fmi2GetString": (c_int, (_P, _P, c_size_t, _P)),
     "fmi2SetString": (c_int, (_P, _P, c_size_t, _P)),
+    "fmi2GetRealStatus": (c_int, (_P, c_int, _P)),
+    "fmi2GetBooleanStatus": (c_int, (_P, c_int, _P)),
     "fmi2GetFMUstate": (c_int, (_P, _P)),
     "fmi2SetFMUstate": (c_int, (_P, _P)),
     "fmi2FreeFMUstate": (c_int, (_P, _P)),
@@ -49,7 +54,7 @@ PROTOTYPES: dict[str, tuple[Any, tuple]] = {
     "fmi2DeSerializeFMUstate": (c_int, (_P, _P, c_size_t, _P)),
 }
 LIFECYCLE = frozenset({"fmi2Instantiate", "fmi2FreeInstance"})  # no status / no instance
-OPTIONAL = {"fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
+OPTIONAL = {"fmi2GetRealStatus", "fmi2GetBooleanStatus", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
              "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
 
 

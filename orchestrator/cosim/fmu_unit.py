@@ -43,12 +43,15 @@ from fmpy.fmi2 import (
 
 from orchestrator.cosim.fmi2_api import (
     ALLOCATE,
+    DISCARD,
     FREE,
     KEYS,
+    LAST_SUCCESSFUL_TIME,
     LIFECYCLE,
     LOGGER,
     OPTIONAL,
     PROTOTYPES,
+    TERMINATED,
     UNITS,
     WARNING,
     Buffers,
@@ -62,9 +65,11 @@ from orchestrator.cosim.model_info import (
     status_name,
     variables_from,
 )
-from orchestrator.cosim.units import Unit, UnitError, Variable
+from orchestrator.cosim.units import Unit, UnitError, UnitTerminated, Variable
 
 _perf_ns = time.perf_counter_ns
+# the FMI call suffix of the types the signal row holds as int32 (fmi2Get<suffix>)
+_INT_CALLS = {"Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 
 
 class FmuUnit(FmuStates, Unit):
@@ -144,6 +149,8 @@ class FmuUnit(FmuStates, Unit):
             self.wall_ns[fname] += _perf_ns() - t0
             if status <= WARNING:
                 return status
+            if status == DISCARD and fname == "fmi2DoStep":
+                self._discarded(mark)  # raises: terminated by request, or failed
             self._fail(fname)
             label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
@@ -172,6 +179,36 @@ class FmuUnit(FmuStates, Unit):
             label = status_name(status) or f"status {status}"
             raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
         return status
+
+    def _discarded(self, mark: int) -> None:
+        """``fmi2DoStep`` returned fmi2Discard: raise UnitTerminated when the FMU asks to
+        end the simulation (``fmi2Terminated``), else UnitError (it could not finish the
+        step, and this master does not retry with a smaller step). The status queries are
+        checked here, as part of the choke point: an FMU without them did not ask, nor did
+        one that logged an error (fmi2Error or worse) during the step."""
+        flag, t_last = ctypes.c_int(0), ctypes.c_double(self.time)
+        ask_bool, ask_real = self._fn.get("fmi2GetBooleanStatus"), \
+            self._fn.get("fmi2GetRealStatus")
+        new = self._log_seq - mark
+        logged_error = new > 0 and any(st > WARNING + 1 for st, _, _ in
+                                       list(self.log_messages)[-new:])
+        # an FMU that logs an error while discarding failed, whatever it says after
+        # (pythonfmu reports fmi2Terminated after any step that returned false)
+        if not logged_error and ask_bool is not None \
+                and ask_bool(self._c, TERMINATED, ctypes.byref(flag)) <= WARNING and flag.value:
+            if ask_real is None or ask_real(self._c, LAST_SUCCESSFUL_TIME,
+                                            ctypes.byref(t_last)) > WARNING:
+                t_last.value = self.time  # no answer: only the step's start is sure
+            # from now on only getters, fmi2Terminate and fmi2FreeInstance are allowed
+            self._fast.pop("fmi2DoStep", None)
+            msgs = self._messages_since(mark) if self._log_seq > mark else ""
+            stop = UnitTerminated(self.name, self.time, t_last.value, msgs)
+            self.time = t_last.value
+            raise stop
+        self._fail("fmi2DoStep")
+        raise UnitError(self.name, "fmi2DoStep", "fmi2Discard", self.time,
+                        self._messages_since(mark) + " (the FMU did not finish the step and "
+                        "did not ask to terminate; this master does not retry steps)")
 
     def _fail(self, fname: str) -> None:
         self._failed = fname
@@ -322,6 +359,35 @@ class FmuUnit(FmuStates, Unit):
     def bind_set_real(self, vrs: np.ndarray, src: np.ndarray) -> Callable[[], Any]:
         b = self._bound_buffers(vrs, src)
         return partial(self._call, "fmi2SetReal", b.vr_ptr, b.n, c_void_p(src.ctypes.data))
+
+    def bind_get(self, type_, vrs, out, names):
+        if type_ not in _INT_CALLS:
+            return super().bind_get(type_, vrs, out, names)
+        b = self._bound_buffers(vrs, out)
+        ints = np.zeros(len(vrs), dtype=np.int32)  # fmi2Integer and fmi2Boolean are int
+        self._bound.append((b, ints))
+        call = partial(self._call, "fmi2Get" + _INT_CALLS[type_], b.vr_ptr, b.n,
+                       c_void_p(ints.ctypes.data))
+
+        def get() -> None:
+            call()
+            out[:] = ints
+        return get
+
+    def bind_set(self, type_, vrs, src, names):
+        if type_ not in _INT_CALLS:
+            return super().bind_set(type_, vrs, src, names)
+        b = self._bound_buffers(vrs, src)
+        ints = np.zeros(len(vrs), dtype=np.int32)
+        self._bound.append((b, ints))
+        call = partial(self._call, "fmi2Set" + _INT_CALLS[type_], b.vr_ptr, b.n,
+                       c_void_p(ints.ctypes.data))
+        boolean = type_ == "Boolean"
+
+        def set_() -> None:
+            ints[:] = src != 0 if boolean else src
+            call()
+        return set_
 
     def _bound_buffers(self, vrs: np.ndarray, values: np.ndarray) -> Buffers:
         if values.dtype != np.float64 or not values.flags.c_contiguous \

@@ -20,7 +20,7 @@ from math import isfinite as _isfinite
 
 import numpy as np
 
-from orchestrator.cosim.units import Unit, UnitError
+from orchestrator.cosim.units import Unit, UnitError, UnitTerminated
 
 
 @dataclass(frozen=True)
@@ -41,59 +41,88 @@ class CycleError(ValueError):
                          + ", ".join(members))
 
 
+NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")  # held in the float64 signal row
+
+
 @dataclass
 class _Get:
     unit: Unit
     vrs: np.ndarray
-    slots: np.ndarray  # where the values go in the signal row
+    slots: np.ndarray  # where the values go in the signal row (String: in ``strings``)
+    type: str = "Real"
+    names: tuple[str, ...] = ()
 
 
 @dataclass
 class _Set:
     unit: Unit
     vrs: np.ndarray
-    slots: np.ndarray  # where the values come from in the signal row
+    slots: np.ndarray  # where the values come from in the signal row (String: ``strings``)
+    type: str = "Real"
+    names: tuple[str, ...] = ()
 
 
 @dataclass
 class Plan:
-    """The evaluation order, compiled once: alternating set and get actions."""
+    """The evaluation order, compiled once: alternating set and get actions.
+
+    ``signals`` are the outputs held in the float64 signal row, Real, Integer, Boolean
+    and Enumeration alike (an int32 is exact in a float64; a Boolean is 0.0 or 1.0);
+    ``strings`` are the String outputs, passed along their connections but not in the row.
+    """
 
     actions: list[_Get | _Set]
     delayed: list[_Set]
     signals: list[tuple[str, str]]               # (unit, flat output) per row slot
     order: list[tuple[str, list[str]]] = field(default_factory=list)  # for `info`
+    strings: list[tuple[str, str]] = field(default_factory=list)      # String outputs
+    types: list[str] = field(default_factory=list)                     # per row slot
+
+
+def _by_type(unit, names: list[str]) -> dict[str, list[str]]:
+    """``names`` grouped by FMI type, in order (value references are unique per type)."""
+    groups: dict[str, list[str]] = {}
+    for n in names:
+        groups.setdefault(unit.variables[n].type, []).append(n)
+    return groups
 
 
 def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Plan:
     """Order every unit's outputs so each is read after the inputs it depends on are set.
 
-    Only Real outputs are evaluated and recorded (the scenario check rejects connections of
-    other types)."""
+    Every output is evaluated: numeric ones into the signal row, String ones into the
+    string table. A target reads its source's slot whatever the two types are; the scenario
+    check allows only equal types, or a numeric source into a Real target where the
+    connection declares the conversion."""
     by_name = {u.name: u for u in units}
-    signals = [(u.name, o) for u in units for o in u.outputs()
-               if u.variables[o].type == "Real"]
-    slot = {s: i for i, s in enumerate(signals)}
+    outputs = [(u.name, o) for u in units for o in u.outputs()]
+    signals = [s for s in outputs if by_name[s[0]].variables[s[1]].type != "String"]
+    strings = [s for s in outputs if by_name[s[0]].variables[s[1]].type == "String"]
+    slot = {s: i for i, s in enumerate(signals)} | {s: i for i, s in enumerate(strings)}
     driver = {(c.target, c.input): c for c in connections}
     done: set[tuple[str, str]] = set()
     inputs_set: set[tuple[str, str]] = set()
     actions: list[_Get | _Set] = []
     order: list[tuple[str, list[str]]] = []
-    pending = {u.name: [o for n, o in signals if n == u.name] for u in units}
+    pending = {u.name: [o for n, o in outputs if n == u.name] for u in units}
 
     def source_ready(unit: str, inp: str) -> bool:
         c = driver.get((unit, inp))
         return c is None or c.delayed or (c.source, c.output) in done
 
+    def source_slot(unit: str, inp: str) -> int:
+        c = driver[(unit, inp)]
+        return slot[(c.source, c.output)]
+
     def emit_sets(unit: Unit, wanted: list[str]) -> None:
         todo = [i for i in wanted if (unit.name, i) not in inputs_set
                 and (c := driver.get((unit.name, i))) is not None and not c.delayed
                 and (c.source, c.output) in done]
-        if todo:
-            srcs = [slot[(driver[(unit.name, i)].source, driver[(unit.name, i)].output)]
-                    for i in todo]
-            actions.append(_Set(unit, unit.vrs(todo), np.array(srcs)))
-            inputs_set.update((unit.name, i) for i in todo)
+        for typ, names in _by_type(unit, todo).items():
+            actions.append(_Set(unit, unit.vrs(names),
+                                np.array([source_slot(unit.name, i) for i in names]),
+                                typ, tuple(names)))
+        inputs_set.update((unit.name, i) for i in todo)
 
     while any(pending.values()):
         progressed = False
@@ -103,9 +132,12 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
             if not ready:
                 continue
             needed = sorted({i for o in ready for i in u.dependencies.get(o, ())},
-                            key=lambda n: u.variables[n].vr)
+                            key=lambda n: (u.variables[n].type, u.variables[n].vr))
             emit_sets(u, needed)
-            actions.append(_Get(u, u.vrs(ready), np.array([slot[(u.name, o)] for o in ready])))
+            for typ, names in _by_type(u, ready).items():
+                actions.append(_Get(u, u.vrs(names), np.array([slot[(u.name, o)]
+                                                               for o in names]),
+                                    typ, tuple(names)))
             order.append((u.name, ready))
             done.update((u.name, o) for o in ready)
             pending[u.name] = [o for o in pending[u.name] if o not in ready]
@@ -119,8 +151,10 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     for c in connections:
         if c.delayed:
             tgt = by_name[c.target]
-            delayed.append(_Set(tgt, tgt.vrs([c.input]), np.array([slot[(c.source, c.output)]])))
-    return Plan(actions, delayed, signals, order)
+            delayed.append(_Set(tgt, tgt.vrs([c.input]), np.array([slot[(c.source, c.output)]]),
+                                tgt.variables[c.input].type, (c.input,)))
+    types = [by_name[u].variables[o].type for u, o in signals]
+    return Plan(actions, delayed, signals, order, strings, types)
 
 
 class HistoryNotKept(RuntimeError):
@@ -151,7 +185,9 @@ class Master:
         self.plan = compile_plan(self.units, connections)
         self._cur = np.zeros(len(self.plan.signals))
         self._row = self._cur  # the buffer row being evaluated (the failure path fills it)
+        self.strings = [""] * len(self.plan.strings)  # String outputs of the current tick
         self._ops = self._compile_ops()
+        self._delayed_ops = [self._delayed_op(a) for a in self.plan.delayed]
         self._do_steps = [u.do_step for u in self.units]
         self.tick = 0
         self.keep = keep
@@ -163,6 +199,7 @@ class Master:
         self.taps: list = []   # always fed (e.g. the running summary), before the sinks
         self.sinks: list = []
         self._flushed = 0
+        self.terminated: UnitTerminated | None = None  # set when a unit ended the run
 
     @property
     def results(self) -> np.ndarray:
@@ -192,8 +229,8 @@ class Master:
         row = self._buf[self.tick - self._base]
         if self.tick > 0:
             prev = self._buf[self.tick - 1 - self._base]
-            for a in self.plan.delayed:
-                a.unit.set_real(a.vrs, prev[a.slots])
+            for set_delayed in self._delayed_ops:
+                set_delayed(prev)
         self._row = row
         for op in self._ops:
             op()
@@ -241,6 +278,9 @@ class Master:
 
         for a in self.plan.actions:
             is_get = isinstance(a, _Get)
+            if a.type == "String":  # not in the row: nothing to screen
+                ops.append(self._string_op(a))
+                continue
             if not is_get and unscreened:
                 ops.append(screen(tuple(gets)))
                 unscreened = False
@@ -248,16 +288,47 @@ class Master:
             contiguous = np.array_equal(a.slots, np.arange(lo, lo + len(a.slots)))
             view = cur[lo:lo + len(a.slots)] if contiguous else np.empty(len(a.slots))
             if is_get:
-                call = a.unit.bind_get_real(a.vrs, view)
+                call = a.unit.bind_get(a.type, a.vrs, view, a.names)
                 ops.append(call if contiguous else scattered(call, view, a.slots))
                 gets.append(a)
                 unscreened = True
             else:
-                call = a.unit.bind_set_real(a.vrs, view)
+                call = a.unit.bind_set(a.type, a.vrs, view, a.names)
                 ops.append(call if contiguous else gathered(call, view, a.slots))
         if unscreened:
             ops.append(screen(tuple(gets)))
         return ops
+
+    def _string_op(self, a: _Get | _Set) -> Callable[[], object]:
+        """A get or set of String variables through the ``strings`` table (the slow, any
+        type path of the unit: strings are rare and short)."""
+        strings, unit, pairs = self.strings, a.unit, list(zip(a.names, a.slots.tolist(),
+                                                              strict=True))
+        if isinstance(a, _Get):
+            def get() -> None:
+                values = unit.get_values([n for n, _ in pairs])
+                for n, s in pairs:
+                    strings[s] = values[n]
+            return get
+
+        def set_() -> None:
+            unit.set_values({n: strings[s] for n, s in pairs})
+        return set_
+
+    def _delayed_op(self, a: _Set) -> Callable[[np.ndarray], object]:
+        """Sets a delayed input from the previous tick's row (``prev``); a String one from
+        the string table, which still holds the previous tick's values then."""
+        if a.type == "String":
+            op = self._string_op(a)
+            return lambda prev: op()
+        buf = np.empty(len(a.slots))
+        call = a.unit.bind_set(a.type, a.vrs, buf, a.names)
+        slots = a.slots
+
+        def set_delayed(prev: np.ndarray) -> None:
+            prev.take(slots, out=buf)
+            call()
+        return set_delayed
 
     def _screen_failed(self, gets: tuple[_Get, ...], row: np.ndarray) -> None:
         """Raise for the first get of this tick (in plan order) that read a non-finite
@@ -301,16 +372,38 @@ class Master:
         if not self._evaluated:
             self.evaluate()
         t, h = self.start + self.tick * self.step_size, self.step_size  # as self.time()
-        for do_step in self._do_steps:
-            do_step(t, h)
+        try:
+            for do_step in self._do_steps:
+                do_step(t, h)
+        except UnitTerminated as stop:
+            self._end_early(stop, t, h)
+            return
         self.tick += 1
         self._evaluated = False
+
+    def _end_early(self, stop: UnitTerminated, t: float, h: float) -> None:
+        """A unit ended the simulation during the step from ``t`` (s). The units after it
+        finish the step; when the unit got to the step's end (its last successful time is
+        ``t + h``) that tick is evaluated and recorded as the last one, else the run ends
+        at ``t``, the last tick every unit reached."""
+        self.terminated = stop
+        rest = self._do_steps[[u.name for u in self.units].index(stop.unit) + 1:]
+        for do_step in rest:
+            try:
+                do_step(t, h)
+            except UnitTerminated:  # a second request in the same step: the first is named
+                pass
+        if abs(stop.last_time - (t + h)) <= 1e-6 * h:
+            self.tick += 1
+            self._evaluated = False
+            self.evaluate()
+        self.n_steps = self.tick
 
     def run(self, until_tick: int | None = None,
             on_tick: Callable[[int], None] | None = None) -> None:
         """Step up to ``until_tick`` (default: the end) and evaluate the final tick."""
         end = self.n_steps if until_tick is None else min(until_tick, self.n_steps)
-        while self.tick < end:
+        while self.tick < min(end, self.n_steps):  # n_steps drops when a unit terminates
             self.step()
             if on_tick is not None:
                 on_tick(self.tick)

@@ -45,6 +45,17 @@ class UnitError(RuntimeError):
         super().__init__(f"{unit}: {function} returned {status} at t = {time:.6g} s: {message}")
 
 
+class UnitTerminated(Exception):
+    """A unit ended the simulation itself (FMI 2: ``fmi2DoStep`` returned ``fmi2Discard``
+    and ``fmi2GetBooleanStatus(fmi2Terminated)`` is true). ``last_time`` (s) is its
+    ``fmi2LastSuccessfulTime``: how far it got. Not a failure: the run ends cleanly."""
+
+    def __init__(self, unit: str, time: float, last_time: float, message: str = ""):
+        self.unit, self.time, self.last_time, self.log_message = unit, time, last_time, message
+        super().__init__(f"terminated by {unit} at t = {last_time:.6g} s"
+                         + (f": {message}" if message else ""))
+
+
 class VariableQueries:
     """Read-only queries over ``variables`` (flat name -> Variable), shared by every unit
     and by the scenario checks' static stand-ins."""
@@ -129,6 +140,33 @@ class Unit(VariableQueries, ABC):
         call)."""
         def set_() -> None:
             self.set_real(vrs, src)
+        return set_
+
+    def bind_get(self, type_: str, vrs: np.ndarray, out: np.ndarray,
+                 names: Sequence[str]) -> Callable[[], Any]:
+        """A call that reads variables of FMI type ``type_`` (``vrs``, flat ``names``) into
+        ``out`` (float64, as ``bind_get_real``): Integer and Enumeration values as they
+        are, a Boolean as 0.0 or 1.0."""
+        if type_ == "Real":
+            return self.bind_get_real(vrs, out)
+        names = list(names)
+
+        def get() -> None:
+            values = self.get_values(names)
+            out[:] = [float(values[n]) for n in names]
+        return get
+
+    def bind_set(self, type_: str, vrs: np.ndarray, src: np.ndarray,
+                 names: Sequence[str]) -> Callable[[], Any]:
+        """A call that sets variables of FMI type ``type_`` from ``src`` (float64, read at
+        each call; whole numbers for Integer and Enumeration, nonzero is true)."""
+        if type_ == "Real":
+            return self.bind_set_real(vrs, src)
+        names = list(names)
+        cast = bool if type_ == "Boolean" else int
+
+        def set_() -> None:
+            self.set_values({n: cast(v) for n, v in zip(names, src.tolist(), strict=True)})
         return set_
 
     @abstractmethod

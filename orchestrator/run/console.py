@@ -7,7 +7,7 @@ import sys
 
 def print_summary(summary: dict) -> None:
     rows = [
-        ("status", f"{summary.get('status')}" + (
+        ("status", (summary.get("terminated") or f"{summary.get('status')}") + (
             f" ({len(summary['warnings'])} plausibility warning(s), below)"
             if summary.get("warnings") else "")),
         ("steps", summary.get("steps")),

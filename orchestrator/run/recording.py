@@ -26,6 +26,7 @@ class SignalGroup:
     names: list[str]     # flat names, e.g. ["Pa[1]", ...]
     units: list[str]     # unit per column, e.g. ["m", "m", "m", "rad", "rad"]
     description: str = ""
+    type: str = "Real"   # FMI type: Real, Integer, Boolean or Enumeration (row: float64)
 
 
 @dataclass
@@ -43,6 +44,7 @@ class RunInfo:
     models: dict[str, str] = field(default_factory=dict)   # unit -> model name
     package_version: str = ""
     log_signals: tuple[str, ...] = ()   # globs over "component.port"; empty: all
+    not_recorded: tuple[str, ...] = ()  # String outputs ("unit.name"): connected, not logged
 
     @property
     def log_groups(self) -> list[SignalGroup]:
@@ -74,7 +76,8 @@ def signal_groups(units, signals: list[tuple[str, str]]) -> list[SignalGroup]:
         port = var.port or name
         g = groups.get((unit, port))
         if g is None:
-            g = groups[(unit, port)] = SignalGroup(unit, port, [], [], [], var.description)
+            g = groups[(unit, port)] = SignalGroup(unit, port, [], [], [], var.description,
+                                                   var.type)
         g.columns.append(col)
         g.names.append(name)
         g.units.append(var.physical_unit or "1")
@@ -86,7 +89,8 @@ def make_run_info(master, **meta) -> RunInfo:
     signals = list(master.plan.signals)
     return RunInfo(signals=signals, groups=signal_groups(master.units, signals),
                    start=master.start, step=master.step_size, n_ticks=master.n_steps + 1,
-                   models={u.name: u.model_name for u in master.units}, **meta)
+                   models={u.name: u.model_name for u in master.units},
+                   not_recorded=tuple(f"{u}.{n}" for u, n in master.plan.strings), **meta)
 
 
 # bytes per logged tick, before compression: 8 per signal, plus per message (MCAP: a 31-byte

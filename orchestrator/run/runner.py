@@ -287,7 +287,12 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
             summary = sim.summary() if master.ticks_done else {}
             if error is not None:  # plausibility is about runs that finish; this one failed
                 summary["warnings"] = []
-            summary.update(status="ok" if error is None else "error", error=error,
+            stop = master.terminated
+            status = "error" if error is not None else "terminated" if stop else "ok"
+            if stop is not None:
+                summary.update(terminated_by=stop.unit, terminated_at_s=stop.last_time,
+                               terminated=str(stop))
+            summary.update(status=status, error=error,
                            wall_time_s=wall, steps=master.tick, step_s=sc.step,
                            scenario=str(sc.path) if sc.path else None,
                            parameters=sim.parameters,

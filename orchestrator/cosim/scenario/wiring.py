@@ -51,6 +51,20 @@ def _resolve(ref, components, causality, problems, where):
     return comp, names
 
 
+CONVERTIBLE = ("Integer", "Boolean", "Enumeration")  # into Real, where declared
+
+
+def type_problem(source: str, target: str, convert: bool) -> str:
+    """Why a ``source``-typed output cannot drive a ``target``-typed input ("" if it can):
+    the same type, or a declared conversion of an Integer, Boolean or Enumeration into a
+    Real (exact: every int32 is a float64). Nothing converts implicitly."""
+    if source == target:
+        return ""
+    if target == "Real" and source in CONVERTIBLE:
+        return "" if convert else " (declare the conversion: { to = \"...\", convert = true })"
+    return " (no conversion between these types)"
+
+
 def check_connections(table, components, problems, broken=frozenset(),
                        excused=None) -> list[Connection]:
     result: list[Connection] = []
@@ -61,17 +75,21 @@ def check_connections(table, components, problems, broken=frozenset(),
     for src_ref, targets in table.items():
         items = targets if isinstance(targets, list) else [targets]
         for item in items:
-            delayed = False
+            delayed = convert = False
             if isinstance(item, dict):
-                extra = sorted(set(item) - {"to", "delayed"})
+                extra = sorted(set(item) - {"to", "delayed", "convert"})
                 if extra:
                     problems.append(f"connection {src_ref!r}: unknown key(s) {extra} "
-                                    "(known: to, delayed)")
-                delayed = item.get("delayed", False)
-                if not isinstance(delayed, bool):
-                    problems.append(f"connection {src_ref!r}: delayed = {delayed!r} must be "
-                                    "true or false")
-                    delayed = False
+                                    "(known: to, delayed, convert)")
+                flags = []
+                for key in ("delayed", "convert"):
+                    flag = item.get(key, False)
+                    if not isinstance(flag, bool):
+                        problems.append(f"connection {src_ref!r}: {key} = {flag!r} must be "
+                                        "true or false")
+                        flag = False
+                    flags.append(flag)
+                delayed, convert = flags
                 item = item.get("to")
             if not isinstance(item, str):
                 problems.append(f"connection {src_ref!r}: target must be \"component.input\"")
@@ -96,13 +114,11 @@ def check_connections(table, components, problems, broken=frozenset(),
             pairs = []
             for sn, dn in zip(snames, dnames, strict=True):
                 sv, dv = sinfo.variables[sn], dinfo.variables[dn]
-                if sv.type != dv.type:
+                problem = type_problem(sv.type, dv.type, convert)
+                if problem:
                     mismatches.append(f"type mismatch {sc}.{sn} is {sv.type}, "
-                                      f"{dc}.{dn} is {dv.type}")
-                elif sv.type != "Real":
-                    mismatches.append(f"{sc}.{sn} is {sv.type}: the master connects Real "
-                                      "variables only")
-                elif (sv.physical_unit and dv.physical_unit
+                                      f"{dc}.{dn} is {dv.type}{problem}")
+                elif (sv.type == dv.type == "Real" and sv.physical_unit and dv.physical_unit
                       and sv.physical_unit != dv.physical_unit):
                     mismatches.append(f"unit mismatch {sc}.{sn} [{sv.physical_unit}] -> "
                                       f"{dc}.{dn} [{dv.physical_unit}]")

@@ -36,6 +36,18 @@ def _ident(name: str) -> str:
     return s if s and not s[0].isdigit() else f"_{s}"
 
 
+# per FMI type: protobuf field type, wire type, bytes per value, little-endian dtype;
+# all fixed width (a Boolean varint of 0 or 1 is one byte), so every message of a unit
+# has the same layout
+_D = descriptor_pb2.FieldDescriptorProto
+FIELD_TYPES = {
+    "Real": (_D.TYPE_DOUBLE, 1, 8, "<f8"),
+    "Integer": (_D.TYPE_SFIXED32, 5, 4, "<i4"),
+    "Enumeration": (_D.TYPE_SFIXED32, 5, 4, "<i4"),
+    "Boolean": (_D.TYPE_BOOL, 0, 1, "u1"),
+}
+
+
 def is_vector(g: SignalGroup) -> bool:
     return len(g.names) > 1 or g.names[0] != g.port
 
@@ -56,10 +68,8 @@ def descriptor_set(unit: str, groups: list[SignalGroup]) -> bytes:
                                            package=PACKAGE, syntax="proto3")
     msg = f.message_type.add(name=_ident(unit))
     for i, g in enumerate(groups, start=1):
-        msg.field.add(name=_ident(g.port), number=i, type=descriptor_pb2.FieldDescriptorProto
-                      .TYPE_DOUBLE, label=(descriptor_pb2.FieldDescriptorProto.LABEL_REPEATED
-                                           if is_vector(g) else
-                                           descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL),
+        msg.field.add(name=_ident(g.port), number=i, type=FIELD_TYPES[g.type][0],
+                      label=_D.LABEL_REPEATED if is_vector(g) else _D.LABEL_OPTIONAL,
                       json_name=g.port)
         # path: message_type (4) #0, field (2) #i-1
         f.source_code_info.location.add(path=[4, 0, 2, i - 1],
@@ -75,23 +85,25 @@ class MessageLayout:
 
     def __init__(self, groups: list[SignalGroup]):
         head = bytearray()
-        self.spans: list[tuple[int, list[int]]] = []   # (byte offset, signal columns)
+        # (byte offset, signal columns, dtype of the values)
+        self.spans: list[tuple[int, list[int], str]] = []
         for i, g in enumerate(groups, start=1):
+            _, wire, width, dtype = FIELD_TYPES[g.type]
             if is_vector(g):
-                head += _varint(i << 3 | 2) + _varint(8 * len(g.columns))
+                head += _varint(i << 3 | 2) + _varint(width * len(g.columns))
             else:
-                head += _varint(i << 3 | 1)
-            self.spans.append((len(head), list(g.columns)))
-            head += bytes(8 * len(g.columns))
+                head += _varint(i << 3 | wire)
+            self.spans.append((len(head), list(g.columns), dtype))
+            head += bytes(width * len(g.columns))
         self.template = np.frombuffer(bytes(head), dtype=np.uint8)
         self.size = len(head)
 
     def fill(self, out: np.ndarray, at: int, rows: np.ndarray) -> None:
         """Write the messages of ``rows`` (a signal block) into ``out[:, at:at + size]``,
         which must already hold the template."""
-        for off, cols in self.spans:
-            vals = np.ascontiguousarray(rows[:, cols], dtype="<f8")
-            out[:, at + off:at + off + 8 * len(cols)] = vals.view(np.uint8)
+        for off, cols, dtype in self.spans:
+            vals = np.ascontiguousarray(rows[:, cols], dtype=dtype)  # ints: exact in the row
+            out[:, at + off:at + off + vals.itemsize * len(cols)] = vals.view(np.uint8)
 
     def encode(self, rows: np.ndarray) -> np.ndarray:
         """(n, size) uint8: one serialized message per row of the signal block."""

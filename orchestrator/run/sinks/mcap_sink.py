@@ -81,7 +81,7 @@ class McapSink:
         at = 0
         for unit, groups in by_unit.items():
             sid = w.add_schema(message_name(unit), "protobuf", descriptor_set(unit, groups))
-            fields = [{"port": g.port, "names": g.names, "units": g.units,
+            fields = [{"port": g.port, "names": g.names, "units": g.units, "type": g.type,
                        "description": g.description, "comment": field_comment(g).strip()}
                       for g in groups]
             cid = w.add_channel(f"/{unit}", "protobuf", sid, {"fields": json.dumps(fields)})
