@@ -54,8 +54,9 @@ PROTOTYPES: dict[str, tuple[Any, tuple]] = {
     "fmi2DeSerializeFMUstate": (c_int, (_P, _P, c_size_t, _P)),
 }
 LIFECYCLE = frozenset({"fmi2Instantiate", "fmi2FreeInstance"})  # no status / no instance
-OPTIONAL = {"fmi2GetRealStatus", "fmi2GetBooleanStatus", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
-             "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
+OPTIONAL = {"fmi2GetRealStatus", "fmi2GetBooleanStatus",  # without them: no termination
+            "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
+            "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
 
 
 UNITS: dict[int, weakref.ref] = {}  # componentEnvironment key -> FmuUnit

@@ -55,8 +55,13 @@ class RunningSummary:
     "after the transient" window; a streaming run knows it from its planned length.
     """
 
-    def __init__(self, transient_s: float = SUMMARY_TRANSIENT_S):
+    def __init__(self, transient_s: float = SUMMARY_TRANSIENT_S,
+                 roles: dict[str, str] | None = None):
         self.transient_s = float(transient_s)
+        # role -> results key (a scenario's [tracking]); None: found by port name (Pd, Pa,
+        # q, r0, saturated), for the studies of our own robot scenarios
+        self.roles = roles
+        self._signals: dict[str, list[np.ndarray]] = {}  # key -> [min, max, final]
         self.t0: float | None = None
         self._ss_late, self._n_late, self._emax_late = 0.0, 0, -np.inf
         self.n = 0
@@ -78,7 +83,17 @@ class RunningSummary:
             self.t0 = float(t[0])
         self.n += len(t)
         self.t_end = float(t[-1])
-        pd, pa = find_port(results, "Pd"), find_port(results, "Pa")
+        for key, v in results.items():
+            v = np.asarray(v)
+            if key == "time" or v.dtype.kind not in "fiub" or v.ndim == 0 or not len(v):
+                continue
+            lo, hi = np.nanmin(v, axis=0), np.nanmax(v, axis=0)
+            acc = self._signals.get(key)
+            if acc is None:
+                self._signals[key] = [lo, hi, v[-1].copy()]
+            else:
+                acc[0], acc[1], acc[2] = np.fmin(acc[0], lo), np.fmax(acc[1], hi), v[-1].copy()
+        pd, pa = self._role(results, "desired", "Pd"), self._role(results, "actual", "Pa")
         if pd is not None and pa is not None:
             self._has.add("e")
             ep, eo = pose_error_norms(pd - pa)
@@ -90,21 +105,33 @@ class RunningSummary:
                 self._ss_late += float(np.sum(late**2))
                 self._n_late += len(late)
                 self._emax_late = max(self._emax_late, float(late.max()))
-        q = find_port(results, "q")
+        q = self._role(results, "bellows", "q")
         if q is not None and q.ndim == 2:
             self._has.add("q")
             self._q = [min(self._q[0], float(q.min())), max(self._q[1], float(q.max()))]
-        r0 = find_port(results, "r0")
+        r0 = self._role(results, "base", "r0")
         if r0 is not None:
             self._has.add("r0")
             if self._r0_first is None:
                 self._r0_first = np.array(r0[0], dtype=float)
             d = float(np.linalg.norm(r0 - self._r0_first, axis=1).max() * 1e3)
             self._r0_max = max(self._r0_max, d)
-        sat = find_port(results, "saturated")
+        sat = self._role(results, "saturated", "saturated")
         if sat is not None:
             self._has.add("sat")
             self._sat += int(np.sum(sat > 0.5))
+
+    def _role(self, results: dict[str, np.ndarray], role: str, port: str):
+        if self.roles is None:
+            return find_port(results, port)
+        key = self.roles.get(role)
+        return None if key is None else results.get(key)
+
+    def signal_figures(self) -> dict[str, dict[str, Any]]:
+        """``component.port`` -> min, max and final value (per element for a vector port;
+        NaN is skipped), in the port's own units."""
+        return {k: {"min": lo.tolist(), "max": hi.tolist(), "final": last.tolist()}
+                for k, (lo, hi, last) in self._signals.items()}
 
     def figures(self) -> dict[str, Any]:
         s: dict[str, Any] = {"samples": self.n, "t_end_s": self.t_end if self.n else 0.0}
@@ -126,6 +153,7 @@ class RunningSummary:
             s["saturated_steps"] = self._sat
             s["saturated_fraction"] = self._sat / self.n if self.n else 0.0
         s["warnings"] = plausibility(s)
+        s["signals"] = self.signal_figures()
         return s
 
 

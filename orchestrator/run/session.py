@@ -77,7 +77,8 @@ class Simulation:
             self._columns = self._port_columns()
             # the summary's "after the transient" window: 2 s, or half of a shorter run
             self._summary = RunningSummary(min(SUMMARY_TRANSIENT_S,
-                                               (scenario.stop - scenario.start) / 2))
+                                               (scenario.stop - scenario.start) / 2),
+                                           roles=scenario.tracking)
             self._tap = _SummaryTap(self)
             self.master.taps.append(self._tap)
         except BaseException:
@@ -105,7 +106,7 @@ class Simulation:
             if cal and spec.name == cal["controller"]:
                 for i, v in enumerate(self.calibrated_J0.reshape(-1), start=1):
                     params[spec.name][f"J0[{i}]"] = float(v)
-            unit.setup(sc.start, params[spec.name])
+            unit.setup(sc.start, {**params[spec.name], **spec.inputs})  # inputs: start values
             if cal and spec.name == cal["plant"]:
                 self.calibrated_J0 = calibrate_jacobian(unit, sc.start, sc.step, cal["delta"])
         order = {name: i for i, name in enumerate(sc.components)}

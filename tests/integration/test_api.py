@@ -135,5 +135,8 @@ def test_without_keep_results_the_summary_streams_and_results_says_how(both):
         assert len(sim.master._buf) <= sim.master.flush_every + 1
     kept = summarize(both[False][0])
     assert streamed.keys() == kept.keys() and streamed["samples"] == int(STOP / 1e-3) + 1
+    signals = kept.pop("signals")
     for key, value in kept.items():
         assert streamed[key] == pytest.approx(value, rel=1e-12, abs=0), key
+    # min, max and final are exact whatever the blocks
+    assert streamed["signals"] == signals and len(signals) == len(both[False][0]) - 1

@@ -18,7 +18,11 @@ from orchestrator.cosim.scenario.model import (
     our_fmu,
     resolve_fmu,
 )
-from orchestrator.cosim.scenario.options import check_calibration, check_logging
+from orchestrator.cosim.scenario.options import (
+    check_calibration,
+    check_logging,
+    check_tracking,
+)
 from orchestrator.cosim.scenario.wiring import (
     check_connections,
     check_cycles,
@@ -26,8 +30,9 @@ from orchestrator.cosim.scenario.wiring import (
     index_detail,
 )
 
-_TOP = {"simulation", "components", "connections", "logging", "calibration", "description"}
-_COMPONENT_KEYS = {"fmu", "component", "parameters", "description"}
+_TOP = {"simulation", "components", "connections", "logging", "calibration", "tracking",
+        "description"}
+_COMPONENT_KEYS = {"fmu", "component", "parameters", "inputs", "description"}
 # a sane bound on the time grid: tick times are integer ns (int64), and 1e12 steps of 1 ms
 # is 30 years of simulated time; memory is no limit (the master streams, see validate's
 # size figures)
@@ -66,10 +71,11 @@ def check_scenario(text: str, path: Path | None = None,
     logging = check_logging(doc.get("logging", {}), components, problems)
     calibration = check_calibration(doc.get("calibration"), components, problems, warnings,
                                      broken)
+    tracking = check_tracking(doc.get("tracking"), components, problems, broken)
     if problems:
         raise ScenarioError(problems, src)
     return Scenario(path, text, start, stop, step, components, connections, logging,
-                    calibration, warnings, order)
+                    calibration, warnings, order, tracking)
 
 
 def _check_simulation(sim, stop_time, problems, step_time=None):
@@ -171,40 +177,48 @@ def _check_components(comps, base, overrides, inprocess, problems):
         info, fmu = _model_info(name, spec, base, inprocess, problems)
         if info is None:
             continue
-        params = spec.get("parameters", {})
-        if not isinstance(params, dict):
-            problems.append(f"component {name!r}: parameters must be a table of "
-                            "name = value")
-            params = {}
-        params = dict(params)
-        params.update(by_comp.get(name, {}))
-        flat = _check_parameters(name, info, params, problems)
+        tables = {}
+        for key in ("parameters", "inputs"):
+            table = spec.get(key, {})
+            if not isinstance(table, dict):
+                problems.append(f"component {name!r}: {key} must be a table of "
+                                "name = value")
+                table = {}
+            tables[key] = dict(table)
+        for key, value in by_comp.get(name, {}).items():  # --set: an input or a parameter
+            names = info.port_names(key) or info.port_names(split_index(key)[0])
+            is_input = bool(names) and info.variables[names[0]].causality == "input"
+            tables["inputs" if is_input else "parameters"][key] = value
+        flat = _check_values(name, info, tables["parameters"], "parameter", problems)
+        inputs = _check_values(name, info, tables["inputs"], "input", problems)
         result[name] = ComponentSpec(name, info, flat, fmu,
-                                     None if fmu else info.model_name)
+                                     None if fmu else info.model_name, inputs)
     return result
 
 
-def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
-    """Flatten parameter values, check names, sizes, types and ranges."""
+def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
+    """Flatten the values of parameters (or of inputs, their start values), check names,
+    causality, sizes, types and ranges."""
     ports = info.ports()
     flat: dict[str, Any] = {}
+    plural = f"{causality}s"
     for pname, value in params.items():
         names = info.port_names(pname)  # a port, or one element such as "J0[3]"
-        if not names or info.variables[names[0]].causality != "parameter":
+        if not names or info.variables[names[0]].causality != causality:
             known = sorted(p for p, n in ports.items()
-                           if info.variables[n[0]].causality == "parameter")
+                           if info.variables[n[0]].causality == causality)
             port, _ = split_index(pname)
             whole = info.port_names(port)
-            if whole and info.variables[whole[0]].causality == "parameter":
+            if whole and info.variables[whole[0]].causality == causality:
                 problems.append(f"{comp}.{pname}{index_detail(info, pname)}")
                 continue
             if whole:
-                what = f"{info.variables[whole[0]].causality} of {info.model_name}, not a " \
-                       "parameter"
+                what = f"{info.variables[whole[0]].causality} of {info.model_name}, not " \
+                       f"a{'n' if causality == 'input' else ''} {causality}"
             else:
-                what = f"unknown parameter of {info.model_name}"
+                what = f"unknown {causality} of {info.model_name}"
             problems.append(f"{comp}.{pname}: {what}{index_detail(info, pname)} "
-                            f"(parameters: {', '.join(known)})")
+                            f"({plural}: {', '.join(known) or 'none'})")
             continue
         values = value if isinstance(value, list) else [value]
         if len(values) != len(names):
@@ -221,7 +235,7 @@ def _check_parameters(comp, info, params, problems) -> dict[str, Any]:
                 problems.append(f"{comp}.{n} = {v} is out of range [{lo}, {hi}]")
             flat[n] = v
     cls = REGISTRY.get(info.model_name)
-    if cls is not None:
+    if cls is not None and causality == "parameter":
         problems.extend(f"{comp}.{msg}" for msg in _component_range_problems(cls, info, flat))
     return flat
 

@@ -60,6 +60,7 @@ class ComponentSpec:
     parameters: dict[str, Any]            # flat variable name -> value
     fmu: Path | None = None               # None: in-process component
     component: str | None = None
+    inputs: dict[str, Any] = field(default_factory=dict)  # unconnected input -> start value
 
 
 @dataclass
@@ -75,6 +76,7 @@ class Scenario:
     calibration: dict[str, Any] | None
     warnings: list[str] = field(default_factory=list)
     order: list[tuple[str, list[str]]] = field(default_factory=list)
+    tracking: dict[str, str] = field(default_factory=dict)  # role -> "component.port"
 
     @property
     def n_steps(self) -> int:

@@ -1,5 +1,6 @@
-"""Scenario checks of the options: [logging] (sinks, every, signal globs) and
-[calibration] (plant and controller ports for the model-free J(0))."""
+"""Scenario checks of the options: [logging] (sinks, every, signal globs),
+[calibration] (plant and controller ports for the model-free J(0)) and [tracking] (the
+ports the summary's tracking figures compare)."""
 
 from __future__ import annotations
 
@@ -33,20 +34,74 @@ def check_logging(table, components, problems):
     return result
 
 
-def recorded_ports(components) -> list[str]:
-    """``component.port`` of every recorded output (Real outputs, as the master records)."""
-    out = []
+def recorded_ports(components) -> dict[str, list[str]]:
+    """``component.port`` -> flat names of every recorded output: all but String ones, as
+    the master records."""
+    out = {}
     for name, spec in components.items():
         for port, flat in spec.info.ports("output").items():
-            if spec.info.variables[flat[0]].type == "Real":
-                out.append(f"{name}.{port}")
+            if spec.info.variables[flat[0]].type != "String":
+                out[f"{name}.{port}"] = flat
     return out
+
+
+def string_outputs(components) -> list[str]:
+    """``component.name`` of every String output: connected, but not recorded."""
+    return [f"{name}.{v.name}" for name, spec in components.items()
+            for v in spec.info.variables.values()
+            if v.causality == "output" and v.type == "String"]
+
+
+# [tracking]: which recorded ports the summary's tracking figures compare (component.port)
+TRACKING_ROLES = {
+    "desired": "the desired pose (position m in the first three columns, then angles rad)",
+    "actual": "the measured pose, of the same width as desired",
+    "bellows": "bellow lengths (m): their range",
+    "base": "the base position (m): its largest displacement",
+    "saturated": "1 where the arm is on a limit: the share of such samples",
+}
+
+
+def check_tracking(table, components, problems, broken=frozenset()) -> dict[str, str]:
+    """``role -> "component.port"`` of the [tracking] table ({} without one: the summary
+    then has only the per-signal figures)."""
+    if table is None:
+        return {}
+    if not isinstance(table, dict):
+        problems.append("[tracking] must be a table of role = \"component.port\"")
+        return {}
+    result: dict[str, str] = {}
+    ports = recorded_ports(components)
+    for role, ref in table.items():
+        if role not in TRACKING_ROLES:
+            problems.append(f"[tracking]: unknown role {role!r} (known: "
+                            f"{', '.join(TRACKING_ROLES)})")
+        elif not isinstance(ref, str):
+            problems.append(f"[tracking]: {role} = {ref!r} must name an output, "
+                            '"component.port"')
+        elif ref.split(".", 1)[0] in broken:
+            continue
+        elif ref not in ports:
+            problems.append(f"[tracking]: {role} = {ref!r} is not a recorded output port "
+                            f"(e.g. {', '.join(list(ports)[:6])})")
+        else:
+            result[role] = ref
+    named = [r for r in ("desired", "actual") if r in table]
+    if len(named) == 1:
+        problems.append(f"[tracking]: {named[0]} needs "
+                        f"{'actual' if named[0] == 'desired' else 'desired'} too")
+    elif "desired" in result and "actual" in result \
+            and len(ports[result["desired"]]) != len(ports[result["actual"]]):
+        problems.append(f"[tracking]: desired {result['desired']} and actual "
+                        f"{result['actual']} differ in width "
+                        f"({len(ports[result['desired']])} vs {len(ports[result['actual']])})")
+    return result
 
 
 def _check_signal_globs(globs, components, problems):
     if any(s.info is None for s in components.values()):
         return  # a component failed its own check; its ports are unknown
-    names = recorded_ports(components)
+    names = list(recorded_ports(components))
     for g in globs:
         if not any(fnmatchcase(n, g) for n in names):
             problems.append(f"[logging]: signals glob {g!r} matches no recorded output "

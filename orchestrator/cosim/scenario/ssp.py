@@ -5,9 +5,9 @@ Out (:func:`write_ssp`): ``resources/<Model>.fmu`` for every FMU, ``SystemStruct
 their unit; one Connection per connected scalar) and ``resources/<component>.ssv`` per
 component, bound to it by a ParameterBinding. The time grid is the DefaultExperiment
 (start, stop); SSP 1.0 has no step size, so it travels in an annotation of type
-``org.znn-cosim.experiment`` (with the logging options); a foreign archive without it gets
-the checks' "missing step" problem. SSP 1.0 has no delayed connections either: a scenario
-with one is refused rather than silently changed.
+``org.znn-cosim.experiment`` (with the logging options and the [tracking] roles); a
+foreign archive without it gets the checks' "missing step" problem. SSP 1.0 has no
+delayed connections either: a scenario with one is refused rather than silently changed.
 
 In (:func:`ssp_to_toml`): the archive is unpacked into a cache folder keyed by its hash and
 turned into the scenario document the TOML loader reads (FMU paths absolute), so an archive
@@ -153,9 +153,10 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
             exp = DefaultExperiment()
             exp.start_time, exp.stop_time = scenario.start, scenario.stop
             note = Annotation(ANNOTATION)
+            extra = {"tracking": json.dumps(scenario.tracking)} if scenario.tracking else {}
             note.add_dict("Experiment", {"stepSize": repr(scenario.step),  # one child only
                                          **{k: json.dumps(v) for k, v in
-                                            scenario.logging.items()}})
+                                            scenario.logging.items()}, **extra})
             exp.annotations.add_annotation(note)
             ssd.default_experiment = exp
         _schema_order(ssp.get_file_temp_path(_SSD))
@@ -229,6 +230,8 @@ def ssp_to_toml(path: str | Path) -> str:
                 if "stepSize" in attrs:
                     doc["simulation"]["step"] = float(attrs.pop("stepSize"))
                 try:
+                    if "tracking" in attrs:
+                        doc["tracking"] = json.loads(attrs.pop("tracking"))
                     doc["logging"] = {k: json.loads(v) for k, v in attrs.items()}
                 except ValueError:
                     problems.append(f"annotation {ANNOTATION}: unreadable {attrs}")

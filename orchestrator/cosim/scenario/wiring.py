@@ -142,16 +142,26 @@ def check_connections(table, components, problems, broken=frozenset(),
 
 
 def check_inputs_driven(components, connections, problems, excused=frozenset()) -> list[str]:
-    """Undriven inputs without a start value are errors; with one, a warning."""
-    driven = {(c.target, c.input) for c in connections} | set(excused)
+    """Undriven inputs without a start value are errors; with one from the model, a
+    warning; with one from the scenario (``inputs`` table or ``--set``), fine. An input
+    both connected and given a value is an error: the connection would overwrite it."""
+    sources = {(c.target, c.input): f"{c.source}.{c.output}" for c in connections}
+    driven = set(sources) | set(excused)
     warnings = []
     for name, spec in components.items():
         loose: dict[str, list[str]] = {}
+        for n in spec.inputs:
+            if (name, n) in sources:
+                problems.append(f"{name}.{n} is given a start value but is connected "
+                                f"(from {sources[(name, n)]}), which overwrites it: "
+                                "drop one of them")
         for v in spec.info.variables.values():
-            if v.causality == "input" and (name, v.name) not in driven:
+            if v.causality == "input" and (name, v.name) not in driven \
+                    and v.name not in spec.inputs:
                 if v.start is None:
                     problems.append(f"{name}.{v.name} is an input with no connection and no "
-                                    "start value")
+                                    f"start value (give one: [components.{name}.inputs] or "
+                                    f"--set {name}.{v.name}=...)")
                 else:
                     loose.setdefault(v.port or v.name, []).append(v.name)
         warnings += [f"{name}.{port} is not connected: it keeps its start value"
