@@ -157,7 +157,8 @@ class RunningSummary:
         return s
 
 
-def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
+def summarize(results: dict[str, np.ndarray],
+              roles: dict[str, str] | None = None) -> dict[str, Any]:
     """Tracking figures of a run against the measured pose: RMSE over all samples.
 
     Position in mm, orientation in rad (norm of the two angle errors), bellow lengths in
@@ -165,10 +166,12 @@ def summarize(results: dict[str, np.ndarray]) -> dict[str, Any]:
     t >= t0 + ``transient_s`` (2 s, or half the run when it is shorter): the maximum over
     the whole run is usually the offset at t = 0. ``saturated_fraction``: the share of
     samples with a bellow on its limit. ``warnings``: see :func:`plausibility`.
+    ``signals``: min, max and final of every port. ``roles``: which ports the tracking
+    figures compare (a scenario's [tracking]; {}: none); None finds them by port name.
     """
     t = results["time"]
     acc = RunningSummary(min(SUMMARY_TRANSIENT_S, float(t[-1] - t[0]) / 2) if len(t)
-                         else SUMMARY_TRANSIENT_S)
+                         else SUMMARY_TRANSIENT_S, roles)
     acc.add(results)
     return acc.figures()
 

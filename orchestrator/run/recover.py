@@ -122,8 +122,9 @@ def recover_rrd(path: Path) -> None:
     os.replace(tmp, path)
 
 
-def summary_from_mcap(path: Path) -> dict:
-    """The run's figures from the signals logged in ``path`` (see ``metrics.summarize``)."""
+def summary_from_mcap(path: Path, roles: dict[str, str] | None = None) -> dict:
+    """The run's figures from the signals logged in ``path`` (see ``metrics.summarize``);
+    ``roles``: the run's [tracking] (None: found by port name)."""
     from orchestrator.run.metrics import summarize
     from orchestrator.run.sinks.mcap_read import read_metadata, read_signals
 
@@ -139,13 +140,13 @@ def summary_from_mcap(path: Path) -> dict:
             continue
         unit, port = key.strip("/").split("/", 1)
         results[f"{unit}.{port}"] = vals
-    s = summarize(results)
+    s = summarize(results, roles)
     s.update(steps=int(ticks[-1]) if len(ticks) else 0, every=int(run.get("every", 1)),
              logged_signals=json.loads(run.get("signals", "[]")) or "all")
     return s
 
 
-def summary_from_rrd(path: Path) -> dict:
+def summary_from_rrd(path: Path, roles: dict[str, str] | None = None) -> dict:
     """The run's figures from the ``Scalars`` logged in ``path`` (when there is no MCAP)."""
     from orchestrator.run.metrics import summarize
     from orchestrator.run.sinks.rerun_read import rrd_signals
@@ -162,9 +163,22 @@ def summary_from_rrd(path: Path) -> dict:
         if len(steps) == len(ticks):
             unit, port = ent.strip("/").split("/", 1)
             results[f"{unit}.{port}"] = vals
-    s = summarize(results)
+    s = summarize(results, roles)
     s["steps"] = int(ticks[-1])
     return s
+
+
+def _tracking(scenario: Path) -> dict[str, str] | None:
+    """The [tracking] roles of the run's copy of its scenario ({} when it has none; None
+    without a readable copy: the ports are then found by name)."""
+    import tomllib
+
+    try:
+        table = tomllib.loads(scenario.read_text()).get("tracking", {})
+    except (OSError, tomllib.TOMLDecodeError):
+        return None
+    return {k: v for k, v in table.items() if isinstance(v, str)} \
+        if isinstance(table, dict) else {}
 
 
 def recover(folder: Path) -> list[str]:
@@ -181,8 +195,9 @@ def recover(folder: Path) -> list[str]:
         done.append(f"{rrd}: re-encoded with its footer")
     summary_path = folder / "summary.json"
     if not summary_path.exists():
-        summary = (summary_from_mcap(mcap) if mcap.exists()
-                   else summary_from_rrd(rrd) if rrd.exists() else {})
+        roles = _tracking(folder / "scenario.toml")
+        summary = (summary_from_mcap(mcap, roles) if mcap.exists()
+                   else summary_from_rrd(rrd, roles) if rrd.exists() else {})
         summary.update(status="killed", error="the run was killed before its end; files "
                        "completed by znn-cosim recover (figures over the logged ticks)",
                        recovered=True)

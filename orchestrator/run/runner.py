@@ -292,6 +292,8 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
             if stop is not None:
                 summary.update(terminated_by=stop.unit, terminated_at_s=stop.last_time,
                                terminated=str(stop))
+            if info.not_recorded:
+                summary["not_recorded"] = list(info.not_recorded)
             summary.update(status=status, error=error,
                            wall_time_s=wall, steps=master.tick, step_s=sc.step,
                            scenario=str(sc.path) if sc.path else None,
