@@ -20,6 +20,7 @@ from math import isfinite as _isfinite
 
 import numpy as np
 
+from orchestrator.cosim.ports import flat_names
 from orchestrator.cosim.units import Unit, UnitError
 
 
@@ -35,10 +36,112 @@ class Connection:
 
 
 class CycleError(ValueError):
-    def __init__(self, members: list[str]):
-        self.members = members
-        super().__init__("feedthrough cycle with no delayed connection among: "
-                         + ", ".join(members))
+    """No evaluation order exists. ``cycles``: each feedthrough cycle as its connections in
+    loop order; ``links``: the same as text (``a.y -> b.u``, vector ports merged, see
+    :func:`cycle_links`); ``stuck``: the outputs left unevaluated (loops and downstream)."""
+
+    def __init__(self, cycles: list[list[Connection]], links: list[list[str]],
+                 stuck: Sequence[str] = ()):
+        self.cycles, self.links, self.stuck = cycles, links, list(stuck)
+        if links:
+            text = "; ".join(f"feedthrough cycle with no delayed connection: {', '.join(ln)} "
+                             "(declare one of them delayed = true)" for ln in links)
+        else:  # an output waits on a source that is never evaluated
+            text = "no evaluation order for: " + ", ".join(self.stuck)
+        super().__init__(text)
+
+
+def feedthrough_cycles(units: Sequence[Unit],
+                       connections: Sequence[Connection]) -> list[list[Connection]]:
+    """The feedthrough loops: strongly connected components (Tarjan, iterative) of the graph
+    on (unit, variable) with edges ``source.output -> target.input`` per non-delayed
+    connection and ``input -> output`` per direct dependency. Each component with a cycle
+    is returned as its connections in loop order (met on a walk from its first declared
+    connection), in declaration order of those; outputs merely downstream are not in any."""
+    live = [c for c in connections if not c.delayed]
+    succ: dict[tuple[str, str], list[tuple[tuple[str, str], Connection | None]]] = {}
+    for c in live:
+        succ.setdefault((c.source, c.output), []).append(((c.target, c.input), c))
+    for u in units:
+        for out, ins in u.dependencies.items():
+            for i in ins:
+                succ.setdefault((u.name, i), []).append(((u.name, out), None))
+    index: dict[tuple[str, str], int] = {}
+    low: dict[tuple[str, str], int] = {}
+    stack: list[tuple[str, str]] = []
+    on_stack: set[tuple[str, str]] = set()
+    components: list[set[tuple[str, str]]] = []
+
+    def visit(node, work):
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        work.append((node, iter(succ.get(node, ()))))
+
+    for root in list(succ):
+        if root in index:
+            continue
+        work: list = []
+        visit(root, work)
+        while work:
+            node, edges = work[-1]
+            for nxt, _ in edges:
+                if nxt not in index:
+                    visit(nxt, work)
+                    break
+                if nxt in on_stack:
+                    low[node] = min(low[node], index[nxt])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    members = set()
+                    while node not in members:
+                        members.add(stack.pop())
+                    on_stack -= members
+                    if len(members) > 1:  # edges alternate unit-to-unit and within a unit
+                        components.append(members)
+    cycles = []
+    for members in components:
+        first = next(c for c in live if (c.source, c.output) in members
+                     and (c.target, c.input) in members)
+        start = (first.source, first.output)
+        seen, walk, loop = {start}, [iter(succ[start])], []
+        while walk:  # depth first, inside the component
+            for nxt, c in walk[-1]:
+                if nxt not in members:
+                    continue
+                if c is not None:
+                    loop.append(c)
+                if nxt not in seen:
+                    seen.add(nxt)
+                    walk.append(iter(succ.get(nxt, ())))
+                    break
+            else:
+                walk.pop()
+        cycles.append(loop)
+    cycles.sort(key=lambda loop: min(live.index(c) for c in loop))
+    return cycles
+
+
+def cycle_links(units: Sequence[Unit], cycle: Sequence[Connection]) -> list[str]:
+    """``a.y -> b.u`` per link of a cycle, as a scenario writes it: the elements of one
+    connection of whole vector ports (``y[i] -> u[i]`` for every i) merged into their ports,
+    any other element on its own (``a.y[2] -> b.u[1]``)."""
+    var = {u.name: u.variables for u in units}
+    groups: dict[tuple[str, str, str, str], list[Connection]] = {}
+    for c in cycle:
+        key = (c.source, var[c.source][c.output].port or c.output,
+               c.target, var[c.target][c.input].port or c.input)
+        groups.setdefault(key, []).append(c)
+    links = []
+    for (s, sp, t, tp), cs in groups.items():
+        whole = (len(cs) == len(flat_names(var[s], sp)) == len(flat_names(var[t], tp))
+                 and all(var[s][c.output].index == var[t][c.input].index for c in cs))
+        links += ([f"{s}.{sp} -> {t}.{tp}"] if whole else
+                  [f"{c.source}.{c.output} -> {c.target}.{c.input}" for c in cs])
+    return links
 
 
 @dataclass
@@ -112,7 +215,8 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
             progressed = True
         if not progressed:
             stuck = [f"{n}.{o}" for n, outs in pending.items() for o in outs]
-            raise CycleError(stuck)
+            cycles = feedthrough_cycles(units, connections)
+            raise CycleError(cycles, [cycle_links(units, c) for c in cycles], stuck)
     for u in units:  # every remaining connected input, for doStep
         emit_sets(u, [i for i in u.inputs()])
     delayed = []

@@ -144,10 +144,17 @@ def check_inputs_driven(components, connections, problems, excused=frozenset()) 
 
 
 def check_cycles(components, connections, problems):
+    """The evaluation order; else one problem per feedthrough loop, naming its connections
+    as the scenario writes them and how to break it."""
     units = [_StaticUnit(n, s.info) for n, s in components.items()]
     try:
         return compile_plan(units, connections).order
     except CycleError as exc:
-        problems.append(f"{exc} (declare one connection in the loop delayed: "
-                        "{ to = \"...\", delayed = true })")
+        if not exc.links:
+            problems.append(str(exc))
+        for links in exc.links:
+            src, dst = links[-1].split(" -> ")
+            problems.append(f"feedthrough cycle with no delayed connection: {', '.join(links)} "
+                            f"(declare one of them delayed, e.g. \"{src}\" = "
+                            f"{{ to = \"{dst}\", delayed = true }})")
         return []
