@@ -66,6 +66,38 @@ def test_delayed_connection_breaks_the_cycle():
     assert any(c.delayed for c in scenario.connections)
 
 
+def fmu_loops_text() -> str:
+    """Two plant <-> controller loops through our FMUs (CabinRobot's Pa_dot is fed through
+    from qdot, ZnnController's qdot from zeta), and a watcher downstream of the first loop
+    (its qdot is stuck too, but it is in no loop)."""
+    from orchestrator.cosim.scenario import FMU_DIR
+
+    parts = ["[simulation]\nstart = 0.0\nstop = 0.01\nstep = 0.001"]
+    for name, model in (("p1", "CabinRobot"), ("c1", "ZnnController"), ("p2", "CabinRobot"),
+                        ("c2", "ZnnController"), ("watch", "ZnnController")):
+        parts.append(f'[components.{name}]\nfmu = "{FMU_DIR / model}.fmu"')
+    parts.append('[connections]\n"c1.qdot" = "p1.qdot"\n"p1.Pa_dot" = ["c1.zeta", "watch.zeta"]'
+                 '\n"c2.qdot" = "p2.qdot"\n"p2.Pa_dot" = "c2.zeta"')
+    return "\n".join(parts) + "\n"
+
+
+def test_fmu_loops_are_each_reported_and_the_hint_breaks_them():
+    text = fmu_loops_text()
+    with pytest.raises(ScenarioError) as info:
+        check_scenario(text)
+    loops = [p for p in info.value.problems if "feedthrough cycle" in p]
+    hint = 'e.g. "{0}.Pa_dot" = {{ to = "{1}.zeta", delayed = true }})'
+    assert loops == [f"feedthrough cycle with no delayed connection: {c}.qdot -> {p}.qdot, "
+                     f"{p}.Pa_dot -> {c}.zeta (declare one of them delayed, "
+                     + hint.format(p, c) for p, c in (("p1", "c1"), ("p2", "c2"))]
+    assert loops == info.value.problems  # nothing else is wrong with it
+    # the hint's own text, written into the scenario, breaks each loop
+    fixed = text.replace('"c1.zeta"', '{ to = "c1.zeta", delayed = true }').replace(
+        '"p2.Pa_dot" = "c2.zeta"', '"p2.Pa_dot" = { to = "c2.zeta", delayed = true }')
+    scenario = check_scenario(fixed)
+    assert sum(c.delayed for c in scenario.connections) == 10  # 5 elements per loop
+
+
 def test_valid_bundled_scenarios_pass_in_process():
     for name in ("paper_circle", "paper_clover"):
         sc = load_scenario(name, inprocess=True)

@@ -82,6 +82,80 @@ def test_cycle_is_rejected_and_a_delayed_connection_breaks_it():
     np.testing.assert_array_equal(m.signal("g1", ["y"])[:, 0], 0.0)
 
 
+class VecGain(Component):
+    """y[i] = u[i] (feedthrough, elementwise), 2 elements."""
+
+    fmu_name = "VecGain"
+    ports = (inp("u", "1", 0.0, "input", size=2), out("y", "1", "u", size=2, depends_on=("u",)))
+
+    def outputs(self, t, state, inputs, params):
+        return {"y": np.array(inputs["u"], float)}
+
+
+def cycle_error(specs, conns) -> CycleError:
+    with pytest.raises(CycleError) as info:
+        Master(units(*specs), conns, 0.0, 0.01, 0.001)
+    return info.value
+
+
+def test_a_cycle_is_reported_as_its_connections_and_nothing_downstream():
+    """g1 (ft) <-> g2 (ft), g2 -> g3 (ft): only the two connections of the loop; g3.y, which
+    is stuck too, is not named."""
+    loop = [Connection("g1", "y", "g2", "u"), Connection("g2", "y", "g1", "u")]
+    err = cycle_error((("g1", Gain), ("g2", Gain), ("g3", Gain)),
+                      [loop[0], Connection("g2", "y", "g3", "u"), loop[1]])
+    assert err.cycles == [loop]
+    assert str(err) == ("feedthrough cycle with no delayed connection: g1.y -> g2.u, "
+                        "g2.y -> g1.u (declare one of them delayed = true)")
+    assert "g3.y" in err.stuck and "g3" not in str(err)
+
+
+def test_loop_order_follows_the_loop_not_the_declaration():
+    """a -> b -> c -> a, declared b->c, a->b, c->a: reported from the first declared
+    connection along the loop."""
+    ab, bc, ca = (Connection(s, "y", t, "u") for s, t in ("ab", "bc", "ca"))
+    err = cycle_error((("a", Gain), ("b", Gain), ("c", Gain)), [bc, ab, ca])
+    assert err.cycles == [[bc, ca, ab]]
+
+
+def test_separate_cycles_are_each_reported():
+    """a <-> b and c <-> d, independent; a third loop e <-> f broken by a delayed connection
+    is not a cycle."""
+    ab, ba, cd, dc = (Connection(s, "y", t, "u") for s, t in ("ab", "ba", "cd", "dc"))
+    broken = [Connection("e", "y", "f", "u"), Connection("f", "y", "e", "u", delayed=True)]
+    err = cycle_error([(n, Gain) for n in "abcdef"], [cd, ab, dc, ba, *broken])
+    assert err.cycles == [[cd, dc], [ab, ba]]
+    assert str(err).count("feedthrough cycle") == 2 and "e.y" not in str(err)
+
+
+def test_a_self_loop_is_a_cycle_of_one_connection():
+    """g.y -> g.u with y fed through from u."""
+    c = Connection("g", "y", "g", "u")
+    err = cycle_error((("g", Gain),), [c])
+    assert err.cycles == [[c]] and "g.y -> g.u (declare" in str(err)
+
+
+def test_output_without_feedthrough_closes_no_loop():
+    """g1.z (state only) -> g2 (ft) -> g1: no cycle, g2.y read after g1.z."""
+    m = Master(units(("g1", Gain), ("g2", Gain)),
+               [Connection("g1", "z", "g2", "u"), Connection("g2", "y", "g1", "u")],
+               0.0, 0.002, 0.001)
+    m.run()
+    np.testing.assert_array_equal(m.signal("g2", ["y"])[:, 0], 2.0 * np.arange(3))
+
+
+def test_vector_links_are_merged_only_for_whole_ports_element_by_element():
+    """a.y[i] -> b.u[i] (whole ports) is one link; b.y[1] -> a.u[2], b.y[2] -> a.u[1]
+    (crossed) are two."""
+    straight = [Connection("a", f"y[{i}]", "b", f"u[{i}]") for i in (1, 2)]
+    crossed = [Connection("b", "y[1]", "a", "u[2]"), Connection("b", "y[2]", "a", "u[1]")]
+    err = cycle_error((("a", VecGain), ("b", VecGain)), straight + crossed)
+    assert len(err.cycles) == 1 and sorted(err.cycles[0], key=str) == sorted(
+        straight + crossed, key=str)
+    assert err.links[0][0] == "a.y -> b.u"
+    assert sorted(err.links[0][1:]) == ["b.y[1] -> a.u[2]", "b.y[2] -> a.u[1]"]
+
+
 def test_non_finite_output_names_the_unit_that_produced_it(monkeypatch):
     """src (NaN from t = 2 ms) -> g (ft): the error blames src, not g, and keeps ticks 0, 1."""
     monkeypatch.setattr(Source, "nan_at", 0.002)
