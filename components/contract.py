@@ -67,6 +67,14 @@ class Port:
     def is_vector(self) -> bool:
         return self.size is not None
 
+    @property
+    def variability(self) -> str:
+        """FMI 2 variability: parameters are fixed (set before initialisation only);
+        Real inputs and outputs continuous, others discrete."""
+        if self.kind is Kind.PARAMETER:
+            return "fixed"
+        return "continuous" if self.type is Type.REAL else "discrete"
+
     def flat_names(self) -> list[str]:
         """FMI 2 variable names: ``x`` for scalars, ``x[1]``..``x[n]`` for vectors."""
         if self.size is None:

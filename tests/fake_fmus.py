@@ -29,8 +29,10 @@ ME = '<ModelExchange modelIdentifier="{name}"/>'
 
 def write_fake_fmu(path: Path, name: str, variables: list[dict], *, version: str = "2.0",
                    cosim: bool = True, can_get_state: bool = True, binary: bool = True) -> Path:
-    """``variables``: dicts with name, causality, type (Real/Integer), unit, start, deps
-    (list of 1-based indices of inputs an output depends on; None = attribute absent).
+    """``variables``: dicts with name, causality, type (Real/Integer/...), unit, start, deps
+    (list of 1-based indices of inputs an output depends on; None = attribute absent),
+    variability (default: fixed for parameters, else continuous or discrete by type; None =
+    attribute absent).
     ``binary``: an empty placeholder for this platform's shared library, which the checks
     require to exist (it is never loaded)."""
     rows, outs = [], []
@@ -44,9 +46,11 @@ def write_fake_fmu(path: Path, name: str, variables: list[dict], *, version: str
         variability = "fixed" if v["causality"] == "parameter" else "continuous"
         if typ != "Real":
             variability = "fixed" if v["causality"] == "parameter" else "discrete"
+        variability = v.get("variability", variability)
+        var_attr = "" if variability is None else f' variability="{variability}"'
         initial = ' initial="calculated"' if v["causality"] == "output" else ""
         rows.append(f'<ScalarVariable name="{v["name"]}" valueReference="{i}" '
-                    f'causality="{v["causality"]}" variability="{variability}"{initial}>'
+                    f'causality="{v["causality"]}"{var_attr}{initial}>'
                     f'<{typ}{attrs}/></ScalarVariable>')
         if v["causality"] == "output":
             deps = v.get("deps", [])

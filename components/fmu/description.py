@@ -26,9 +26,7 @@ def causality(port: Port) -> str:
 
 
 def variability(port: Port) -> str:
-    if port.kind is Kind.PARAMETER:
-        return "fixed"
-    return "continuous" if port.type is Type.REAL else "discrete"
+    return port.variability
 
 
 def initial(port: Port) -> str | None:

@@ -121,8 +121,13 @@ def variables_from(md) -> dict[str, Variable]:
     for sv in md.modelVariables:
         port, index = split_index(sv.name)
         phys = sv.unit or (sv.declaredType.unit if sv.declaredType is not None else None) or ""
+        # fmpy fills an absent variability with "continuous", which only a Real can be;
+        # "" leaves Variable's default (discrete)
+        variability = "" if sv.type != "Real" and sv.variability == "continuous" \
+            else sv.variability
         variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, phys,
-                                      start_value(sv), sv.description or "", port, index)
+                                      start_value(sv), sv.description or "", port, index,
+                                      variability or "")
     return variables
 
 

@@ -34,6 +34,12 @@ class Variable:
     description: str = ""
     port: str = ""        # vector port name (``Pa`` for ``Pa[3]``)
     index: int = 0        # 0-based position in the port
+    variability: str = ""  # FMI 2: continuous, discrete, fixed, tunable or constant
+
+    def __post_init__(self):
+        if not self.variability:  # FMI 2's default, which only a Real can take
+            object.__setattr__(self, "variability",
+                               "continuous" if self.type == "Real" else "discrete")
 
 
 class UnitError(RuntimeError):
@@ -157,7 +163,7 @@ def flat_variables(component: type[Component]) -> dict[str, Variable]:
         for i, (name, phys, start) in enumerate(
                 zip(port.flat_names(), port.units(), port.start_values(), strict=True)):
             result[name] = Variable(name, first + i, port.kind.value, port.type.value, phys,
-                                    start, port.description, port.name, i)
+                                    start, port.description, port.name, i, port.variability)
     return result
 
 

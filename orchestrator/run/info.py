@@ -9,7 +9,14 @@ from orchestrator.cosim.model_info import ModelInfo, from_fmu
 from orchestrator.cosim.scenario import Scenario
 
 
+def _distinct(values: list[str], sep: str = "/") -> str:
+    """``a`` when every element of a port agrees, else ``a/b`` in first-seen order."""
+    return sep.join(dict.fromkeys(values))
+
+
 def _port_rows(info: ModelInfo) -> list[str]:
+    """One line per port: name and size, type, causality, variability, units (per element,
+    distinct ones), description, then feedthrough (outputs) or start (parameters)."""
     rows = []
     for causality in ("input", "output", "parameter"):
         ports = info.ports(causality)
@@ -18,11 +25,15 @@ def _port_rows(info: ModelInfo) -> list[str]:
         rows.append(f"{causality}s:")
         for port, names in ports.items():
             v = info.variables[names[0]]
-            units = [info.variables[n].physical_unit or "1" for n in names]
-            units = sorted(set(units), key=units.index)
+            elems = [info.variables[n] for n in names]
+            # FMI 2 gives only a Real a unit
+            units = _distinct([(e.physical_unit or "1") if e.type == "Real" else "-"
+                               for e in elems], ", ")
             size = f"[1..{len(names)}]" if len(names) > 1 or names[0] != port else ""
             description = re.sub(r"\s*\(element \d+ of \d+\)$", "", v.description)
-            line = f"  {port + size:<18} [{', '.join(units)}]  {description}"
+            line = (f"  {port + size:<18} {_distinct([e.type for e in elems]):<11} "
+                    f"{causality:<9} {_distinct([e.variability for e in elems]):<10} "
+                    f"[{units}]  {description}")
             if causality == "output":
                 deps = sorted({info.variables[d].port for n in names
                                for d in info.dependencies.get(n, ())})

@@ -140,6 +140,51 @@ def test_info_shows_ports_with_units_and_order():
         < order.index("plant: Pa_dot")
 
 
+def info_columns(fmu: Path) -> dict[str, tuple[str, ...]]:
+    """``znn-cosim info FMU``'s port lines as port -> (type, causality, variability, units)."""
+    proc = cli("info", str(fmu))
+    assert proc.returncode == 0, proc.stderr
+    rows = {}
+    for line in proc.stdout.splitlines():
+        parts = line.split(None, 4)
+        if line.startswith("  ") and len(parts) == 5 and parts[4].startswith("["):
+            rows[parts[0]] = (*parts[1:4], parts[4][1:parts[4].index("]")])
+    return rows
+
+
+def test_info_shows_type_causality_and_variability_of_every_port(tmp_path):
+    """Ours (native ZnnController), a foreign C FMU, and a modelDescription with the types
+    and variabilities ours do not use (absent attribute: FMI 2's default by type)."""
+    from tests.fake_fmus import write_fake_fmu
+    from tests.foreign.build_c_fmu import build_c_path_fmu
+
+    ours = info_columns(FMU_DIR / "ZnnController.fmu")
+    assert ours["Pa[1..5]"] == ("Real", "input", "continuous", "m, rad")
+    assert ours["qdot[1..6]"] == ("Real", "output", "continuous", "m/s")
+    assert ours["gamma"] == ("Real", "parameter", "fixed", "1/s")
+    assert ours["p"] == ("Integer", "parameter", "fixed", "-")
+    assert ours["activation"] == ("String", "parameter", "fixed", "-")
+    assert ours["update_jacobian"] == ("Boolean", "parameter", "fixed", "-")
+    foreign = info_columns(build_c_path_fmu(tmp_path))
+    assert foreign["Pd_dot[1..5]"] == ("Real", "output", "continuous", "m/s, rad/s")
+    assert foreign["shape"] == ("String", "parameter", "fixed", "-")
+    assert foreign["start[1..3]"] == ("Real", "parameter", "fixed", "m")
+    mixed = write_fake_fmu(tmp_path / "Mixed.fmu", "Mixed", [
+        dict(name="mode", causality="input", type="Enumeration", start=1),
+        dict(name="on", causality="input", type="Boolean", start="true", variability=None),
+        dict(name="count", causality="output", type="Integer"),
+        dict(name="gain", causality="parameter", unit="1/s", start=2.0, variability="tunable"),
+        dict(name="y", causality="output", unit="m", variability=None, deps=[1]),
+        dict(name="k", causality="output", unit="m", start=1.0, variability="constant")])
+    assert info_columns(mixed) == {
+        "mode": ("Enumeration", "input", "discrete", "-"),
+        "on": ("Boolean", "input", "discrete", "-"),
+        "count": ("Integer", "output", "discrete", "-"),
+        "y": ("Real", "output", "continuous", "m"),
+        "k": ("Real", "output", "constant", "m"),
+        "gain": ("Real", "parameter", "tunable", "1/s")}
+
+
 @pytest.mark.parametrize("sig, code, word", [(signal.SIGTERM, 143, "terminated"),
                                              (signal.SIGINT, 130, "interrupted")])
 def test_signal_closes_the_logs_and_exits(tmp_path, sig, code, word):

@@ -107,7 +107,7 @@ def test_fmu_unit_reads_the_same_layout(fmu_dir, name):
         def layout(u):  # FMI 2 has units on Real variables only
             return {n: (v.vr, v.causality, v.type,
                         v.physical_unit if v.type == "Real" else "", v.port, v.index,
-                        None if v.causality == "output" else v.start)
+                        None if v.causality == "output" else v.start, v.variability)
                     for n, v in u.variables.items()}
         assert layout(unit) == layout(ref)
         for n, v in unit.variables.items():  # vector elements say which element they are
