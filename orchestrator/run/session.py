@@ -176,20 +176,24 @@ class Simulation:
         return unit, names, parsed.name in unit.variables
 
     # --- results ----------------------------------------------------------------------------
-    def _port_columns(self) -> dict[str, tuple[list[int], bool]]:
-        """``component.port`` -> (signal columns, scalar?) in the master's row."""
+    def _port_columns(self) -> dict[str, tuple[list[int], bool, Any]]:
+        """``component.port`` -> (signal columns, scalar?, dtype) in the master's row: the
+        row is float64; Integer and Enumeration ports come out as int64, Boolean as bool."""
         cols: dict[str, list[int]] = {}
+        dtypes: dict[str, Any] = {}
         signals = self.master.plan.signals
         for col, (unit, name) in enumerate(signals):
             var = self._unit(unit).variables[name]
-            cols.setdefault(f"{unit}.{var.port or name}", []).append(col)
-        return {k: (idx, len(idx) == 1 and "[" not in signals[idx[0]][1])
+            key = f"{unit}.{var.port or name}"
+            cols.setdefault(key, []).append(col)
+            dtypes[key] = _DTYPES.get(var.type)
+        return {k: (idx, len(idx) == 1 and "[" not in signals[idx[0]][1], dtypes[k])
                 for k, idx in cols.items()}
 
     def _as_ports(self, times: np.ndarray, data: np.ndarray) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {"time": times}
-        for key, (idx, scalar) in self._columns.items():
-            block = data[:, idx]
+        for key, (idx, scalar, dtype) in self._columns.items():
+            block = data[:, idx] if dtype is None else data[:, idx].astype(dtype)
             out[key] = block[:, 0] if scalar else block
         return out
 
@@ -226,6 +230,9 @@ class Simulation:
 
     def __exit__(self, *exc):
         self.close()
+
+
+_DTYPES = {"Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_}  # else float64
 
 
 class _SummaryTap:

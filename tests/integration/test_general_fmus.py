@@ -105,12 +105,19 @@ def test_every_type_connects_records_and_reads_back(fmus, tmp_path, capsys):
                      "enum_out": "Enumeration", "bool_out": "Boolean"}
 
 
-def test_strings_pass_along_their_connection(fmus):
+def test_strings_pass_along_and_results_keep_each_type(fmus):
+    """String outputs travel (read with ``get``); ``results()`` gives Integer and
+    Enumeration ports as int64 and Boolean ones as bool."""
     sc = load_scenario(write_tmp(fmus, "strings", types_scenario(fmus)))
-    with Simulation(sc) as sim:
+    with Simulation(sc, keep_results=True) as sim:
         sim.run()
         assert sim.get("b.string_out") == "héllo"
         assert sim.get("b.int_out") == -7 and sim.get("b.bool_out") is True
+        res = sim.results()
+    assert res["b.int_out"].dtype == np.int64 and res["b.enum_out"].dtype == np.int64
+    assert res["b.bool_out"].dtype == np.bool_ and res["b.bool_out"].all()
+    np.testing.assert_array_equal(res["b.int_out"], -7)
+    assert res["b.real_out"].dtype == np.float64 and "b.string_out" not in res
 
 
 def write_tmp(fmus, name, text) -> Path:
