@@ -55,12 +55,20 @@ class RunningSummary:
     "after the transient" window; a streaming run knows it from its planned length.
     """
 
+    BY_NAME = {"desired": "Pd", "actual": "Pa", "bellows": "q", "base": "r0",
+               "saturated": "saturated"}  # roles found by port name when none are given
+
     def __init__(self, transient_s: float = SUMMARY_TRANSIENT_S,
-                 roles: dict[str, str] | None = None):
+                 roles: dict[str, str] | None = None,
+                 columns: dict[str, tuple[list[int], bool, Any]] | None = None):
         self.transient_s = float(transient_s)
         # role -> results key (a scenario's [tracking]); None: found by port name (Pd, Pa,
         # q, r0, saturated), for the studies of our own robot scenarios
         self.roles = roles
+        # port -> (row columns, scalar?, dtype): min/max/final come from the raw signal
+        # rows given to add(), three numpy calls a block; without: from ``results``
+        self.columns = columns
+        self._rows: list[np.ndarray] | None = None      # [min, max, final] per row column
         self._signals: dict[str, list[np.ndarray]] = {}  # key -> [min, max, final]
         self.t0: float | None = None
         self._ss_late, self._n_late, self._emax_late = 0.0, 0, -np.inf
@@ -75,15 +83,30 @@ class RunningSummary:
         self._sat = 0
         self._has: set[str] = set()
 
-    def add(self, results: dict[str, np.ndarray]) -> None:
+    def wanted(self, key: str) -> bool:
+        """Whether ``add`` reads port ``key`` ("component.port") for the tracking figures."""
+        if self.roles is not None:
+            return key in self.roles.values()
+        return key.rsplit(".", 1)[-1] in self.BY_NAME.values()
+
+    def add(self, results: dict[str, np.ndarray], rows: np.ndarray | None = None) -> None:
+        """The next ticks: ``results`` by port (at least the ports :meth:`wanted`); with
+        ``rows`` (ticks, signals) the per-port figures come from those raw rows."""
         t = results["time"]
         if not len(t):
             return
+        if rows is not None:
+            lo, hi = np.nanmin(rows, axis=0), np.nanmax(rows, axis=0)
+            if self._rows is None:
+                self._rows = [lo, hi, rows[-1].copy()]
+            else:
+                acc = self._rows
+                acc[0], acc[1], acc[2] = np.fmin(acc[0], lo), np.fmax(acc[1], hi), rows[-1].copy()
         if self.t0 is None:
             self.t0 = float(t[0])
         self.n += len(t)
         self.t_end = float(t[-1])
-        for key, v in results.items():
+        for key, v in results.items() if rows is None else ():
             v = np.asarray(v)
             if key == "time" or v.dtype.kind not in "fiub" or v.ndim == 0 or not len(v):
                 continue
@@ -130,6 +153,13 @@ class RunningSummary:
     def signal_figures(self) -> dict[str, dict[str, Any]]:
         """``component.port`` -> min, max and final value (per element for a vector port;
         NaN is skipped), in the port's own units."""
+        if self._rows is not None and self.columns is not None:
+            out = {}
+            for key, (idx, scalar, dtype) in self.columns.items():
+                figs = [a[idx] if dtype is None else a[idx].astype(dtype) for a in self._rows]
+                out[key] = {name: (f[0] if scalar else f).tolist()
+                            for name, f in zip(("min", "max", "final"), figs, strict=True)}
+            return out
         return {k: {"min": lo.tolist(), "max": hi.tolist(), "final": last.tolist()}
                 for k, (lo, hi, last) in self._signals.items()}
 

@@ -78,7 +78,7 @@ class Simulation:
             # the summary's "after the transient" window: 2 s, or half of a shorter run
             self._summary = RunningSummary(min(SUMMARY_TRANSIENT_S,
                                                (scenario.stop - scenario.start) / 2),
-                                           roles=scenario.tracking)
+                                           roles=scenario.tracking, columns=self._columns)
             self._tap = _SummaryTap(self)
             self.master.taps.append(self._tap)
         except BaseException:
@@ -190,9 +190,12 @@ class Simulation:
         return {k: (idx, len(idx) == 1 and "[" not in signals[idx[0]][1], dtypes[k])
                 for k, idx in cols.items()}
 
-    def _as_ports(self, times: np.ndarray, data: np.ndarray) -> dict[str, np.ndarray]:
+    def _as_ports(self, times: np.ndarray, data: np.ndarray,
+                  columns: dict[str, tuple[list[int], bool, Any]] | None = None
+                  ) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {"time": times}
-        for key, (idx, scalar, dtype) in self._columns.items():
+        for key, (idx, scalar, dtype) in (self._columns if columns is None
+                                          else columns).items():
             block = data[:, idx] if dtype is None else data[:, idx].astype(dtype)
             out[key] = block[:, 0] if scalar else block
         return out
@@ -242,6 +245,9 @@ class _SummaryTap:
     def __init__(self, sim: Simulation):
         self.sim = sim
         self.done = 0  # ticks summarised
+        # by port only what the tracking figures read (copying every port out of every
+        # block cost ~1 us per tick of a native run); the rest from the raw rows
+        self.columns = {k: v for k, v in sim._columns.items() if sim._summary.wanted(k)}
 
     def write(self, first_tick: int, block: np.ndarray) -> None:
         skip = self.done - first_tick
@@ -251,7 +257,7 @@ class _SummaryTap:
         first_tick = max(first_tick, self.done)
         m = self.sim.master
         times = m.start + (first_tick + np.arange(len(block))) * m.step_size
-        self.sim._summary.add(self.sim._as_ports(times, block))
+        self.sim._summary.add(self.sim._as_ports(times, block, self.columns), rows=block)
         self.done = first_tick + len(block)
 
     def catch_up(self) -> None:
