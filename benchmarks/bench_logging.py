@@ -1,6 +1,7 @@
 """Logging overhead (docs/design.md §9): the paper circle through its FMUs, as ``znn-cosim
 run`` does it (``orchestrator.run.runner.execute``: sinks, summary, summary.json), with no
-sinks, with each sink and with both, alternating, several times each; prints the median wall
+sinks, with each sink and with both (on the writer thread, and ``inline`` on the simulation
+thread), alternating, several times each; prints the median wall
 and CPU times, the overhead against no sinks and the file sizes.
 
 Targets: both sinks add at most 25 % to the run without them; each file at most 15 MB for
@@ -31,8 +32,10 @@ from orchestrator.run.runner import execute  # noqa: E402
 from orchestrator.run.session import Simulation  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "paper_circle.toml"
-CONFIGS = {"none": (False, False), "mcap": (False, True), "rerun": (True, False),
-           "both": (True, True)}
+# (rerun, mcap, on the writer thread); "inline": both sinks on the simulation thread
+CONFIGS = {"none": (False, False, True), "mcap": (False, True, True),
+           "rerun": (True, False, True), "both": (True, True, True),
+           "inline": (True, True, False)}
 
 
 def _cpu() -> float:
@@ -44,12 +47,12 @@ def _cpu() -> float:
 def run_once(text: str, stop: float, config: str, out: Path) -> tuple[float, float, dict]:
     """(wall, cpu, file sizes) of one run: execute() with the sinks opened and closed."""
     sc = check_scenario(text, SCENARIO, stop_time=stop)
-    rerun, mcap = CONFIGS[config]
+    rerun, mcap, background = CONFIGS[config]
     with Simulation(sc) as sim:
         for p in out.glob("run.*"):
             p.unlink()
         c0, t0 = _cpu(), time.perf_counter()
-        result = execute(sim, out, rerun=rerun, mcap=mcap)
+        result = execute(sim, out, rerun=rerun, mcap=mcap, background=background)
         wall, cpu = time.perf_counter() - t0, _cpu() - c0
     assert result.ok, result.error
     return wall, cpu, {p.name: p.stat().st_size for p in sorted(out.glob("run.*"))}

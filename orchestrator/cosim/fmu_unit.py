@@ -128,7 +128,11 @@ class FmuUnit(FmuStates, Unit):
                 if fname in OPTIONAL:
                     continue
                 raise
-            fns[fname] = ctypes.CFUNCTYPE(restype, *argtypes)(addr)
+            # the short per-tick calls keep the GIL: releasing it around each one would
+            # hand it to a busy writer thread (orchestrator.run.sinks.background) and wait
+            # to get it back, call by call; instantiate and free may take long and release it
+            proto = ctypes.CFUNCTYPE if fname in LIFECYCLE else ctypes.PYFUNCTYPE
+            fns[fname] = proto(restype, *argtypes)(addr)
         return fns
 
     # --- the choke point -----------------------------------------------------------------

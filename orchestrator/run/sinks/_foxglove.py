@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
@@ -36,26 +38,67 @@ def _stamp(ns: int) -> Timestamp:
     return ts
 
 
+def _varint(n: int) -> bytes:
+    n &= (1 << 64) - 1  # negative int64: two's complement, 10 bytes
+    out = bytearray()
+    while True:
+        b, n = n & 0x7F, n >> 7
+        out.append(b | (0x80 if n else 0))
+        if not n:
+            return bytes(out)
+
+
+def _ld(field: int, payload: bytes) -> bytes:
+    """A length-delimited field (sub-message or string)."""
+    return _varint(field << 3 | 2) + _varint(len(payload)) + payload
+
+
+def _timestamp(ns: int) -> bytes:
+    """Field 1 (``timestamp``) of a SceneEntity or FrameTransform; zero parts left out, as
+    protobuf does."""
+    sec, nanos = divmod(int(ns), 1_000_000_000)
+    return _ld(1, (b"\x08" + _varint(sec) if sec else b"")
+               + (b"\x10" + _varint(nanos) if nanos else b""))
+
+
+def _vectors(field: int, values: np.ndarray) -> np.ndarray:
+    """(n, 2 + 9 m) uint8: per row of ``values`` (n, m < 14 doubles), the length-delimited
+    field ``field`` holding a message of m doubles as fields 1..m (Vector3, Point3,
+    Quaternion), every one written; packed with numpy, not message by message."""
+    v = np.ascontiguousarray(np.asarray(values, dtype="<f8"))
+    n, m = v.shape
+    rec = np.empty((n, 2 + 9 * m), dtype=np.uint8)
+    rec[:, 0], rec[:, 1] = field << 3 | 2, 9 * m
+    b = v.view(np.uint8).reshape(n, m, 8)
+    for j in range(m):
+        rec[:, 2 + 9 * j] = (j + 1) << 3 | 1
+        rec[:, 3 + 9 * j:11 + 9 * j] = b[:, j]
+    return rec
+
+
 def _points_field(points: np.ndarray) -> bytes:
     """``LinePrimitive.points`` (field 5: Point3 x, y, z as fields 1-3) packed with numpy;
     building a Point3 object per point costs ~100x more."""
-    pts = np.ascontiguousarray(np.asarray(points, dtype="<f8").reshape(-1, 3))
-    rec = np.empty((len(pts), 29), dtype=np.uint8)
-    rec[:, 0], rec[:, 1] = 0x2A, 27          # field 5, length-delimited, 27 bytes
-    rec[:, 2], rec[:, 11], rec[:, 20] = 0x09, 0x11, 0x19   # x, y, z: 64-bit fields 1-3
-    v = pts.view(np.uint8).reshape(len(pts), 24)
-    rec[:, 3:11], rec[:, 12:20], rec[:, 21:29] = v[:, 0:8], v[:, 8:16], v[:, 16:24]
-    return rec.tobytes()
+    return _vectors(5, np.asarray(points, dtype=float).reshape(-1, 3)).tobytes()
 
 
-def line_entity(eid: str, frame: str, ns: int, points: np.ndarray, color, thickness: float
-                ) -> SceneEntity:
+@lru_cache(maxsize=64)
+def _line_parts(eid: str, frame: str, color: tuple, thickness: float) -> tuple[bytes, bytes]:
+    """The fixed parts of a line entity: the SceneEntity fields after the timestamp and the
+    LinePrimitive fields before the points."""
     line = LinePrimitive(type=LinePrimitive.LINE_STRIP, pose=Pose(orientation=Quaternion(w=1.0)),
                          thickness=thickness, scale_invariant=False,
                          color=Color(r=color[0], g=color[1], b=color[2], a=color[3]))
-    line = LinePrimitive.FromString(line.SerializeToString() + _points_field(points))
-    return SceneEntity(timestamp=_stamp(ns), frame_id=frame, id=eid, lines=[line],
-                       frame_locked=True)
+    entity = SceneEntity(frame_id=frame, id=eid, frame_locked=True)
+    return (entity.SerializeToString(deterministic=True),
+            line.SerializeToString(deterministic=True))
+
+
+def line_entity(eid: str, frame: str, ns: int, points: np.ndarray, color, thickness: float
+                ) -> bytes:
+    """A serialized SceneEntity with one line strip (for :func:`scene_update`)."""
+    rest, line = _line_parts(eid, frame, tuple(color), float(thickness))
+    return _timestamp(ns) + rest + _ld(11, line + _points_field(points))
 
 
 def cube_entity(eid: str, frame: str, ns: int, half_sizes: np.ndarray, centre: np.ndarray
@@ -71,14 +114,18 @@ def cube_entity(eid: str, frame: str, ns: int, half_sizes: np.ndarray, centre: n
                        frame_locked=True)
 
 
-def scene_update(entities: list[SceneEntity]) -> bytes:
-    return SceneUpdate(entities=entities).SerializeToString(deterministic=True)
+def scene_update(entities: list) -> bytes:
+    """A serialized SceneUpdate of entities (SceneEntity messages or their bytes)."""
+    return b"".join(_ld(2, e if isinstance(e, bytes) else e.SerializeToString(deterministic=True))
+                    for e in entities)
 
 
-def frame_transform(parent: str, child: str, ns: int, translation, quaternion) -> bytes:
-    x, y, z = (float(v) for v in translation)
-    qx, qy, qz, qw = (float(v) for v in quaternion)
-    return FrameTransform(timestamp=_stamp(ns), parent_frame_id=parent, child_frame_id=child,
-                          translation=Vector3(x=x, y=y, z=z),
-                          rotation=Quaternion(x=qx, y=qy, z=qz, w=qw)
-                          ).SerializeToString(deterministic=True)
+def frame_transforms(parent: str, child: str, ns, translations, quaternions) -> list[bytes]:
+    """Serialized FrameTransforms ``parent -> child``, one per time (ns) with its
+    translation (n, 3) and xyzw quaternion (n, 4)."""
+    frames = _ld(2, parent.encode()) + _ld(3, child.encode())
+    tr = _vectors(4, translations).tobytes()
+    rot = _vectors(5, quaternions).tobytes()
+    a, b = 29, 38
+    return [_timestamp(t) + frames + tr[a * k:a * k + a] + rot[b * k:b * k + b]
+            for k, t in enumerate(ns)]

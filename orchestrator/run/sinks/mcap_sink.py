@@ -27,6 +27,7 @@ The chunk writer is ``mcap_writer``; ``mcap_read`` reads the files back.
 from __future__ import annotations
 
 import json
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -127,38 +128,38 @@ class McapSink:
             return
         block = np.asarray(block)
         sel = self._selected(first_tick, len(block), self.every)
-        ticks = first_tick + sel
-        ns = self._tick_ns(ticks)
-        recs = self._records(ticks, ns, block[sel])
+        ns = self._tick_ns(first_tick + sel)
+        recs = self._records(first_tick + sel, ns, block[sel])
         scene = self._scene_messages(first_tick, block) if self.layout is not None else []
-        U, R = len(self._units), self._record_size
-        within = np.array([at for _, _, at in self._units], dtype=np.uint64)
-        cids, times, offsets, parts = [], [], [], []
-        pos, row = 0, 0
-        # each scene message goes after the signal records of its tick (time order)
-        at_row = np.searchsorted(ns, [t for _, _, t, _ in scene], side="right")
-        for k in [*sorted(set(at_row.tolist())), len(sel)]:
-            if k > row:
-                parts.append(recs[row:k].tobytes())
-                cids.append(np.tile([c for c, _, _ in self._units], k - row))
-                times.append(np.repeat(ns[row:k], U))
-                offsets.append((pos + np.arange(k - row, dtype=np.uint64)[:, None] * R
-                                + within).reshape(-1))
-                pos += (k - row) * R
-                row = k
-            for (cid, seq, t, data), r in zip(scene, at_row.tolist(), strict=True):
-                if r != k:
-                    continue
-                parts.append(_record(cid, seq, t, data))
-                cids.append([cid])
-                times.append([t])
-                offsets.append(np.array([pos], dtype=np.uint64))
-                pos += len(parts[-1])
-        if not parts:
+        n, U, R = len(sel), len(self._units), self._record_size
+        if not n and not scene:
             return
-        self.writer.write_records(b"".join(parts), np.concatenate(cids).astype(np.uint16),
-                                  np.concatenate(times).astype(np.int64),
-                                  np.concatenate(offsets))
+        # each scene message goes after the signal records of its tick (time order):
+        # message j before signal row at_row[j] (the scene is in time order, so at_row too)
+        s_cid = np.array([m[0] for m in scene], dtype=np.uint16)
+        s_t = np.array([m[2] for m in scene], dtype=np.int64)
+        s_raw = [_record(*m) for m in scene]
+        s_len = np.array([len(r) for r in s_raw], dtype=np.uint64)
+        at_row = np.searchsorted(ns, s_t, side="right")
+        before = np.concatenate([[0], np.cumsum(s_len)]).astype(np.uint64)  # scene bytes
+        shift = before[np.searchsorted(at_row, np.arange(n), side="right")]  # per row
+        within = np.array([at for _, _, at in self._units], dtype=np.uint64)
+        sig_off = (np.arange(n, dtype=np.uint64)[:, None] * np.uint64(R)
+                   + shift[:, None] + within).reshape(-1)
+        s_off = at_row.astype(np.uint64) * np.uint64(R) + before[:-1]
+        parts, row = [], 0
+        for r, raw in zip(at_row.tolist(), s_raw, strict=True):
+            if r > row:
+                parts.append(recs[row:r].tobytes())
+                row = r
+            parts.append(raw)
+        parts.append(recs[row:].tobytes())
+        cids = np.concatenate([np.tile(np.array([c for c, _, _ in self._units],
+                                                dtype=np.uint16), n), s_cid])
+        times = np.concatenate([np.repeat(ns, U), s_t])
+        offsets = np.concatenate([sig_off, s_off])
+        order = np.argsort(offsets, kind="stable")  # file order
+        self.writer.write_records(b"".join(parts), cids[order], times[order], offsets[order])
 
     def _records(self, ticks: np.ndarray, ns: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """(ticks, record size) uint8: each tick's message records, one per unit: a
@@ -189,18 +190,22 @@ class McapSink:
         sel = self._selected(first_tick, len(block), self.scene_every)
         if len(sel):
             fr = scene_frames(lay, block[sel])
-            for j, s in enumerate(sel.tolist()):
-                t = info.tick_ns(first_tick + s)
-                ents = [fx.line_entity("arm", "world", t, fr.backbone[j], fx.ARM_COLOR, 0.012)]
-                msgs.append((self._scene_ch, self._scene_seq, t, fx.scene_update(ents)))
+            ts = self._tick_ns(first_tick + sel).tolist()
+            arm = [fx.scene_update([fx.line_entity("arm", "world", t, fr.backbone[j],
+                                                   fx.ARM_COLOR, 0.012)])
+                   for j, t in enumerate(ts)]
+            tfs = []
+            if fr.base_position is not None:
+                tfs.append(fx.frame_transforms("world", "base", ts, fr.base_position,
+                                               fr.base_quaternion))
+            if fr.ee_position is not None:
+                tfs.append(fx.frame_transforms("world", "end_effector", ts, fr.ee_position,
+                                               fr.ee_quaternion))
+            for j, t in enumerate(ts):
+                msgs.append((self._scene_ch, self._scene_seq, t, arm[j]))
                 self._scene_seq += 1
-                if fr.base_position is not None:
-                    msgs.append((self._tf_ch, self._tf_seq, t, fx.frame_transform(
-                        "world", "base", t, fr.base_position[j], fr.base_quaternion[j])))
-                    self._tf_seq += 1
-                if fr.ee_position is not None:
-                    msgs.append((self._tf_ch, self._tf_seq, t, fx.frame_transform(
-                        "world", "end_effector", t, fr.ee_position[j], fr.ee_quaternion[j])))
+                for tf in tfs:
+                    msgs.append((self._tf_ch, self._tf_seq, t, tf[j]))
                     self._tf_seq += 1
         t_last = info.tick_ns(first_tick + len(block) - 1)
         ents = []
@@ -228,11 +233,12 @@ class McapSink:
             self.writer = None
 
 
+_HEAD = struct.Struct("<BQHIQQ")  # the fields of _MSG_DTYPE
+assert _HEAD.size == _MSG_DTYPE.itemsize
+
+
 def _record(cid: int, seq: int, t: int, data: bytes) -> bytes:
-    head = np.zeros(1, dtype=_MSG_DTYPE)
-    head["op"], head["len"], head["cid"], head["seq"] = _MESSAGE_OPCODE, 22 + len(data), cid, seq
-    head["log"] = head["pub"] = t
-    return head.tobytes() + data
+    return _HEAD.pack(_MESSAGE_OPCODE, 22 + len(data), cid, seq, t, t) + data
 
 
 __all__ = ["ChunkedMcapWriter", "McapSink"]
