@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import uuid
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,12 @@ def _ns(info: RunInfo, ticks: np.ndarray) -> np.ndarray:
     return (start + ticks.astype(np.int64) * step).astype("timedelta64[ns]")
 
 
+@lru_cache(maxsize=256)
+def _list_offsets(n: int, k: int) -> pa.Array:
+    """Offsets of n lists of k values (the same for every full block of a port)."""
+    return pa.array(np.arange(0, n * k + 1, k, dtype=np.int32))
+
+
 class _ScalarColumn:
     """A ``Scalars`` component column built straight from a (rows, k) float64 array: what
     ``rr.Scalars.columns(scalars=v)`` gives (a list<double> array, one list per row), at a
@@ -68,8 +75,8 @@ class _ScalarColumn:
     def __init__(self, values: np.ndarray):
         n, k = values.shape
         self._array = pa.ListArray.from_arrays(
-            pa.array(np.arange(0, n * k + 1, k, dtype=np.int32)),
-            pa.array(np.ascontiguousarray(values, dtype=np.float64).reshape(-1)))
+            _list_offsets(n, k), pa.array(np.ascontiguousarray(values, dtype=np.float64)
+                                          .reshape(-1)))
 
     def component_descriptor(self):
         return self._descriptor
