@@ -128,9 +128,10 @@ class FmuUnit(FmuStates, Unit):
                 if fname in OPTIONAL:
                     continue
                 raise
-            # the short per-tick calls keep the GIL: releasing it around each one would
-            # hand it to a busy writer thread (orchestrator.run.sinks.background) and wait
-            # to get it back, call by call; instantiate and free may take long and release it
+            # the short per-tick calls keep the GIL: releasing and taking it back around
+            # each costs ~50 ns (14 ms of the 280k calls of a 20 s paper run) and, with
+            # another Python thread busy, a wait for it; instantiate and free may take
+            # long and release it
             proto = ctypes.CFUNCTYPE if fname in LIFECYCLE else ctypes.PYFUNCTYPE
             fns[fname] = proto(restype, *argtypes)(addr)
         return fns

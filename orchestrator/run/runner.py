@@ -238,18 +238,12 @@ def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
 
 
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
-            every: int = 1, progress: bool = False, background: bool = True) -> RunResult:
+            every: int = 1, progress: bool = False) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
-    (the result carries the error), re-raises KeyboardInterrupt after closing everything.
-    A sink's failure marks the run failed and is re-raised. ``background``: the sinks run on
-    a writer thread (``orchestrator.run.sinks.background``)."""
+    (the result carries the error), re-raises KeyboardInterrupt after closing everything."""
     sc = sim.scenario
     master = sim.master
     sinks = make_sinks(folder, rerun, mcap, every) if folder is not None else []
-    if sinks and background:
-        from orchestrator.run.sinks.background import BackgroundSinks
-
-        sinks = [BackgroundSinks(sinks)]
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
                          fmu_sha256=fmu_hashes, package_version=package_version(),
@@ -285,36 +279,24 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
         wall = time.perf_counter() - wall
         if bar is not None:
             bar.close()
-        late = None  # a sink failure seen only now (a writer thread reports it late)
         try:
             master.flush()
-        except Exception as exc:
-            late = exc
-        for sink in opened:
-            try:
-                sink.close(error or _describe(late))
-            except Exception as exc:
-                late = late or exc
-        error = error or _describe(late)
-        summary = sim.summary() if master.ticks_done else {}
-        if error is not None:  # plausibility is about runs that finish; this one failed
-            summary["warnings"] = []
-        summary.update(status="ok" if error is None else "error", error=error,
-                       wall_time_s=wall, steps=master.tick, step_s=sc.step,
-                       scenario=str(sc.path) if sc.path else None,
-                       parameters=sim.parameters,
-                       calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
-                                      if sim.calibrated_J0 is not None else None),
-                       unit_timing=unit_timing(sim.units, before, wall))
-        if folder is not None:
-            (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
-    if late is not None:
-        raise late
+        finally:
+            for sink in opened:
+                sink.close(error)
+            summary = sim.summary() if master.ticks_done else {}
+            if error is not None:  # plausibility is about runs that finish; this one failed
+                summary["warnings"] = []
+            summary.update(status="ok" if error is None else "error", error=error,
+                           wall_time_s=wall, steps=master.tick, step_s=sc.step,
+                           scenario=str(sc.path) if sc.path else None,
+                           parameters=sim.parameters,
+                           calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
+                                          if sim.calibrated_J0 is not None else None),
+                           unit_timing=unit_timing(sim.units, before, wall))
+            if folder is not None:
+                (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     return RunResult(summary, folder, error)
-
-
-def _describe(exc: BaseException | None) -> str | None:
-    return None if exc is None else f"{type(exc).__name__}: {exc}"
 
 
 def unit_timing(units, before: dict[str, dict[str, float]], wall: float) -> dict[str, Any]:

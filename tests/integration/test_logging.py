@@ -288,9 +288,6 @@ CHILD = textwrap.dedent("""
         def write(self, first, block):
             print(first + len(block), flush=True)
 
-    if sys.argv[2] == "background":  # as znn-cosim run does it
-        from orchestrator.run.sinks.background import BackgroundSinks
-        sinks = [BackgroundSinks(sinks)]
     for s in sinks:
         s.open(info)
     m.sinks = sinks + [Progress()]
@@ -323,15 +320,8 @@ def _reference(ticks: int) -> Master:
 
 
 @pytest.mark.filterwarnings("ignore:RRD file has no footer")  # expected: the writer was killed
-@pytest.mark.parametrize("mode", ["plain", "background"])
-def test_sigkill_leaves_readable_files(tmp_path, mode):
-    """Killed, a run keeps all but its last block (Rerun's flush is asynchronous); on the
-    writer thread it may also lose the blocks still queued (depth 2) and the one being
-    written."""
-    from orchestrator.run.sinks.background import BackgroundSinks
-
-    lost = 1 if mode == "plain" else 2 + BackgroundSinks(()).depth
-    proc = _start_child(tmp_path, mode)
+def test_sigkill_leaves_readable_files(tmp_path):
+    proc = _start_child(tmp_path, "plain")
     written = _wait_ticks(proc, 1500)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
@@ -342,7 +332,7 @@ def test_sigkill_leaves_readable_files(tmp_path, mode):
     }
     got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
     for k, n in got.items():
-        assert written - lost * Master.flush_every <= n <= written + 2 * Master.flush_every, \
+        assert written - Master.flush_every <= n <= written + 2 * Master.flush_every, \
             (k, n, written)
     n = min(got.values())
     m = _reference(n)

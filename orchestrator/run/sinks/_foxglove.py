@@ -38,6 +38,7 @@ def _stamp(ns: int) -> Timestamp:
     return ts
 
 
+@lru_cache(maxsize=4096)  # a run's times repeat few seconds and nanosecond parts
 def _varint(n: int) -> bytes:
     n &= (1 << 64) - 1  # negative int64: two's complement, 10 bytes
     out = bytearray()
