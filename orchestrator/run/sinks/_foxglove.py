@@ -17,6 +17,8 @@ from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_protobuf.schema import build_file_descriptor_set
 
+from ._signal_proto import varint as _varint
+
 ARM_COLOR = (0.9, 0.55, 0.16, 1.0)
 DESIRED_COLOR = (0.24, 0.63, 1.0, 1.0)
 TRAVELLED_COLOR = (1.0, 0.31, 0.31, 1.0)
@@ -36,17 +38,6 @@ def _stamp(ns: int) -> Timestamp:
     ts = Timestamp()
     ts.FromNanoseconds(int(ns))
     return ts
-
-
-@lru_cache(maxsize=4096)  # a run's times repeat few seconds and nanosecond parts
-def _varint(n: int) -> bytes:
-    n &= (1 << 64) - 1  # negative int64: two's complement, 10 bytes
-    out = bytearray()
-    while True:
-        b, n = n & 0x7F, n >> 7
-        out.append(b | (0x80 if n else 0))
-        if not n:
-            return bytes(out)
 
 
 def _ld(field: int, payload: bytes) -> bytes:

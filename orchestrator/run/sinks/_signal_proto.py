@@ -13,6 +13,7 @@ only the doubles change. A block of ticks is then one numpy scatter, not a Pytho
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 
 import numpy as np
 from google.protobuf import descriptor_pb2
@@ -22,7 +23,10 @@ from orchestrator.run.recording import SignalGroup
 PACKAGE = "znn_cosim"
 
 
-def _varint(n: int) -> bytes:
+@lru_cache(maxsize=4096)  # tags, lengths, and a run's few distinct times
+def varint(n: int) -> bytes:
+    """Protobuf base-128 varint; a negative int64 as its two's complement (10 bytes)."""
+    n &= (1 << 64) - 1
     out = bytearray()
     while True:
         b, n = n & 0x7F, n >> 7
@@ -78,9 +82,9 @@ class MessageLayout:
         self.spans: list[tuple[int, list[int]]] = []   # (byte offset, signal columns)
         for i, g in enumerate(groups, start=1):
             if is_vector(g):
-                head += _varint(i << 3 | 2) + _varint(8 * len(g.columns))
+                head += varint(i << 3 | 2) + varint(8 * len(g.columns))
             else:
-                head += _varint(i << 3 | 1)
+                head += varint(i << 3 | 1)
             self.spans.append((len(head), list(g.columns)))
             head += bytes(8 * len(g.columns))
         self.template = np.frombuffer(bytes(head), dtype=np.uint8)
