@@ -128,12 +128,7 @@ class FmuUnit(FmuStates, Unit):
                 if fname in OPTIONAL:
                     continue
                 raise
-            # the short per-tick calls keep the GIL: releasing and taking it back around
-            # each costs ~50 ns (14 ms of the 280k calls of a 20 s paper run) and, with
-            # another Python thread busy, a wait for it; instantiate and free may take
-            # long and release it
-            proto = ctypes.CFUNCTYPE if fname in LIFECYCLE else ctypes.PYFUNCTYPE
-            fns[fname] = proto(restype, *argtypes)(addr)
+            fns[fname] = ctypes.CFUNCTYPE(restype, *argtypes)(addr)
         return fns
 
     # --- the choke point -----------------------------------------------------------------
