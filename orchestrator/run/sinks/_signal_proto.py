@@ -13,6 +13,7 @@ only the doubles change. A block of ticks is then one numpy scatter, not a Pytho
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 
 import numpy as np
 from google.protobuf import descriptor_pb2
@@ -22,7 +23,10 @@ from orchestrator.run.recording import SignalGroup
 PACKAGE = "znn_cosim"
 
 
-def _varint(n: int) -> bytes:
+@lru_cache(maxsize=4096)  # tags, lengths, and a run's few distinct times
+def varint(n: int) -> bytes:
+    """Protobuf base-128 varint; a negative int64 as its two's complement (10 bytes)."""
+    n &= (1 << 64) - 1
     out = bytearray()
     while True:
         b, n = n & 0x7F, n >> 7
@@ -90,9 +94,9 @@ class MessageLayout:
         for i, g in enumerate(groups, start=1):
             _, wire, width, dtype = FIELD_TYPES[g.type]
             if is_vector(g):
-                head += _varint(i << 3 | 2) + _varint(width * len(g.columns))
+                head += varint(i << 3 | 2) + varint(width * len(g.columns))
             else:
-                head += _varint(i << 3 | wire)
+                head += varint(i << 3 | wire)
             self.spans.append((len(head), list(g.columns), dtype))
             head += bytes(width * len(g.columns))
         self.template = np.frombuffer(bytes(head), dtype=np.uint8)
