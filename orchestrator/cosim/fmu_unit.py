@@ -139,9 +139,13 @@ class FmuUnit(FmuStates, Unit):
             # the per-tick case: _fast holds the status-returning calls of a healthy
             # instance (emptied when it fails), so one lookup decides it
             mark = self._log_seq
-            t0 = _perf_ns()
-            status = fn(self._c, *args)
-            self.wall_ns[fname] += _perf_ns() - t0
+            w = self.timing_weight  # 0 on the ticks Master.run does not sample
+            if w:
+                t0 = _perf_ns()
+                status = fn(self._c, *args)
+                self.wall_ns[fname] += (_perf_ns() - t0) * w
+            else:
+                status = fn(self._c, *args)
             if status <= WARNING:
                 return status
             self._fail(fname)

@@ -123,6 +123,21 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     return Plan(actions, delayed, signals, order)
 
 
+TIMING_BLOCK = 8  # Master.run times one tick in each block of this many (see timed_ticks)
+_PHI = (5 ** 0.5 - 1) / 2
+
+
+def timed_ticks(start: int, end: int, block: int = TIMING_BLOCK):
+    """The ticks of ``start..end-1`` whose unit calls are timed, with their weights: one
+    tick in each block of ``block`` ticks (the last block may be shorter), weighted by the
+    block's length, so the weights sum to the ticks run. Its place in the block follows a
+    Weyl sequence (``frac(j phi)`` for block j), which has no period, so a model whose cost
+    repeats every few ticks is not sampled always at its slow or its fast tick."""
+    for j, lo in enumerate(range(start, end, block)):
+        n = min(block, end - lo)
+        yield lo + int((j * _PHI) % 1.0 * n), n
+
+
 class HistoryNotKept(RuntimeError):
     """The run kept only a window of ticks, not its whole history."""
 
@@ -310,12 +325,33 @@ class Master:
             on_tick: Callable[[int], None] | None = None) -> None:
         """Step up to ``until_tick`` (default: the end) and evaluate the final tick."""
         end = self.n_steps if until_tick is None else min(until_tick, self.n_steps)
-        while self.tick < end:
-            self.step()
+        if self._evaluated and self.tick < end:
+            self.step()  # its outputs were evaluated (and timed) already: time it whole
             if on_tick is not None:
                 on_tick(self.tick)
+        # per-unit timing on sampled ticks only: the others make no clock calls
+        samples = timed_ticks(self.tick, end)
+        timed, weight = next(samples, (end, 0))
+        try:
+            self._weigh(0)
+            while self.tick < end:
+                if self.tick == timed:
+                    self._weigh(weight)
+                    self.step()
+                    self._weigh(0)
+                    timed, weight = next(samples, (end, 0))
+                else:
+                    self.step()
+                if on_tick is not None:
+                    on_tick(self.tick)
+        finally:
+            self._weigh(1)
         if not self._evaluated:
             self.evaluate()
+
+    def _weigh(self, weight: int) -> None:
+        for u in self.units:
+            u.timing_weight = weight
 
     def signal(self, unit: str, port_names: Sequence[str]) -> np.ndarray:
         """Recorded columns for flat outputs of a unit, shape (ticks_done, len(port_names))."""

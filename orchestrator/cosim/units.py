@@ -93,9 +93,13 @@ class Unit(VariableQueries, ABC):
     dependencies: dict[str, tuple[str, ...]]   # output -> inputs with direct feedthrough
     can_get_state: bool = True
     wall_ns: dict[str, int]   # FMI function name -> wall time spent in it (ns)
+    # what a call's measured time counts for in wall_ns: 1 (every call timed), 0 (not
+    # timed), n (a sampled tick standing for n ticks; set by Master.run, see timed_ticks)
+    timing_weight: int = 1
 
     def timing(self) -> dict[str, float]:
-        """Wall time (s) spent in doStep, get and set (every type) so far."""
+        """Wall time (s) spent in doStep, get and set (every type) so far; inside
+        ``Master.run`` an estimate from sampled ticks (see ``master.timed_ticks``)."""
         out = {"doStep": 0.0, "get": 0.0, "set": 0.0}
         for fname, ns in getattr(self, "wall_ns", {}).items():
             group = timing_group(fname)
@@ -248,18 +252,22 @@ class InProcessUnit(Unit):
         self._dirty = False
 
     def get_real(self, vrs):
-        t0 = _perf_ns()
+        w = self.timing_weight
+        t0 = _perf_ns() if w else 0
         if self._dirty:
             self._refresh()  # the lazy output evaluation belongs to get, as in an FMU
         out = self._values[vrs]
-        self.wall_ns["fmi2GetReal"] += _perf_ns() - t0
+        if w:
+            self.wall_ns["fmi2GetReal"] += (_perf_ns() - t0) * w
         return out
 
     def set_real(self, vrs, values):
-        t0 = _perf_ns()
+        w = self.timing_weight
+        t0 = _perf_ns() if w else 0
         self._values[vrs] = values
         self._dirty = True
-        self.wall_ns["fmi2SetReal"] += _perf_ns() - t0
+        if w:
+            self.wall_ns["fmi2SetReal"] += (_perf_ns() - t0) * w
 
     def get_values(self, names):
         out = {}
@@ -283,13 +291,15 @@ class InProcessUnit(Unit):
 
     def do_step(self, t, h):
         self.time = t
-        t0 = _perf_ns()
+        w = self.timing_weight
+        t0 = _perf_ns() if w else 0
         with self._failing_as("fmi2DoStep"):
             self.state = self.component.advance(t, h, self.state, self._input_values(),
                                                 self.params)
         self.time = t + h
         self._dirty = True
-        self.wall_ns["fmi2DoStep"] += _perf_ns() - t0
+        if w:
+            self.wall_ns["fmi2DoStep"] += (_perf_ns() - t0) * w
 
     def get_state(self):
         return (copy_state(self.state), self._values.copy(), self.time)

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from components.contract import Component, inp, out
-from orchestrator.cosim.master import Connection, CycleError, Master
+from orchestrator.cosim import units as units_module
+from orchestrator.cosim.master import TIMING_BLOCK, Connection, CycleError, Master, timed_ticks
 from orchestrator.cosim.units import InProcessUnit, UnitError
 
 
@@ -162,3 +163,78 @@ def test_a_window_master_hands_the_sinks_the_same_ticks_as_a_keeping_one(flush_e
     # the delayed input: g2.y(t_k) = 2 g1.y(t_{k-1}) = 4 t_{k-1} + 4
     g2y = runs[0][:, [s == ("g2", "y") for s in m.plan.signals].index(True)]
     np.testing.assert_allclose(g2y[1:], 4 * (np.arange(20) * 1e-3 + 1), rtol=0, atol=1e-12)
+
+
+class Busy(Component):
+    """Each doStep costs, on a fake clock, ``heavy`` ns at every ``period``-th step and 1 ns
+    at the others."""
+
+    fmu_name = "Busy"
+    clock = [0]
+    period, heavy = 8, 1000
+    ports = (out("z", "1", "steps taken"),)
+
+    def initial_state(self, params):
+        return {"n": 0}
+
+    def outputs(self, t, state, inputs, params):
+        return {"z": float(state["n"])}
+
+    def advance(self, t, h, state, inputs, params):
+        self.clock[0] += self.heavy if state["n"] % self.period == 0 else 1
+        return {"n": state["n"] + 1}
+
+
+def busy_master(monkeypatch, steps: int, period: int) -> Master:
+    monkeypatch.setattr(units_module, "_perf_ns", lambda: Busy.clock[0])
+    monkeypatch.setattr(Busy, "period", period)
+    return Master(units(("b", Busy)), [], 0.0, steps * 1e-3, 1e-3)
+
+
+def do_step_ns(m: Master) -> int:
+    return m.units[0].wall_ns["fmi2DoStep"]
+
+
+@pytest.mark.parametrize("start, end", [(0, 8000), (3, 50), (0, 7), (5, 5), (0, 1)])
+def test_timed_ticks_stand_for_every_tick_once(start, end):
+    samples = list(timed_ticks(start, end))
+    assert sum(w for _, w in samples) == end - start
+    assert len(samples) == -(-(end - start) // TIMING_BLOCK)
+    for j, (tick, w) in enumerate(samples):
+        lo = start + j * TIMING_BLOCK
+        assert lo <= tick < lo + w <= end
+
+
+def test_sampled_timing_is_exact_for_a_steady_load_run_in_pieces(monkeypatch):
+    """Every step costs 1000 ns: the estimate is exact, also over several run() calls, one
+    starting on an evaluated tick, and the units time every call again afterwards."""
+    m = busy_master(monkeypatch, 1003, period=1)
+    m.run(until_tick=10)
+    m.run(until_tick=517)
+    m.step()
+    m.run()
+    assert do_step_ns(m) == 1003 * 1000
+    assert m.units[0].timing_weight == 1
+
+
+def test_sampled_timing_does_not_alias_with_a_periodic_load(monkeypatch):
+    """One heavy step in 8, in phase with the blocks: a fixed place in each block would see
+    always the heavy step or never; the estimate is within 3% of the truth, which
+    Master.step (every call timed) gives exactly."""
+    truth = 1000 * 1000 + 7000 * 1
+    m = busy_master(monkeypatch, 8000, period=8)
+    m.run()
+    assert do_step_ns(m) == pytest.approx(truth, rel=0.03)
+    m = busy_master(monkeypatch, 8000, period=8)
+    for _ in range(8000):
+        m.step()
+    assert do_step_ns(m) == truth
+
+
+def test_a_failed_run_leaves_every_call_timed(monkeypatch):
+    monkeypatch.setattr(Source, "nan_at", 0.002)
+    m = Master(units(("src", Source), ("g", Gain)), [Connection("src", "y", "g", "u")],
+               0.0, 0.01, 0.001)
+    with pytest.raises(UnitError):
+        m.run()
+    assert [u.timing_weight for u in m.units] == [1, 1]
