@@ -165,7 +165,7 @@ class Master:
         self.n_steps = int(round((stop - start) / step))
         self.plan = compile_plan(self.units, connections)
         self._cur = np.zeros(len(self.plan.signals))
-        self._row = self._cur  # the buffer row being evaluated (the failure path fills it)
+        self._row_at = 0  # the buffer row being evaluated (the failure path fills it)
         self._ops = self._compile_ops()
         self._do_steps = [u.do_step for u in self.units]
         self.tick = 0
@@ -202,22 +202,26 @@ class Master:
 
     def evaluate(self) -> np.ndarray:
         """Outputs at the current tick, in plan order; recorded into ``results``."""
-        if self.tick - self._base >= len(self._buf):
+        self._evaluate()
+        return self._buf[self._row_at]
+
+    def _evaluate(self) -> None:
+        at = self.tick - self._base
+        if at >= len(self._buf):
             self._slide()
-        row = self._buf[self.tick - self._base]
-        if self.tick > 0:
-            prev = self._buf[self.tick - 1 - self._base]
+            at = self.tick - self._base
+        if self.plan.delayed and self.tick > 0:
+            prev = self._buf[at - 1]
             for a in self.plan.delayed:
                 a.unit.set_real(a.vrs, prev[a.slots])
-        self._row = row
+        self._row_at = at
         for op in self._ops:
             op()
-        row[:] = self._cur
+        self._buf[at] = self._cur
         self.ticks_done = self.tick + 1
         self._evaluated = True
         if self.ticks_done - self._flushed >= self.flush_every:
             self.flush()
-        return row
 
     def _compile_ops(self) -> list[Callable[[], object]]:
         """The plan's actions as argument-free calls, run in order each tick.
@@ -230,6 +234,7 @@ class Master:
         caught before it reaches another unit and blamed on the first get of the tick that
         produced one (see _screen_failed)."""
         cur = self._cur
+        dot = cur.dot
         ops: list[Callable[[], object]] = []
         gets: list[_Get] = []  # in plan order, for blame
         unscreened = False
@@ -238,8 +243,8 @@ class Master:
             def check() -> None:
                 # non-finite when any value is (one cheap call), or on overflow, which the
                 # full test clears
-                if not _isfinite(cur.dot(cur)) and not np.isfinite(cur).all():
-                    self._screen_failed(gets, self._row)
+                if not _isfinite(dot(cur)) and not np.isfinite(cur).all():
+                    self._screen_failed(gets, self._buf[self._row_at])
             return check
 
         def scattered(call, view, slots) -> Callable[[], object]:
@@ -250,7 +255,7 @@ class Master:
 
         def gathered(call, view, slots) -> Callable[[], object]:
             def set_() -> None:
-                cur.take(slots, out=view)
+                view[:] = cur[slots]  # faster than cur.take(slots, out=view)
                 call()
             return set_
 
@@ -314,7 +319,7 @@ class Master:
         if self.tick >= self.n_steps:
             raise StopIteration("the run is at its stop time")
         if not self._evaluated:
-            self.evaluate()
+            self._evaluate()
         t, h = self.start + self.tick * self.step_size, self.step_size  # as self.time()
         for do_step in self._do_steps:
             do_step(t, h)
@@ -332,18 +337,23 @@ class Master:
         # per-unit timing on sampled ticks only: the others make no clock calls
         samples = timed_ticks(self.tick, end)
         timed, weight = next(samples, (end, 0))
+        evaluate, do_steps, start, h = self._evaluate, self._do_steps, self.start, self.step_size
         try:
             self._weigh(0)
-            while self.tick < end:
-                if self.tick == timed:
+            for tick in range(self.tick, end):  # step(), unrolled
+                if tick == timed:
                     self._weigh(weight)
-                    self.step()
+                evaluate()
+                t = start + tick * h  # as self.time()
+                for do_step in do_steps:
+                    do_step(t, h)
+                self.tick = tick + 1
+                self._evaluated = False
+                if tick == timed:
                     self._weigh(0)
                     timed, weight = next(samples, (end, 0))
-                else:
-                    self.step()
                 if on_tick is not None:
-                    on_tick(self.tick)
+                    on_tick(tick + 1)
         finally:
             self._weigh(1)
         if not self._evaluated:

@@ -55,6 +55,8 @@ class RunningSummary:
     "after the transient" window; a streaming run knows it from its planned length.
     """
 
+    PORTS = ("Pd", "Pa", "q", "r0", "saturated")  # the only ports add() reads
+
     def __init__(self, transient_s: float = SUMMARY_TRANSIENT_S):
         self.transient_s = float(transient_s)
         self.t0: float | None = None

@@ -185,9 +185,11 @@ class Simulation:
         return {k: (idx, len(idx) == 1 and "[" not in signals[idx[0]][1])
                 for k, idx in cols.items()}
 
-    def _as_ports(self, times: np.ndarray, data: np.ndarray) -> dict[str, np.ndarray]:
+    def _as_ports(self, times: np.ndarray, data: np.ndarray,
+                  columns: dict[str, tuple[list[int], bool]] | None = None
+                  ) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {"time": times}
-        for key, (idx, scalar) in self._columns.items():
+        for key, (idx, scalar) in (self._columns if columns is None else columns).items():
             block = data[:, idx]
             out[key] = block[:, 0] if scalar else block
         return out
@@ -234,6 +236,10 @@ class _SummaryTap:
     def __init__(self, sim: Simulation):
         self.sim = sim
         self.done = 0  # ticks summarised
+        # only the ports the summary reads, in order (so it finds the same ones): copying
+        # the others out of every block cost ~1 us per tick of a native run
+        self.columns = {k: v for k, v in sim._columns.items()
+                        if k.rsplit(".", 1)[-1] in RunningSummary.PORTS}
 
     def write(self, first_tick: int, block: np.ndarray) -> None:
         skip = self.done - first_tick
@@ -243,7 +249,7 @@ class _SummaryTap:
         first_tick = max(first_tick, self.done)
         m = self.sim.master
         times = m.start + (first_tick + np.arange(len(block))) * m.step_size
-        self.sim._summary.add(self.sim._as_ports(times, block))
+        self.sim._summary.add(self.sim._as_ports(times, block, self.columns))
         self.done = first_tick + len(block)
 
     def catch_up(self) -> None:
