@@ -16,7 +16,8 @@ The fast path (``get_real``/``set_real``/``do_step``) calls the shared library t
 ctypes prototypes on raw pointers (``fmi2_api``): value references are converted once per
 distinct vr array and cached with their value buffers, so a call does no list building.
 The master's per-tick calls are bound once (``bind_get_real``/``bind_set_real``: partials
-of ``_call`` on raw pointers into the master's row), so they keep the same checks.
+of ``_call`` on raw pointers into the master's row), so they keep the same checks. Inside
+``Master.run`` only sampled ticks are timed (``Unit.timing_weight``).
 """
 
 from __future__ import annotations
@@ -321,11 +322,14 @@ class FmuUnit(FmuStates, Unit):
 
     def bind_get_real(self, vrs: np.ndarray, out: np.ndarray) -> Callable[[], Any]:
         b = self._bound_buffers(vrs, out)
-        return partial(self._call, "fmi2GetReal", b.vr_ptr, b.n, c_void_p(out.ctypes.data))
+        # the plain function with self bound by the partial: no bound-method hop per call
+        return partial(type(self)._call, self, "fmi2GetReal", b.vr_ptr, b.n,
+                       c_void_p(out.ctypes.data))
 
     def bind_set_real(self, vrs: np.ndarray, src: np.ndarray) -> Callable[[], Any]:
         b = self._bound_buffers(vrs, src)
-        return partial(self._call, "fmi2SetReal", b.vr_ptr, b.n, c_void_p(src.ctypes.data))
+        return partial(type(self)._call, self, "fmi2SetReal", b.vr_ptr, b.n,
+                       c_void_p(src.ctypes.data))
 
     def _bound_buffers(self, vrs: np.ndarray, values: np.ndarray) -> Buffers:
         if values.dtype != np.float64 or not values.flags.c_contiguous \
