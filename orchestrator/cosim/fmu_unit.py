@@ -16,7 +16,8 @@ The fast path (``get_real``/``set_real``/``do_step``) calls the shared library t
 ctypes prototypes on raw pointers (``fmi2_api``): value references are converted once per
 distinct vr array and cached with their value buffers, so a call does no list building.
 The master's per-tick calls are bound once (``bind_get_real``/``bind_set_real``: partials
-of ``_call`` on raw pointers into the master's row), so they keep the same checks.
+of ``_call`` on raw pointers into the master's row), so they keep the same checks. Inside
+``Master.run`` only sampled ticks are timed (``Unit.timing_weight``).
 """
 
 from __future__ import annotations
@@ -144,9 +145,13 @@ class FmuUnit(FmuStates, Unit):
             # the per-tick case: _fast holds the status-returning calls of a healthy
             # instance (emptied when it fails), so one lookup decides it
             mark = self._log_seq
-            t0 = _perf_ns()
-            status = fn(self._c, *args)
-            self.wall_ns[fname] += _perf_ns() - t0
+            w = self.timing_weight  # 0 on the ticks Master.run does not sample
+            if w:
+                t0 = _perf_ns()
+                status = fn(self._c, *args)
+                self.wall_ns[fname] += (_perf_ns() - t0) * w
+            else:
+                status = fn(self._c, *args)
             if status <= WARNING:
                 return status
             if status == DISCARD and fname == "fmi2DoStep":
@@ -354,11 +359,14 @@ class FmuUnit(FmuStates, Unit):
 
     def bind_get_real(self, vrs: np.ndarray, out: np.ndarray) -> Callable[[], Any]:
         b = self._bound_buffers(vrs, out)
-        return partial(self._call, "fmi2GetReal", b.vr_ptr, b.n, c_void_p(out.ctypes.data))
+        # the plain function with self bound by the partial: no bound-method hop per call
+        return partial(type(self)._call, self, "fmi2GetReal", b.vr_ptr, b.n,
+                       c_void_p(out.ctypes.data))
 
     def bind_set_real(self, vrs: np.ndarray, src: np.ndarray) -> Callable[[], Any]:
         b = self._bound_buffers(vrs, src)
-        return partial(self._call, "fmi2SetReal", b.vr_ptr, b.n, c_void_p(src.ctypes.data))
+        return partial(type(self)._call, self, "fmi2SetReal", b.vr_ptr, b.n,
+                       c_void_p(src.ctypes.data))
 
     def bind_get(self, type_, vrs, out, names):
         if type_ not in _INT_CALLS:

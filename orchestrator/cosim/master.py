@@ -261,6 +261,21 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     return Plan(actions, delayed, signals, order, strings, types)
 
 
+TIMING_BLOCK = 8  # Master.run times one tick in each block of this many (see timed_ticks)
+_PHI = (5 ** 0.5 - 1) / 2
+
+
+def timed_ticks(start: int, end: int, block: int = TIMING_BLOCK):
+    """The ticks of ``start..end-1`` whose unit calls are timed, with their weights: one
+    tick in each block of ``block`` ticks (the last block may be shorter), weighted by the
+    block's length, so the weights sum to the ticks run. Its place in the block follows a
+    Weyl sequence (``frac(j phi)`` for block j), which has no period, so a model whose cost
+    repeats every few ticks is not sampled always at its slow or its fast tick."""
+    for j, lo in enumerate(range(start, end, block)):
+        n = min(block, end - lo)
+        yield lo + int((j * _PHI) % 1.0 * n), n
+
+
 class HistoryNotKept(RuntimeError):
     """The run kept only a window of ticks, not its whole history."""
 
@@ -288,7 +303,7 @@ class Master:
         self.n_steps = int(round((stop - start) / step))
         self.plan = compile_plan(self.units, connections)
         self._cur = np.zeros(len(self.plan.signals))
-        self._row = self._cur  # the buffer row being evaluated (the failure path fills it)
+        self._row_at = 0  # the buffer row being evaluated (the failure path fills it)
         self.strings = [""] * len(self.plan.strings)  # String outputs of the current tick
         self._ops = self._compile_ops()
         self._delayed_ops = [self._delayed_op(a) for a in self.plan.delayed]
@@ -328,22 +343,26 @@ class Master:
 
     def evaluate(self) -> np.ndarray:
         """Outputs at the current tick, in plan order; recorded into ``results``."""
-        if self.tick - self._base >= len(self._buf):
+        self._evaluate()
+        return self._buf[self._row_at]
+
+    def _evaluate(self) -> None:
+        at = self.tick - self._base
+        if at >= len(self._buf):
             self._slide()
-        row = self._buf[self.tick - self._base]
-        if self.tick > 0:
-            prev = self._buf[self.tick - 1 - self._base]
+            at = self.tick - self._base
+        if self._delayed_ops and self.tick > 0:
+            prev = self._buf[at - 1]
             for set_delayed in self._delayed_ops:
                 set_delayed(prev)
-        self._row = row
+        self._row_at = at
         for op in self._ops:
             op()
-        row[:] = self._cur
+        self._buf[at] = self._cur
         self.ticks_done = self.tick + 1
         self._evaluated = True
         if self.ticks_done - self._flushed >= self.flush_every:
             self.flush()
-        return row
 
     def _compile_ops(self) -> list[Callable[[], object]]:
         """The plan's actions as argument-free calls, run in order each tick.
@@ -356,6 +375,7 @@ class Master:
         caught before it reaches another unit and blamed on the first get of the tick that
         produced one (see _screen_failed)."""
         cur = self._cur
+        dot = cur.dot
         ops: list[Callable[[], object]] = []
         gets: list[_Get] = []  # in plan order, for blame
         unscreened = False
@@ -364,8 +384,8 @@ class Master:
             def check() -> None:
                 # non-finite when any value is (one cheap call), or on overflow, which the
                 # full test clears
-                if not _isfinite(cur.dot(cur)) and not np.isfinite(cur).all():
-                    self._screen_failed(gets, self._row)
+                if not _isfinite(dot(cur)) and not np.isfinite(cur).all():
+                    self._screen_failed(gets, self._buf[self._row_at])
             return check
 
         def scattered(call, view, slots) -> Callable[[], object]:
@@ -376,7 +396,7 @@ class Master:
 
         def gathered(call, view, slots) -> Callable[[], object]:
             def set_() -> None:
-                cur.take(slots, out=view)
+                view[:] = cur[slots]  # faster than cur.take(slots, out=view)
                 call()
             return set_
 
@@ -474,7 +494,7 @@ class Master:
         if self.tick >= self.n_steps:
             raise StopIteration("the run is at its stop time")
         if not self._evaluated:
-            self.evaluate()
+            self._evaluate()
         t, h = self.start + self.tick * self.step_size, self.step_size  # as self.time()
         try:
             for do_step in self._do_steps:
@@ -507,12 +527,43 @@ class Master:
             on_tick: Callable[[int], None] | None = None) -> None:
         """Step up to ``until_tick`` (default: the end) and evaluate the final tick."""
         end = self.n_steps if until_tick is None else min(until_tick, self.n_steps)
-        while self.tick < min(end, self.n_steps):  # n_steps drops when a unit terminates
-            self.step()
+        if self._evaluated and self.tick < end:
+            self.step()  # its outputs were evaluated (and timed) already: time it whole
             if on_tick is not None:
                 on_tick(self.tick)
+            end = min(end, self.n_steps)  # a unit may have ended the run
+        # per-unit timing on sampled ticks only: the others make no clock calls
+        samples = timed_ticks(self.tick, end)
+        timed, weight = next(samples, (end, 0))
+        evaluate, do_steps, start, h = self._evaluate, self._do_steps, self.start, self.step_size
+        try:
+            self._weigh(0)
+            for tick in range(self.tick, end):  # step(), unrolled
+                if tick == timed:
+                    self._weigh(weight)
+                evaluate()
+                t = start + tick * h  # as self.time()
+                try:
+                    for do_step in do_steps:
+                        do_step(t, h)
+                except UnitTerminated as stop:
+                    self._end_early(stop, t, h)
+                    break
+                self.tick = tick + 1
+                self._evaluated = False
+                if tick == timed:
+                    self._weigh(0)
+                    timed, weight = next(samples, (end, 0))
+                if on_tick is not None:
+                    on_tick(tick + 1)
+        finally:
+            self._weigh(1)
         if not self._evaluated:
             self.evaluate()
+
+    def _weigh(self, weight: int) -> None:
+        for u in self.units:
+            u.timing_weight = weight
 
     def signal(self, unit: str, port_names: Sequence[str]) -> np.ndarray:
         """Recorded columns for flat outputs of a unit, shape (ticks_done, len(port_names))."""
