@@ -60,16 +60,25 @@ def describe_scenario(sc: Scenario) -> str:
         lines.append(f"  {name}: {spec.info.model_name} from {src}")
         for key, value in spec.parameters.items():
             lines.append(f"      {key} = {value!r}")
+        for key, value in spec.inputs.items():
+            lines.append(f"      input {key} = {value!r}")
     lines.append("connections:")
     grouped: dict[tuple, int] = {}
     for c in sc.connections:
         sp = spec_port(sc, c.source, c.output)
         tp = spec_port(sc, c.target, c.input)
-        key = (c.source, sp, c.target, tp, c.delayed)
+        types = (sc.components[c.source].info.variables[c.output].type,
+                 sc.components[c.target].info.variables[c.input].type)
+        key = (c.source, sp, c.target, tp, c.delayed, types)
         grouped[key] = grouped.get(key, 0) + 1
-    for (s, sp, t, tp, delayed), n in grouped.items():
-        lines.append(f"  {s}.{sp} -> {t}.{tp}  ({n} value{'s' * (n > 1)}"
+    for (s, sp, t, tp, delayed, types), n in grouped.items():
+        kind = "" if types == ("Real", "Real") else \
+            f", {types[0]}" if types[0] == types[1] else f", {types[0]} as {types[1]}"
+        lines.append(f"  {s}.{sp} -> {t}.{tp}  ({n} value{'s' * (n > 1)}{kind}"
                      f"{', delayed' if delayed else ''})")
+    if sc.tracking:
+        lines.append("tracking (the summary's figures compare): " + ", ".join(
+            f"{role} {ref}" for role, ref in sc.tracking.items()))
     lines.append("evaluation order at each communication point, then doStep on all:")
     for i, (unit, names) in enumerate(sc.order, start=1):
         ports = list(dict.fromkeys(sc.components[unit].info.variables[n].port for n in names))

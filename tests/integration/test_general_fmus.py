@@ -153,6 +153,16 @@ def test_inputs_are_checked_like_parameters(fmus, tmp_path):
     assert "b.bool_in" not in report
 
 
+def test_info_shows_scenario_inputs_and_connection_types(fmus, tmp_path, capsys):
+    text = types_scenario(fmus, '"a.int_out" = { to = "b.real_in", convert = true }\n'
+                                '"a.string_out" = "b.string_in"')
+    assert main(["info", str(write(tmp_path, "info", text))]) == 0
+    printed = capsys.readouterr().out
+    assert "input int_in = -7" in printed and "input string_in = 'héllo'" in printed
+    assert "a.int_out -> b.real_in  (1 value, Integer as Real)" in printed
+    assert "a.string_out -> b.string_in  (1 value, String)" in printed
+
+
 def test_integer_into_real_needs_a_declared_conversion(fmus, tmp_path):
     plain = types_scenario(fmus, '"a.int_out" = "b.real_in"')
     with pytest.raises(ScenarioError, match=r"type mismatch a.int_out is Integer, b.real_in "
