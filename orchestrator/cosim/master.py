@@ -305,6 +305,10 @@ class Master:
         self._cur = np.zeros(len(self.plan.signals))
         self._row_at = 0  # the buffer row being evaluated (the failure path fills it)
         self.strings = [""] * len(self.plan.strings)  # String outputs of the current tick
+        # (tick, values) where the String outputs changed, since the last flush: strings are
+        # discrete and rare, so the sinks record them on change
+        self._string_changes: list[tuple[int, tuple[str, ...]]] = []
+        self._strings_seen: list[str] | None = None
         self._ops = self._compile_ops()
         self._delayed_ops = [self._delayed_op(a) for a in self.plan.delayed]
         self._do_steps = [u.do_step for u in self.units]
@@ -359,6 +363,9 @@ class Master:
         for op in self._ops:
             op()
         self._buf[at] = self._cur
+        if self.strings and self.strings != self._strings_seen:
+            self._strings_seen = list(self.strings)
+            self._string_changes.append((self.tick, tuple(self.strings)))
         self.ticks_done = self.tick + 1
         self._evaluated = True
         if self.ticks_done - self._flushed >= self.flush_every:
@@ -475,11 +482,16 @@ class Master:
                         + (" ..." if len(names) > 8 else ""))
 
     def flush(self) -> None:
-        """Hand the rows recorded since the last flush to every tap and sink."""
+        """Hand the rows recorded since the last flush to every tap and sink, and the String
+        changes to those that take them (``write_strings(changes)``: (tick, values in
+        ``plan.strings`` order) per change)."""
         if self.ticks_done > self._flushed:
             block = self._buf[self._flushed - self._base:self.ticks_done - self._base]
+            changes, self._string_changes = self._string_changes, []
             for sink in (*self.taps, *self.sinks):
                 sink.write(self._flushed, block)
+                if changes and hasattr(sink, "write_strings"):
+                    sink.write_strings(changes)
             self._flushed = self.ticks_done
 
     def _slide(self) -> None:

@@ -37,8 +37,8 @@ def print_summary(summary: dict) -> None:
     for name, value in rows:
         print(f"  {name:<24} {value}")
     print_signals(summary.get("signals") or {}, tracked="position_rmse_mm" in summary)
-    if summary.get("not_recorded"):
-        print(f"  {'not recorded (String)':<24} {', '.join(summary['not_recorded'])}")
+    for key, value in list((summary.get("strings") or {}).items())[:SIGNAL_ROWS]:
+        print(f"    {key:<22} final {value!r} (String)")
     print_timing(summary.get("unit_timing"))
     for w in summary.get("warnings") or []:
         print(f"warning: {w}", file=sys.stderr)

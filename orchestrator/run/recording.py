@@ -1,8 +1,10 @@
 """What the master hands to logging sinks (Rerun, MCAP): the run's layout and signal blocks.
 
 A sink receives ``open(info)``, then ``write(first_tick, block)`` for consecutive blocks of
-recorded ticks (rows of ``block`` are ticks, columns follow ``info.signals``), and finally
-``close(error)`` with ``None`` on success or the failure message. Sinks must copy what they
+recorded ticks (rows of ``block`` are ticks, columns follow ``info.signals``), optionally
+``write_strings(changes)`` after a block (the String outputs where they changed: (tick,
+values in ``info.strings`` order)), and finally ``close(error)`` with ``None`` on success or
+the failure message. Sinks must copy what they
 keep (the master reuses its buffers) and must leave a readable file after every ``write``.
 """
 
@@ -44,7 +46,7 @@ class RunInfo:
     models: dict[str, str] = field(default_factory=dict)   # unit -> model name
     package_version: str = ""
     log_signals: tuple[str, ...] = ()   # globs over "component.port"; empty: all
-    not_recorded: tuple[str, ...] = ()  # String outputs ("unit.name"): connected, not logged
+    strings: tuple[tuple[str, str], ...] = ()  # (unit, flat name) of the String outputs
 
     @property
     def log_groups(self) -> list[SignalGroup]:
@@ -53,6 +55,13 @@ class RunInfo:
         if not self.log_signals:
             return self.groups
         return [g for g in self.groups if matches(f"{g.source}.{g.port}", self.log_signals)]
+
+    @property
+    def log_strings(self) -> list[tuple[int, str, str]]:
+        """(index in ``strings``, unit, name) of the String outputs the sinks log (by the
+        same globs as ``log_groups``, over ``component.port``)."""
+        return [(i, u, n) for i, (u, n) in enumerate(self.strings)
+                if not self.log_signals or matches(f"{u}.{n.split('[')[0]}", self.log_signals)]
 
     def tick_ns(self, tick: int) -> int:
         """Simulation time of a tick in integer ns (exact for steps that are whole ns)."""
@@ -90,7 +99,7 @@ def make_run_info(master, **meta) -> RunInfo:
     return RunInfo(signals=signals, groups=signal_groups(master.units, signals),
                    start=master.start, step=master.step_size, n_ticks=master.n_steps + 1,
                    models={u.name: u.model_name for u in master.units},
-                   not_recorded=tuple(f"{u}.{n}" for u, n in master.plan.strings), **meta)
+                   strings=tuple(master.plan.strings), **meta)
 
 
 # bytes per logged tick, before compression: 8 per signal, plus per message (MCAP: a 31-byte

@@ -292,8 +292,9 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
             if stop is not None:
                 summary.update(terminated_by=stop.unit, terminated_at_s=stop.last_time,
                                terminated=str(stop))
-            if info.not_recorded:
-                summary["not_recorded"] = list(info.not_recorded)
+            if info.strings:  # the String outputs' last values (no min or max)
+                summary["strings"] = {f"{u}.{n}": v for (u, n), v in
+                                      zip(info.strings, master.strings, strict=True)}
             summary.update(status=status, error=error,
                            wall_time_s=wall, steps=master.tick, step_s=sc.step,
                            scenario=str(sc.path) if sc.path else None,

@@ -72,15 +72,15 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
 def test_every_type_connects_records_and_reads_back(fmus, tmp_path, capsys):
     """Inputs from the scenario reach a, every type passes a -> b at once (feedthrough), and
     both files hold the numeric outputs at every tick as exact values; String outputs
-    travel along their connection and are named as not recorded."""
+    travel along their connection and are recorded where they change."""
     path = write(tmp_path, "types", types_scenario(fmus))
     out = tmp_path / "run"
     assert main(["run", str(path), "--out", str(out), "-q"]) == 0
     printed = capsys.readouterr().out
-    assert "not recorded (String)" in printed and "a.string_out" in printed
+    assert "b.string_out           final 'héllo' (String)" in printed
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "ok" and summary["not_recorded"] == ["a.string_out",
-                                                                      "b.string_out"]
+    assert summary["status"] == "ok" and summary["strings"] == {"a.string_out": "héllo",
+                                                                "b.string_out": "héllo"}
     expect = {"a.real_out": 2.5, "b.real_out": 5.0, "a.int_out": -7, "b.int_out": -7,
               "a.bool_out": 1, "b.bool_out": 1, "a.enum_out": 3, "b.enum_out": 3}
     for key, value in expect.items():
@@ -245,12 +245,61 @@ def test_an_integer_only_fmu_is_recorded(fmus, tmp_path):
                                   3 * np.arange(51))
 
 
-def test_validate_names_string_outputs_and_info_shows_types(fmus, tmp_path, capsys):
-    path = write(tmp_path, "types", types_scenario(fmus))
-    assert main(["validate", str(path)]) == 0
-    printed = capsys.readouterr().out
-    assert "a.string_out is a String output: passed along its connections, not recorded" \
-        in printed
+def test_string_changes_are_recorded_where_they_happen(fmus, tmp_path):
+    """a.string_in changes after tick 4 (Python API): both files hold each String output
+    at tick 0 and at tick 5, where it changed, and nowhere else; a glob that names only
+    numeric ports leaves the strings out."""
+    from orchestrator.run.recording import make_run_info
+    from orchestrator.run.sinks.mcap_read import read_mcap
+    from orchestrator.run.sinks.mcap_sink import McapSink
+    from orchestrator.run.sinks.rerun_sink import RerunSink
+
+    def record(folder, globs=()):
+        sc = load_scenario(write(tmp_path, "s", types_scenario(fmus)))
+        with Simulation(sc) as sim:
+            info = make_run_info(sim.master, log_signals=globs)
+            sinks = [McapSink(folder / "run.mcap"), RerunSink(folder / "run.rrd")]
+            for sink in sinks:
+                sink.open(info)
+            sim.master.sinks = sinks
+            sim.run_until(0.004)
+            sim.set("a.string_in", "two")
+            sim.run()
+            sim.master.flush()
+            for sink in sinks:
+                sink.close(None)
+
+    import rerun as rr
+    from mcap_protobuf.decoder import DecoderFactory
+
+    def strings(folder):
+        decode, mcap = DecoderFactory(), {}
+        for schema, ch, msg in read_mcap(folder / "run.mcap"):
+            if ch.topic.endswith("/strings"):
+                mcap.setdefault(ch.topic, []).append(
+                    (msg.log_time, decode.decoder_for("protobuf", schema)(msg.data).string_out))
+        rrd = {}
+        for c in rr.chunk.RrdReader(folder / "run.rrd").stream().to_chunks():
+            rb = c.to_record_batch()
+            if "TextLog:text" in rb.column_names and not c.is_static:
+                rrd.setdefault(c.entity_path, []).extend(zip(
+                    rb.column("step").to_pylist(),
+                    [t[0] for t in rb.column("TextLog:text").to_pylist()], strict=True))
+        return mcap, rrd
+
+    (tmp_path / "all").mkdir()
+    record(tmp_path / "all")
+    mcap, rrd = strings(tmp_path / "all")
+    for unit in "ab":
+        assert mcap[f"/{unit}/strings"] == [(0, "héllo"), (5_000_000, "two")], mcap
+        assert sorted(rrd[f"/{unit}/string_out"]) == [(0, "héllo"), (5, "two")], rrd
+    (tmp_path / "some").mkdir()
+    record(tmp_path / "some", globs=("a.*", "b.int_out"))
+    mcap, rrd = strings(tmp_path / "some")
+    assert list(mcap) == ["/a/strings"] and list(rrd) == ["/a/string_out"]
+
+
+def test_info_shows_types_of_an_fmu(fmus, capsys):
     assert main(["info", str(fmus["CTypes"])]) == 0
     lines = {ln.split()[0]: ln.split()[1:4] for ln in capsys.readouterr().out.splitlines()
              if ln.strip().endswith("]") or "[-]" in ln}

@@ -22,7 +22,6 @@ from orchestrator.cosim.scenario.options import (
     check_calibration,
     check_logging,
     check_tracking,
-    string_outputs,
 )
 from orchestrator.cosim.scenario.wiring import (
     check_connections,
@@ -73,8 +72,7 @@ def check_scenario(text: str, path: Path | None = None,
     calibration = check_calibration(doc.get("calibration"), components, problems, warnings,
                                      broken)
     tracking = check_tracking(doc.get("tracking"), components, problems, broken)
-    warnings += [f"{name} is a String output: passed along its connections, not recorded "
-                 "(the logs hold numbers only)" for name in string_outputs(components)]
+
     if problems:
         raise ScenarioError(problems, src)
     return Scenario(path, text, start, stop, step, components, connections, logging,

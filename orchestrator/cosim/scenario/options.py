@@ -45,11 +45,11 @@ def recorded_ports(components) -> dict[str, list[str]]:
     return out
 
 
-def string_outputs(components) -> list[str]:
-    """``component.name`` of every String output: connected, but not recorded."""
-    return [f"{name}.{v.name}" for name, spec in components.items()
-            for v in spec.info.variables.values()
-            if v.causality == "output" and v.type == "String"]
+def string_ports(components) -> list[str]:
+    """``component.port`` of every String output (recorded where it changes)."""
+    return [f"{name}.{port}" for name, spec in components.items()
+            for port, flat in spec.info.ports("output").items()
+            if spec.info.variables[flat[0]].type == "String"]
 
 
 # [tracking]: which recorded ports the summary's tracking figures compare (component.port)
@@ -101,7 +101,7 @@ def check_tracking(table, components, problems, broken=frozenset()) -> dict[str,
 def _check_signal_globs(globs, components, problems):
     if any(s.info is None for s in components.values()):
         return  # a component failed its own check; its ports are unknown
-    names = list(recorded_ports(components))
+    names = list(recorded_ports(components)) + string_ports(components)
     for g in globs:
         if not any(fnmatchcase(n, g) for n in names):
             problems.append(f"[logging]: signals glob {g!r} matches no recorded output "

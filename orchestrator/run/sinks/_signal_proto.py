@@ -116,3 +116,26 @@ class MessageLayout:
         if len(rows):
             self.fill(out, 0, rows)
         return out
+
+
+def strings_descriptor_set(unit: str, names: list[str]) -> bytes:
+    """A ``FileDescriptorSet`` with message ``znn_cosim.<unit>_strings``: one ``string``
+    field per String output (flat ``names``), written where any of them changes."""
+    ident = f"{_ident(unit)}_strings"
+    f = descriptor_pb2.FileDescriptorProto(name=f"{PACKAGE}/{ident}.proto", package=PACKAGE,
+                                           syntax="proto3")
+    msg = f.message_type.add(name=ident)
+    for i, n in enumerate(names, start=1):
+        msg.field.add(name=_ident(n), number=i, type=_D.TYPE_STRING, json_name=n)
+    f.source_code_info.location.add(path=[4, 0], leading_comments=f" String outputs of {unit}"
+                                    ", one message where any of them changes.")
+    return descriptor_pb2.FileDescriptorSet(file=[f]).SerializeToString(deterministic=True)
+
+
+def encode_strings(values: list[str]) -> bytes:
+    """One ``<unit>_strings`` message: every field written, in field order (UTF-8)."""
+    out = bytearray()
+    for i, v in enumerate(values, start=1):
+        data = v.encode("utf-8")
+        out += varint(i << 3 | 2) + varint(len(data)) + data
+    return bytes(out)

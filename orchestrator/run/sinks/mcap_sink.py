@@ -12,6 +12,8 @@ Layout (docs/design.md §6):
 - ``/scene``: ``foxglove.SceneUpdate`` (protobuf): the arm backbone, the desired and
   travelled paths (accumulated); ``/scene/base``: the base box (in frame ``base``), once;
   ``/tf``: ``foxglove.FrameTransform`` ``world -> base`` and ``world -> end_effector``;
+- ``/<unit>/strings`` (``znn_cosim.<unit>_strings``): the unit's String outputs, one
+  message at each tick where one of them changed (Foxglove shows the latest);
 - metadata records ``run`` (scenario text, parameters, FMU SHA-256, package version,
   logged signal globs) and, on close, ``status``.
 
@@ -34,7 +36,14 @@ import numpy as np
 
 from orchestrator.run.recording import RunInfo
 
-from ._signal_proto import MessageLayout, descriptor_set, field_comment, message_name
+from ._signal_proto import (
+    MessageLayout,
+    descriptor_set,
+    encode_strings,
+    field_comment,
+    message_name,
+    strings_descriptor_set,
+)
 from .mcap_writer import _MSG_DTYPE, ChunkedMcapWriter
 from .scene import PathTrace, base_box, scene_frames, scene_layout
 
@@ -96,6 +105,20 @@ class McapSink:
             head["op"], head["len"], head["cid"] = _MESSAGE_OPCODE, 22 + lay.size, cid
             self._tick_template[at:at + 31] = head.view(np.uint8)
             self._tick_template[at + 31:at + 31 + lay.size] = lay.template
+        # String outputs: a channel /<unit>/strings per unit, a message where one changes
+        self._string_units: list[tuple[int, list[int]]] = []  # (channel, indexes)
+        by_unit_s: dict[str, list[tuple[int, str]]] = {}
+        for i, unit, name in info.log_strings:
+            by_unit_s.setdefault(unit, []).append((i, name))
+        for unit, items in by_unit_s.items():
+            names = [n for _, n in items]
+            sid = w.add_schema(f"{message_name(unit)}_strings", "protobuf",
+                               strings_descriptor_set(unit, names))
+            self._string_units.append((w.add_channel(
+                f"/{unit}/strings", "protobuf", sid, {"strings": json.dumps(names)}),
+                [i for i, _ in items]))
+        self._strings_last: dict[int, tuple[str, ...]] = {}
+        self._strings_seq = 0
         self.layout = scene_layout(info)
         if self.layout is not None:
             from . import _foxglove
@@ -219,6 +242,28 @@ class McapSink:
             msgs.append((self._scene_ch, self._scene_seq, t_last, fx.scene_update(ents)))
             self._scene_seq += 1
         return msgs
+
+    def write_strings(self, changes) -> None:
+        """One message per unit whose String outputs changed, at the tick of the change
+        (whatever ``every`` is: strings are sparse)."""
+        if self.writer is None or self.closed or not self._string_units:
+            return
+        parts, cids, times = [], [], []
+        for tick, values in changes:
+            t = int(self._tick_ns(np.array([tick]))[0])
+            for cid, idx in self._string_units:
+                mine = tuple(values[i] for i in idx)
+                if self._strings_last.get(cid) == mine:
+                    continue
+                self._strings_last[cid] = mine
+                parts.append(_record(cid, self._strings_seq, t, encode_strings(list(mine))))
+                self._strings_seq += 1
+                cids.append(cid)
+                times.append(t)
+        if parts:
+            offsets = np.cumsum([0] + [len(x) for x in parts[:-1]]).astype(np.uint64)
+            self.writer.write_records(b"".join(parts), np.array(cids, dtype=np.uint16),
+                                      np.array(times, dtype=np.int64), offsets)
 
     def close(self, error: str | None) -> None:
         if self.writer is None or self.closed:

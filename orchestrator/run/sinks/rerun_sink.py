@@ -2,7 +2,8 @@
 
 Layout (docs/design.md §6):
 - ``/<unit>/<port>``: batched ``Scalars`` (one column per flat name) sent with
-  ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``;
+  ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``; a String
+  output is a ``TextLog`` at ``/<unit>/<name>``, logged where it changes;
 - ``/world``: the 3D scene (see :mod:`orchestrator.run.sinks.scene`): ``/world/base``
   (Transform3D + static Boxes3D), ``/world/arm`` (LineStrips3D backbone),
   ``/world/end_effector`` (Transform3D + TransformAxes3D), ``/world/desired_path`` and
@@ -185,6 +186,7 @@ class RerunSink:
             rec.log(entity_path(g), rr.SeriesLines(
                 names=[series_name(n, u) for n, u in zip(g.names, g.units, strict=True)]),
                 static=True)
+        self._strings_last: dict[int, str] = {}
         self.layout = scene_layout(info)
         self._box_done = False
         self._desired = PathTrace(self.trace_every, final_tick=info.n_ticks - 1)
@@ -278,6 +280,19 @@ class RerunSink:
                 rec.set_time("sim_time", duration=np.timedelta64(info.tick_ns(last), "ns"))
                 block_idx = True
             rec.log(ent, rr.LineStrips3D([trace.points], colors=[color], radii=[0.002]))
+
+    def write_strings(self, changes) -> None:
+        """Each String output as a ``TextLog`` at ``/<unit>/<name>``, where it changed."""
+        if self.rec is None or self.closed:
+            return
+        logged = self.info.log_strings
+        for tick, values in changes:
+            self.rec.set_time("step", sequence=tick)
+            self.rec.set_time("sim_time", duration=np.timedelta64(self.info.tick_ns(tick), "ns"))
+            for i, unit, name in logged:
+                if self._strings_last.get(i) != values[i]:
+                    self._strings_last[i] = values[i]
+                    self.rec.log(f"/{unit}/{name}", rr.TextLog(values[i]))
 
     def close(self, error: str | None) -> None:
         if self.rec is None or self.closed:
