@@ -144,9 +144,6 @@ def cycle_links(units: Sequence[Unit], cycle: Sequence[Connection]) -> list[str]
     return links
 
 
-NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")  # held in the float64 signal row
-
-
 @dataclass
 class _Get:
     unit: Unit
@@ -171,7 +168,7 @@ class Plan:
 
     ``signals`` are the outputs held in the float64 signal row, Real, Integer, Boolean
     and Enumeration alike (an int32 is exact in a float64; a Boolean is 0.0 or 1.0);
-    ``strings`` are the String outputs, passed along their connections but not in the row.
+    ``strings`` are the String outputs, passed along their connections, not in the row.
     """
 
     actions: list[_Get | _Set]
@@ -179,7 +176,6 @@ class Plan:
     signals: list[tuple[str, str]]               # (unit, flat output) per row slot
     order: list[tuple[str, list[str]]] = field(default_factory=list)  # for `info`
     strings: list[tuple[str, str]] = field(default_factory=list)      # String outputs
-    types: list[str] = field(default_factory=list)                     # per row slot
 
 
 def _by_type(unit, names: list[str]) -> dict[str, list[str]]:
@@ -257,8 +253,7 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
             tgt = by_name[c.target]
             delayed.append(_Set(tgt, tgt.vrs([c.input]), np.array([slot[(c.source, c.output)]]),
                                 tgt.variables[c.input].type, (c.input,)))
-    types = [by_name[u].variables[o].type for u, o in signals]
-    return Plan(actions, delayed, signals, order, strings, types)
+    return Plan(actions, delayed, signals, order, strings)
 
 
 TIMING_BLOCK = 8  # Master.run times one tick in each block of this many (see timed_ticks)
