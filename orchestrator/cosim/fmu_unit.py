@@ -195,7 +195,7 @@ class FmuUnit(FmuStates, Unit):
         ask_bool, ask_real = self._fn.get("fmi2GetBooleanStatus"), \
             self._fn.get("fmi2GetRealStatus")
         new = self._log_seq - mark
-        logged_error = new > 0 and any(st > WARNING + 1 for st, _, _ in
+        logged_error = new > 0 and any(st > DISCARD for st, _, _ in
                                        list(self.log_messages)[-new:])
         # an FMU that logs an error while discarding failed, whatever it says after
         # (pythonfmu reports fmi2Terminated after any step that returned false)

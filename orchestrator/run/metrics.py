@@ -116,7 +116,7 @@ class RunningSummary:
                 self._signals[key] = [lo, hi, v[-1].copy()]
             else:
                 acc[0], acc[1], acc[2] = np.fmin(acc[0], lo), np.fmax(acc[1], hi), v[-1].copy()
-        pd, pa = self._role(results, "desired", "Pd"), self._role(results, "actual", "Pa")
+        pd, pa = self._role(results, "desired"), self._role(results, "actual")
         if pd is not None and pa is not None:
             self._has.add("e")
             ep, eo = pose_error_norms(pd - pa)
@@ -128,25 +128,25 @@ class RunningSummary:
                 self._ss_late += float(np.sum(late**2))
                 self._n_late += len(late)
                 self._emax_late = max(self._emax_late, float(late.max()))
-        q = self._role(results, "bellows", "q")
+        q = self._role(results, "bellows")
         if q is not None and q.ndim == 2:
             self._has.add("q")
             self._q = [min(self._q[0], float(q.min())), max(self._q[1], float(q.max()))]
-        r0 = self._role(results, "base", "r0")
+        r0 = self._role(results, "base")
         if r0 is not None:
             self._has.add("r0")
             if self._r0_first is None:
                 self._r0_first = np.array(r0[0], dtype=float)
             d = float(np.linalg.norm(r0 - self._r0_first, axis=1).max() * 1e3)
             self._r0_max = max(self._r0_max, d)
-        sat = self._role(results, "saturated", "saturated")
+        sat = self._role(results, "saturated")
         if sat is not None:
             self._has.add("sat")
             self._sat += int(np.sum(sat > 0.5))
 
-    def _role(self, results: dict[str, np.ndarray], role: str, port: str):
+    def _role(self, results: dict[str, np.ndarray], role: str):
         if self.roles is None:
-            return find_port(results, port)
+            return find_port(results, self.BY_NAME[role])
         key = self.roles.get(role)
         return None if key is None else results.get(key)
 
