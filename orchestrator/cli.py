@@ -252,14 +252,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Terminated(KeyboardInterrupt):
-    signum = signal.SIGTERM
-
-
-def _raise_terminated(signum, frame):
-    raise _Terminated()
-
-
 def _interrupted(exc: KeyboardInterrupt) -> int:
     terminated = getattr(exc, "signum", None) == signal.SIGTERM
     print("terminated" if terminated else "interrupted", file=sys.stderr)
@@ -273,14 +265,24 @@ def main(argv: list[str] | None = None) -> int:
     where it stands."""
     import threading
 
+    from orchestrator.run import signals
+
     if threading.current_thread() is not threading.main_thread() \
             or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         return _main(argv)
-    signal.signal(signal.SIGTERM, _raise_terminated)
+    previous_int = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGTERM, signals.raise_or_note)
+    if previous_int is signal.default_int_handler:
+        signal.signal(signal.SIGINT, signals.raise_or_note)
     try:
-        return _main(argv)
+        code = _main(argv)
+        if signals.NOTED:  # arrived inside a finalizer and no check took it: act now
+            return _interrupted(signals.as_exception(signals.NOTED[0]))
+        return code
     finally:
+        signals.NOTED.clear()
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, previous_int)
 
 
 def _main(argv: list[str] | None) -> int:

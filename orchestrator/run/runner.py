@@ -26,6 +26,7 @@ from orchestrator.cosim.scenario.model import is_source_checkout
 from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
+from orchestrator.run.signals import NOTED
 
 # run folders: the project's logs/, or logs/ in the working folder for an installed package
 LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
@@ -54,6 +55,8 @@ def deferred_signals():
     if threading.current_thread() is not threading.main_thread():
         yield pending
         return
+    pending += NOTED  # a signal the CLI noted inside a finalizer: this loop acts on it
+    NOTED.clear()
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for s in previous:
         signal.signal(s, lambda signum, frame: pending.append(signum))
