@@ -248,10 +248,11 @@ def test_ctrl_c_during_setup_leaves_nothing_behind(delay, tmp_path):
     tmp.mkdir()
     out = tmp_path / "run"
     env = {**os.environ, "TMPDIR": str(tmp)}
-    # long enough that the native loop is still running at the last delay (10 s of
-    # simulated time took under 3 s); --every keeps the files small
+    # long enough that the native loop is still running at the last delay on a fast
+    # machine (10 s of simulated time took under 3 s, 200 s about 4 s); --every keeps the
+    # files small
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
-                             "-q", "--stop-time", "200", "--every", "1000"], cwd=ROOT, env=env,
+                             "-q", "--stop-time", "2000", "--every", "1000"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
