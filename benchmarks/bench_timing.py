@@ -12,13 +12,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
-from bench_native import SCENARIO, scenario_text
+from bench_native import timed_run
 
 from orchestrator.cosim import master
-from orchestrator.cosim.scenario import check_scenario
-from orchestrator.run.session import Simulation
 
 VARIANTS = {
     "none": lambda start, end, block=0: iter(()),
@@ -28,12 +25,7 @@ VARIANTS = {
 
 
 def us_per_step(flavour: str, stop: float) -> float:
-    sc = check_scenario(scenario_text(flavour), SCENARIO, stop_time=stop,
-                        inprocess=flavour == "inprocess")
-    with Simulation(sc) as sim:
-        t0 = time.perf_counter()
-        sim.run()
-        return (time.perf_counter() - t0) / sc.n_steps * 1e6
+    return timed_run(flavour, stop) / round(stop / 1e-3) * 1e6  # the scenario's 1 ms step
 
 
 def main() -> None:

@@ -105,10 +105,10 @@ def test_every_type_connects_records_and_reads_back(fmus, tmp_path, capsys):
                      "enum_out": "Enumeration", "bool_out": "Boolean"}
 
 
-def test_strings_pass_along_and_results_keep_each_type(fmus):
+def test_strings_pass_along_and_results_keep_each_type(fmus, tmp_path):
     """String outputs travel (read with ``get``); ``results()`` gives Integer and
     Enumeration ports as int64 and Boolean ones as bool."""
-    sc = load_scenario(write_tmp(fmus, "strings", types_scenario(fmus)))
+    sc = load_scenario(write(tmp_path, "strings", types_scenario(fmus)))
     with Simulation(sc, keep_results=True) as sim:
         sim.run()
         assert sim.get("b.string_out") == "héllo"
@@ -118,12 +118,6 @@ def test_strings_pass_along_and_results_keep_each_type(fmus):
     assert res["b.bool_out"].dtype == np.bool_ and res["b.bool_out"].all()
     np.testing.assert_array_equal(res["b.int_out"], -7)
     assert res["b.real_out"].dtype == np.float64 and "b.string_out" not in res
-
-
-def write_tmp(fmus, name, text) -> Path:
-    path = next(iter(fmus.values())).parent / f"{name}.toml"
-    path.write_text(text)
-    return path
 
 
 def test_set_gives_an_unconnected_input_its_value_on_the_command_line(fmus, tmp_path):
