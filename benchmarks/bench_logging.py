@@ -37,9 +37,10 @@ CONFIGS = {"none": (False, False), "mcap": (False, True), "rerun": (True, False)
 
 
 def _cpu() -> float:
-    """CPU time of this process (all threads), s."""
-    me = resource.getrusage(resource.RUSAGE_SELF)
-    return me.ru_utime + me.ru_stime
+    """CPU time of this process (all threads) and of its finished children (the writer
+    process), s."""
+    return sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF),
+                                                 resource.getrusage(resource.RUSAGE_CHILDREN)))
 
 
 def run_once(text: str, stop: float, config: str, out: Path) -> tuple[float, float, dict]:

@@ -27,6 +27,7 @@ from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
 from orchestrator.run.signals import NOTED
+from orchestrator.run.sink_process import SinkProcess
 
 # run folders: the project's logs/, or logs/ in the working folder for an installed package
 LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
@@ -241,12 +242,17 @@ def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
 
 
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
-            every: int = 1, progress: bool = False) -> RunResult:
+            every: int = 1, progress: bool = False,
+            writer_process: bool | None = None) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
-    (the result carries the error), re-raises KeyboardInterrupt after closing everything."""
+    (the result carries the error), re-raises KeyboardInterrupt after closing everything.
+    ``writer_process``: the sinks run in a forked child (``orchestrator.run.sink_process``);
+    by default where :func:`fork_is_worth_it`."""
     sc = sim.scenario
     master = sim.master
     sinks = make_sinks(folder, rerun, mcap, every) if folder is not None else []
+    if sinks and (writer_process if writer_process is not None else fork_is_worth_it()):
+        sinks = [SinkProcess(sinks)]
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
                          fmu_sha256=fmu_hashes, package_version=package_version(),
@@ -276,38 +282,60 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
         error = "interrupted"
         raise
     except BaseException as exc:  # a sink or our own code failed: the run did not succeed
-        error = f"{type(exc).__name__}: {exc}"
+        error = _describe(exc)
         raise
     finally:
         wall = time.perf_counter() - wall
         if bar is not None:
             bar.close()
+        late: BaseException | None = None  # a sink's failure on the last rows or at close
         try:
             master.flush()
-        finally:
-            for sink in opened:
-                sink.close(error)
-            summary = sim.summary() if master.ticks_done else {}
-            if error is not None:  # plausibility is about runs that finish; this one failed
-                summary["warnings"] = []
-            stop = master.terminated
-            status = "error" if error is not None else "terminated" if stop else "ok"
-            if stop is not None:
-                summary.update(terminated_by=stop.unit, terminated_at_s=stop.last_time,
-                               terminated=str(stop))
-            if info.strings:  # the String outputs' last values (no min or max)
-                summary["strings"] = {f"{u}.{n}": v for (u, n), v in
-                                      zip(info.strings, master.strings, strict=True)}
-            summary.update(status=status, error=error,
-                           wall_time_s=wall, steps=master.tick, step_s=sc.step,
-                           scenario=str(sc.path) if sc.path else None,
-                           parameters=sim.parameters,
-                           calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
-                                          if sim.calibrated_J0 is not None else None),
-                           unit_timing=unit_timing(sim.units, before, wall))
-            if folder is not None:
-                (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+        except BaseException as exc:  # noqa: BLE001 - raised below, after the summary
+            late = exc
+        for sink in opened:
+            try:
+                sink.close(error if late is None else _describe(late))
+            except BaseException as exc:  # noqa: BLE001 - raised below, after the summary
+                late = late or exc
+        if late is not None and error is None:
+            error = _describe(late)
+        else:
+            late = None  # the run's own error goes up
+        summary = sim.summary() if master.ticks_done else {}
+        if error is not None:  # plausibility is about runs that finish; this one failed
+            summary["warnings"] = []
+        stop = master.terminated
+        status = "error" if error is not None else "terminated" if stop else "ok"
+        if stop is not None:
+            summary.update(terminated_by=stop.unit, terminated_at_s=stop.last_time,
+                           terminated=str(stop))
+        if info.strings:  # the String outputs' last values (no min or max)
+            summary["strings"] = {f"{u}.{n}": v for (u, n), v in
+                                  zip(info.strings, master.strings, strict=True)}
+        summary.update(status=status, error=error,
+                       wall_time_s=wall, steps=master.tick, step_s=sc.step,
+                       scenario=str(sc.path) if sc.path else None,
+                       parameters=sim.parameters,
+                       calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
+                                      if sim.calibrated_J0 is not None else None),
+                       unit_timing=unit_timing(sim.units, before, wall))
+        if folder is not None:
+            (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+    if late is not None:
+        raise late
     return RunResult(summary, folder, error)
+
+
+def fork_is_worth_it() -> bool:
+    """A writer process pays where there is a second core for it, and forking is safe only
+    from a process with one thread (a fork copies no other thread, nor the locks it held)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return hasattr(os, "fork") and (cores or 1) > 1 and threading.active_count() == 1
+
+
+def _describe(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}"
 
 
 def unit_timing(units, before: dict[str, dict[str, float]], wall: float) -> dict[str, Any]:

@@ -83,30 +83,41 @@ def test_overrides_reach_the_components():
         assert sim.get("controller.gamma") == 3.0
 
 
-def test_a_failing_sink_marks_the_run_failed(tmp_path, monkeypatch):
-    """Not only FMU errors: any exception during the run gives status "error"."""
+@pytest.mark.parametrize("writer_process", [True, False])
+@pytest.mark.parametrize("fails_at", ["open", "write", "close"])
+def test_a_failing_sink_marks_the_run_failed(tmp_path, monkeypatch, fails_at, writer_process):
+    """Not only FMU errors: any exception of a sink (opening, writing, closing; in the
+    writer process or not) is raised as itself, and summary.json says status "error"."""
     import json
 
     from orchestrator.run import runner
 
     class FullDisk:
         def open(self, info):
-            pass
+            if fails_at == "open":
+                raise OSError("disk full")
 
         def write(self, first, block):
-            raise OSError("disk full")
+            if fails_at == "write":
+                raise OSError("disk full")
 
         def close(self, error):
-            self.closed_with = error
+            (tmp_path / "closed_with").write_text(repr(error))
+            if fails_at == "close":
+                raise OSError("disk full")
 
-    sink = FullDisk()
-    monkeypatch.setattr(runner, "make_sinks", lambda *a, **k: [sink])
+    monkeypatch.setattr(runner, "make_sinks", lambda *a, **k: [FullDisk()])
     with Simulation.load("paper_circle", stop_time=0.5, inprocess=True) as sim:
         with pytest.raises(OSError, match="disk full"):
-            runner.execute(sim, tmp_path)
+            runner.execute(sim, tmp_path, writer_process=writer_process)
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["status"] == "error" and "disk full" in summary["error"]
-    assert "disk full" in sink.closed_with
+    assert summary["status"] == "error" and "OSError: disk full" in summary["error"]
+    closed_with = tmp_path / "closed_with"
+    if fails_at == "open":  # a sink that failed to open is not closed
+        assert not closed_with.exists()
+    else:  # a failed write: closed with that error; a failed close: closed as a good run
+        assert closed_with.read_text() == ("None" if fails_at == "close"
+                                           else repr("OSError: disk full"))
 
 
 def test_a_users_fmu_under_one_of_our_names_is_never_overwritten(tmp_path):

@@ -1,0 +1,279 @@
+"""Sinks in a writer process: the master copies each block into shared memory and goes on,
+while a forked child encodes, compresses and writes it on another core.
+
+In one process the sinks' Python work takes turns with the master loop on the GIL (a
+writer thread was never faster); a child has its own interpreter. It is forked, so it
+starts in milliseconds with every module already imported. It only ever touches the sinks
+(never an FMU) and leaves with ``os._exit``, so none of the parent's finalizers run twice.
+
+- Data: a ring of rows in an anonymous shared mapping, with the count of rows the child
+  is done with at its head. The parent waits only when the ring is full.
+- Control, parent -> child, over a socket pair: ``(kind, first_tick, rows)`` headers; a
+  String change and the close carry a pickle.
+- Replies, child -> parent: ``(what, None)`` or ``(what, exception)`` for ``open``,
+  ``write`` and ``close``. The parent raises a sink's exception at its next call, as an
+  in-process sink would (its own type when it pickles, else :class:`SinkError`).
+- The child joins the blocks into batches of :data:`BATCH_ROWS` ticks: Rerun costs 0.58x
+  per tick at 2000 ticks per ``send_columns`` against 500.
+- If the parent dies (SIGKILL), the child reads end-of-file, writes what it has, and closes
+  the sinks with the error :data:`KILLED`: the files are complete anyway. Ctrl-C and
+  SIGTERM are the parent's to act on; the child ignores them.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import pickle
+import signal
+import struct
+from multiprocessing import Pipe
+
+import numpy as np
+
+from orchestrator.run.recording import RunInfo
+
+_HEAD = struct.Struct("<Bqq")  # kind, first tick, rows
+_BLOCK, _STRINGS, _CLOSE = 1, 2, 3
+KILLED = "killed"   # the close error when the master vanished
+BATCH_ROWS = 2000   # ticks per write in the child (fewer for wide rows, see _batch_rows)
+BATCH_BYTES = 4 << 20
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+class SinkError(RuntimeError):
+    """A sink failed in the writer process, or the process itself ended."""
+
+
+def _portable(exc: BaseException) -> BaseException:
+    """``exc`` itself if it survives pickling, else a SinkError with its type and text."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:  # noqa: BLE001 - any unpicklable exception
+        return SinkError(f"{type(exc).__name__}: {exc}")
+
+
+def _batch_rows(width: int) -> int:
+    return max(1, min(BATCH_ROWS, BATCH_BYTES // (8 * max(width, 1))))
+
+
+class _Ring:
+    """``rows`` x ``width`` float64 in memory shared with the child, after the int64 count
+    of rows the child has written (it only grows)."""
+
+    def __init__(self, rows: int, width: int):
+        self.rows, self.width = rows, width
+        self._map = mmap.mmap(-1, 8 * (1 + rows * width))  # MAP_SHARED: kept across fork
+        self.done = np.frombuffer(self._map, dtype=np.int64, count=1)
+        self.data = np.frombuffer(self._map, dtype=np.float64, count=rows * width,
+                                  offset=8).reshape(rows, width)
+
+    def put(self, at: int, block: np.ndarray) -> None:
+        """Copy ``block`` in from row ``at`` (counted from the start of the run), wrapping."""
+        i = at % self.rows
+        head = min(len(block), self.rows - i)
+        self.data[i:i + head] = block[:head]
+        self.data[:len(block) - head] = block[head:]
+
+    def get(self, at: int, n: int) -> np.ndarray:
+        """Rows ``at`` .. ``at + n``: a view, or a copy where they wrap."""
+        i = at % self.rows
+        if i + n <= self.rows:
+            return self.data[i:i + n]
+        return np.concatenate([self.data[i:], self.data[:i + n - self.rows]])
+
+    def close(self) -> None:
+        del self.done, self.data
+        self._map.close()
+
+
+def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
+    """The child: open the sinks, then write what arrives until close or end-of-file."""
+
+    def tell(reply) -> None:
+        try:
+            conn.send(reply)
+        except OSError:  # the parent is gone: go on, and finish the files
+            pass
+
+    opened: list = []
+    failed: BaseException | None = None
+    try:
+        for s in sinks:
+            s.open(info)
+            opened.append(s)
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent
+        failed = _portable(exc)
+    tell(("open", failed))
+    batch = _batch_rows(ring.width)
+    first_pending, n_pending, read = 0, 0, 0  # ticks; rows taken from the ring so far
+
+    def write_pending() -> None:
+        nonlocal failed, n_pending, read
+        if n_pending and failed is None:
+            try:
+                block = ring.get(read, n_pending)
+                for s in opened:
+                    s.write(first_pending, block)
+            except BaseException as exc:  # noqa: BLE001 - reported to the parent
+                failed = _portable(exc)
+                tell(("write", failed))
+        read += n_pending
+        n_pending = 0
+        ring.done[0] = read
+
+    error: str | None = KILLED
+    try:
+        while True:
+            kind, first, rows = _HEAD.unpack(conn.recv_bytes())
+            if kind == _BLOCK:
+                if not n_pending:
+                    first_pending = first
+                n_pending += rows
+                if n_pending >= batch:
+                    write_pending()
+            elif kind == _STRINGS:
+                write_pending()  # the strings belong after the rows before them
+                changes = pickle.loads(conn.recv_bytes())
+                if failed is None:
+                    for s in opened:
+                        if hasattr(s, "write_strings"):
+                            s.write_strings(changes)
+            else:
+                write_pending()
+                error = pickle.loads(conn.recv_bytes())
+                break
+    except (EOFError, OSError):  # the parent is gone: finish the files with what arrived
+        write_pending()
+    if error is None and failed is not None:  # the parent did not know yet
+        error = f"{type(failed).__name__}: {failed}"
+    closing = None
+    for s in opened:
+        try:
+            s.close(error)
+        except BaseException as exc:  # noqa: BLE001 - reported to the parent
+            closing = closing or _portable(exc)
+    tell(("close", closing))
+
+
+class SinkProcess:
+    """The Sink protocol (``orchestrator.run.recording``) for ``sinks`` run in a forked
+    child. ``open`` returns at once; an error opening a sink is raised at the next call."""
+
+    def __init__(self, sinks: list):
+        self.sinks = sinks
+        self._pid: int | None = None
+
+    def open(self, info: RunInfo) -> None:
+        width = len(info.signals)
+        self._ring = _Ring(4 * _batch_rows(width), width)
+        self._put = 0          # rows handed over
+        self._failed: BaseException | None = None
+        self._conn, child = Pipe()
+        # no signal lands between fork and the child's SIG_IGN; the parent gets any after
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        try:
+            pid = os.fork()
+            if pid == 0:  # the child
+                code = 1
+                try:
+                    for s in _SIGNALS:
+                        signal.signal(s, signal.SIG_IGN)
+                    signal.pthread_sigmask(signal.SIG_SETMASK, old)
+                    self._conn.close()
+                    _serve(child, self._ring, self.sinks, info)
+                    code = 0
+                finally:
+                    os._exit(code)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        self._pid = pid
+        child.close()
+
+    def write(self, first_tick: int, block) -> None:
+        block = np.asarray(block, dtype=np.float64)
+        step = self._ring.rows // 2
+        for k in range(0, len(block), step):  # a block larger than the ring goes in parts
+            part = block[k:k + step]
+            while self._put + len(part) - int(self._ring.done[0]) > self._ring.rows:
+                self._check(wait=0.001)  # the child is behind: wait (or learn it failed)
+            self._check()
+            self._ring.put(self._put, part)
+            self._put += len(part)
+            self._send(_HEAD.pack(_BLOCK, first_tick + k, len(part)))
+
+    def write_strings(self, changes) -> None:
+        self._check()
+        self._send(_HEAD.pack(_STRINGS, 0, 0), pickle.dumps(changes))
+
+    def close(self, error: str | None) -> None:
+        if self._pid is None:
+            return
+        closing: BaseException | None = None
+        try:
+            try:
+                self._conn.send_bytes(_HEAD.pack(_CLOSE, 0, 0))
+                self._conn.send_bytes(pickle.dumps(error))
+            except OSError:
+                pass  # the child is gone; _reply says so
+            closing = self._reply("close")
+        finally:
+            self._conn.close()
+            try:
+                os.waitpid(self._pid, 0)
+            except ChildProcessError:  # already reaped by _gone
+                pass
+            self._pid = None
+            self._ring.close()
+        if error is None:  # a failed run's error is already on its way up
+            self._raise(self._failed or closing)
+
+    def _send(self, *messages: bytes) -> None:
+        try:
+            for m in messages:
+                self._conn.send_bytes(m)
+        except OSError:
+            raise self._gone("the run ended") from None
+
+    def _reply(self, what: str) -> BaseException | None:
+        """Wait for the child's answer to ``what``; an error reported on the way is kept."""
+        while True:
+            try:
+                kind, exc = self._conn.recv()
+            except (EOFError, OSError):
+                return self._gone(what)
+            if kind == what:
+                return exc
+            self._failed = self._failed or exc
+
+    def _gone(self, what: str) -> SinkError:
+        try:
+            pid, status = os.waitpid(self._pid, os.WNOHANG)
+            code = os.waitstatus_to_exitcode(status) if pid else None
+        except ChildProcessError:
+            code = None
+        return SinkError(f"the writer process ended (exit code {code}) before {what}; "
+                         "its files may be unfinished: znn-cosim recover RUN_DIR completes them")
+
+    def _check(self, wait: float = 0.0) -> None:
+        """Raise an error the child reported (waiting up to ``wait`` s for a message)."""
+        while self._failed is None and self._conn.poll(wait):
+            try:
+                kind, exc = self._conn.recv()
+            except (EOFError, OSError):
+                self._failed = self._gone("the run ended")
+                break
+            self._failed = exc
+            wait = 0.0
+        if self._failed is not None:
+            exc, self._failed = self._failed, None
+            raise exc
+
+    @staticmethod
+    def _raise(exc: BaseException | None) -> None:
+        if exc is not None:
+            raise exc
+
+
+__all__ = ["KILLED", "SinkError", "SinkProcess"]

@@ -1,0 +1,168 @@
+"""The writer process (``orchestrator.run.sink_process``) with a sink that records what it
+gets into files: every row arrives once, in order and bit for bit, whatever the block
+sizes (wrapping the ring, larger than it, rows wider than a batch); String changes arrive
+after the rows before them; the child finishes the files when the parent is killed, ignores
+Ctrl-C, and its own death is a clear error in the parent."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from orchestrator.run.recording import RunInfo
+from orchestrator.run.sink_process import KILLED, SinkError, SinkProcess, _batch_rows
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class Recorder:
+    """A sink that appends the rows it gets to ``rows.bin`` and one line per call to
+    ``events.txt`` (both flushed at once, so the parent can read them while it runs)."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+
+    def open(self, info: RunInfo) -> None:
+        self.rows = open(self.folder / "rows.bin", "wb")  # noqa: SIM115 - closed in close()
+        self.events = open(self.folder / "events.txt", "w")  # noqa: SIM115
+        self._event(f"open {len(info.signals)}")
+
+    def _event(self, line: str) -> None:
+        self.events.write(line + "\n")
+        self.events.flush()
+
+    def write(self, first_tick: int, block) -> None:
+        self.rows.write(np.ascontiguousarray(block).tobytes())
+        self.rows.flush()
+        self._event(f"write {first_tick} {len(block)}")
+
+    def write_strings(self, changes) -> None:
+        self._event("strings " + " ".join(str(t) for t, _ in changes))
+
+    def close(self, error) -> None:
+        self._event(f"close {error}")
+        self.rows.close()
+        self.events.close()
+
+
+def info_of(width: int) -> RunInfo:
+    return RunInfo(signals=[("u", f"y[{i}]") for i in range(width)], groups=[], start=0.0,
+                   step=1e-3, n_ticks=10**6)
+
+
+def events(folder: Path) -> list[str]:
+    return (folder / "events.txt").read_text().splitlines()
+
+
+def rows_back(folder: Path, width: int) -> np.ndarray:
+    return np.fromfile(folder / "rows.bin", dtype=np.float64).reshape(-1, width)
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(width=st.sampled_from([1, 3, 158, 70_000]),
+       sizes=st.lists(st.integers(1, 9000), min_size=1, max_size=6))
+def test_every_row_arrives_once_in_order_bit_for_bit(tmp_path_factory, width, sizes):
+    folder = tmp_path_factory.mktemp("rec")
+    sizes = [max(1, s // (width // 100 + 1)) for s in sizes]  # wide rows: fewer of them
+    rng = np.random.default_rng(len(sizes))
+    data = rng.standard_normal((sum(sizes), width))
+    data[::7, 0] = np.nan  # any bit pattern goes through
+    sp = SinkProcess([Recorder(folder)])
+    sp.open(info_of(width))
+    at = 0
+    for n in sizes:
+        sp.write(at, data[at:at + n])
+        at += n
+    sp.close(None)
+    got = rows_back(folder, width)
+    assert got.tobytes() == data.tobytes()
+    ev = events(folder)
+    assert ev[0] == f"open {width}" and ev[-1] == "close None"
+    firsts = [tuple(map(int, e.split()[1:])) for e in ev if e.startswith("write")]
+    expect = 0
+    batch = _batch_rows(width)
+    for first, n in firsts[:-1]:  # consecutive blocks, a batch or more (not much more)
+        assert first == expect and batch <= n < 3 * batch
+        expect += n
+    assert firsts[-1][0] == expect and expect + firsts[-1][1] == at
+
+
+def test_string_changes_come_after_the_rows_before_them(tmp_path):
+    sp = SinkProcess([Recorder(tmp_path)])
+    sp.open(info_of(2))
+    sp.write(0, np.zeros((10, 2)))
+    sp.write_strings([(3, ("a",)), (9, ("b",))])
+    sp.write(10, np.ones((5, 2)))
+    sp.close("boom")
+    assert events(tmp_path) == ["open 2", "write 0 10", "strings 3 9", "write 10 5",
+                                "close boom"]
+
+
+def test_ctrl_c_at_the_child_is_ignored(tmp_path):
+    """The terminal sends SIGINT to the whole process group: the parent acts on it, and
+    closes the child, which must not die of it."""
+    sp = SinkProcess([Recorder(tmp_path)])
+    sp.open(info_of(1))
+    sp.write(0, np.zeros((3, 1)))
+    os.kill(sp._pid, signal.SIGINT)
+    os.kill(sp._pid, signal.SIGTERM)
+    time.sleep(0.2)
+    sp.write(3, np.zeros((3, 1)))
+    sp.close("interrupted")
+    assert events(tmp_path)[-2:] == ["write 0 6", "close interrupted"]
+
+
+def test_the_childs_death_is_a_clear_error_in_the_parent(tmp_path):
+    sp = SinkProcess([Recorder(tmp_path)])
+    sp.open(info_of(1))
+    sp.write(0, np.zeros((3, 1)))
+    os.kill(sp._pid, signal.SIGKILL)
+    time.sleep(0.2)
+    with pytest.raises(SinkError, match=r"writer process ended \(exit code -9\)"):
+        for k in range(100):
+            sp.write(3 + k, np.zeros((1, 1)))
+    sp.close("SinkError")  # the run's error: nothing more raised
+    with pytest.raises(SinkError, match="recover"):
+        sp2 = SinkProcess([Recorder(tmp_path)])
+        sp2.open(info_of(1))
+        os.kill(sp2._pid, signal.SIGKILL)
+        sp2.close(None)
+
+
+CHILD = """
+import os, signal, sys
+import numpy as np
+sys.path.insert(0, {root!r})
+from tests.unit.test_sink_process import Recorder, info_of
+from orchestrator.run.sink_process import SinkProcess
+sp = SinkProcess([Recorder(__import__("pathlib").Path(sys.argv[1]))])
+sp.open(info_of(2))
+sp.write(0, np.arange(2 * 2500.0).reshape(2500, 2))
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_a_killed_parent_leaves_complete_files(tmp_path):
+    """SIGKILL of the master: the child reads end-of-file, writes every row it was handed
+    (also those not yet in a batch) and closes the sinks with the error "killed"."""
+    script = tmp_path / "parent.py"
+    script.write_text(CHILD.format(root=str(ROOT)))
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path)], timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    deadline = time.monotonic() + 20
+    while not (tmp_path / "events.txt").exists() or \
+            events(tmp_path)[-1:] != [f"close {KILLED}"]:
+        assert time.monotonic() < deadline, (tmp_path / "events.txt").read_text()
+        time.sleep(0.05)
+    got = rows_back(tmp_path, 2)
+    assert got.tobytes() == np.arange(2 * 2500.0).reshape(2500, 2).tobytes()
