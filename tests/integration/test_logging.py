@@ -20,6 +20,7 @@ rr = pytest.importorskip("rerun")
 
 from orchestrator.cosim.master import Master  # noqa: E402
 from orchestrator.run.recording import make_run_info  # noqa: E402
+from orchestrator.run.sink_process import KILLED, SinkProcess  # noqa: E402
 from orchestrator.run.sinks import McapSink, RerunSink  # noqa: E402
 from orchestrator.run.sinks.mcap_read import (  # noqa: E402
     read_mcap,
@@ -40,11 +41,14 @@ def build_master(stop: float = 0.5, step: float = 1e-3) -> Master:
 
 
 def run_logged(out: Path, stop: float = 0.5, until_tick: int | None = None,
-               error: str | None = None, log_signals: tuple[str, ...] = (), **mcap_kw):
+               error: str | None = None, log_signals: tuple[str, ...] = (),
+               writer_process: bool = False, **mcap_kw):
     m = build_master(stop)
     info = make_run_info(m, scenario_text=SCENARIO, package_version="test",
                          fmu_sha256={"plant": "0" * 64}, log_signals=log_signals)
     sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap", **mcap_kw)]
+    if writer_process:
+        sinks = [SinkProcess(sinks)]
     for s in sinks:
         s.open(info)
     m.sinks = sinks
@@ -105,6 +109,17 @@ def test_mcap_values_equal_results(logged):
     assert meta["run"]["scenario_text"] == SCENARIO
     assert json.loads(meta["run"]["fmu_sha256"]) == {"plant": "0" * 64}
     assert meta["status"]["status"] == "ok"
+
+
+def test_values_through_the_writer_process_equal_results(tmp_path):
+    """What `znn-cosim run` does: the sinks in the writer process, fed 500 ticks at a time
+    and writing 2000 at a time (3001 ticks: two batches and the rest at close)."""
+    m, info = run_logged(tmp_path, stop=3.0, writer_process=True)
+    assert m.ticks_done == 3001
+    assert_matches_master(rrd_signals(tmp_path / "run.rrd"), m, info)
+    assert_matches_master(mcap_signals(tmp_path / "run.mcap"), m, info)
+    assert run_cli("rrd", "verify", str(tmp_path / "run.rrd")).returncode == 0
+    assert read_metadata(tmp_path / "run.mcap")["status"]["status"] == "ok"
 
 
 def test_mcap_schema_has_names_and_units(logged):
@@ -283,6 +298,9 @@ CHILD = textwrap.dedent("""
     m = build_master(30.0)
     info = make_run_info(m, scenario_text=SCENARIO)
     sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap")]
+    if sys.argv[2] == "writer":  # in the writer process, as `znn-cosim run` has them
+        from orchestrator.run.sink_process import SinkProcess
+        sinks = [SinkProcess(sinks)]
 
     class Progress:
         def write(self, first, block):
@@ -386,6 +404,54 @@ def test_sigkill_then_recover_gives_complete_files_with_every_flushed_tick(tmp_p
         for key in ("samples", "position_rmse_mm", "bellow_min_mm", "base_displacement_max_mm"):
             assert fig[key] == pytest.approx(ref[key], rel=1e-12), (k, key)
     assert read_metadata(tmp_path / "run.mcap")["status"]["status"] == "killed"
+
+
+def _children(pid: int) -> list[int]:
+    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+def _wait_gone(pid: int, timeout: float = 30.0) -> None:
+    """Until ``pid`` (not our child: init reaps it) has exited."""
+    t0 = time.monotonic()
+    while Path(f"/proc/{pid}").exists() and \
+            Path(f"/proc/{pid}/stat").read_text().split(") ")[-1][:1] != "Z":
+        assert time.monotonic() - t0 < timeout, f"writer process {pid} still running"
+        time.sleep(0.05)
+
+
+def test_sigkill_of_the_master_the_writer_process_completes_the_files(tmp_path):
+    """The master is killed; its writer process reads end-of-file, writes every tick it was
+    handed and closes both files: `rerun rrd verify` and the mcap package's default reader
+    accept them without `recover`, with status "killed". `recover` then writes the
+    summary.json the run could not."""
+    from mcap.reader import make_reader
+
+    from orchestrator.run.recover import recover
+
+    proc = _start_child(tmp_path, "writer")
+    written = _wait_ticks(proc, 2500)
+    (writer,) = _children(proc.pid)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    _wait_gone(writer)
+    r = run_cli("rrd", "verify", str(tmp_path / "run.rrd"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    with open(tmp_path / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        stats = reader.get_summary().statistics
+        n_read = sum(1 for _ in reader.iter_messages())
+    assert n_read == stats.message_count > 0
+    status = read_metadata(tmp_path / "run.mcap")["status"]
+    assert status == {"status": "error", "error": KILLED}
+    sigs = {"rrd": rrd_signals(tmp_path / "run.rrd"), "mcap": mcap_signals(tmp_path / "run.mcap")}
+    got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
+    assert got["rrd"] == got["mcap"] >= written, (got, written)  # nothing handed over is lost
+    m = _reference(got["mcap"])
+    for s in sigs.values():
+        assert_matches_master(s, m, make_run_info(m))
+    recover(tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "killed" and summary["samples"] == got["mcap"]
 
 
 # --- headless render ----------------------------------------------------------------------
