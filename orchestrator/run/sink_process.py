@@ -131,7 +131,8 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
                 if not n_pending:
                     first_pending = first
                 n_pending += rows
-                if n_pending >= batch:
+                # in the last batch of the run, each block as it comes: less left at close
+                if n_pending >= batch or first_pending + n_pending > info.n_ticks - batch:
                     write_pending()
             elif kind == _STRINGS:
                 write_pending()  # the strings belong after the rows before them
