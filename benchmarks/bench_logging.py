@@ -7,10 +7,10 @@ Targets: both sinks add at most 25 % to the run without them; each file at most 
 the 20 s run with every signal at every tick.
 
     python benchmarks/bench_logging.py [--stop 20] [--repeats 3] [--fmu-dir DIR]
-                                       [--only both]
+                                       [--only both] [--signals 'plant.[!b]*,path.*']
 
 ``--fmu-dir`` runs the FMUs of another folder (e.g. freshly built native ones) in place of
-``fmus/``.
+``fmus/``. ``--signals`` logs a subset (``[logging] signals`` globs) instead of every signal.
 """
 
 from __future__ import annotations
@@ -63,6 +63,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--fmu-dir", type=Path, help="folder of the FMUs to run instead of fmus/")
     ap.add_argument("--only", help="comma-separated subset of " + ", ".join(CONFIGS))
+    ap.add_argument("--signals", help="comma-separated globs of the ports to log "
+                                      "(default: every signal)")
     a = ap.parse_args(argv)
     configs = [c for c in CONFIGS if a.only is None or c in a.only.split(",")]
     if "none" not in configs:
@@ -70,6 +72,9 @@ def main(argv=None) -> int:
     text = SCENARIO.read_text()
     if a.fmu_dir is not None:
         text = text.replace('"../fmus/', f'"{a.fmu_dir.resolve()}/')
+    if a.signals:
+        globs = ", ".join(f'"{g}"' for g in a.signals.split(","))
+        text = text.replace("[logging]\n", f"[logging]\nsignals = [{globs}]\n", 1)
     times: dict[str, list[tuple[float, float]]] = {c: [] for c in configs}
     sizes: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -81,7 +86,8 @@ def main(argv=None) -> int:
                 times[c].append((wall, cpu))
                 sizes[c] = sz
     ticks = int(round(a.stop / 1e-3)) + 1
-    print(f"paper circle, {a.stop:g} s sim at 1 ms ({ticks} ticks), every signal at every "
+    print(f"paper circle, {a.stop:g} s sim at 1 ms ({ticks} ticks), "
+          f"{'signals ' + a.signals if a.signals else 'every signal'} at every "
           f"tick, FMUs from {a.fmu_dir or 'fmus/'}; {a.repeats} repeats, medians; load "
           f"average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     base_w = statistics.median(w for w, _ in times["none"])
