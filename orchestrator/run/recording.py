@@ -140,6 +140,15 @@ def log_estimate(scenario) -> dict[str, Any]:
             "results": 8 * n_sig * ticks, "per_tick_mcap": per_mcap, "per_tick_rrd": per_rrd}
 
 
+def skipped_last_row(first_tick: int, block: np.ndarray, selected: np.ndarray):
+    """(tick, row copy) of the block's last row where ``every`` skipped it (``selected``:
+    the logged rows of the block), else None. A sink writes it on close, so a run that ends
+    early (terminated, failed, interrupted) still logs its last tick."""
+    if len(block) and (not len(selected) or selected[-1] != len(block) - 1):
+        return first_tick + len(block) - 1, block[-1].copy()
+    return None
+
+
 def matches(name: str, patterns) -> bool:
     """``name`` ("component.port") matches one of the shell-style globs (case-sensitive)."""
     return any(fnmatchcase(name, p) for p in patterns)

@@ -261,6 +261,29 @@ def test_every_nth_tick_and_the_last_in_both_files(tmp_path):
         np.testing.assert_array_equal(vals, m.results[[0, 1000, 1200]][:, q])
 
 
+@pytest.mark.parametrize("until_tick", [1234, 1000])
+def test_a_run_that_ends_early_logs_its_last_tick_whatever_every_is(tmp_path, until_tick):
+    """--every 500 of a 2 s run stopped (as a failure or a termination would) at tick 1234:
+    ticks 0, 500, 1000 and, written on close, 1234; stopped at 1000: nothing twice."""
+    m = build_master(2.0)
+    info = make_run_info(m)
+    sinks = [SinkProcess([RerunSink(tmp_path / "run.rrd", every=500),
+                          McapSink(tmp_path / "run.mcap", every=500)])]
+    for s in sinks:
+        s.open(info)
+    m.sinks = sinks
+    m.run(until_tick=until_tick)
+    m.flush()
+    for s in sinks:
+        s.close("plant: doStep failed")
+    expect = sorted({0, 500, 1000, until_tick})
+    for sig in (rrd_signals(tmp_path / "run.rrd"), mcap_signals(tmp_path / "run.mcap")):
+        for key, (steps, _, _) in sig.items():
+            np.testing.assert_array_equal(steps, expect, err_msg=key)
+        g = next(g for g in info.groups if g.port == "q")
+        np.testing.assert_array_equal(sig["/plant/q"][2], m.results[expect][:, g.columns])
+
+
 def test_non_finite_values_read_back_as_written(tmp_path):
     m = build_master(0.01)
     info = make_run_info(m)

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.run.recording import RunInfo
+from orchestrator.run.recording import RunInfo, skipped_last_row
 
 from ._signal_proto import (
     MessageLayout,
@@ -117,6 +117,7 @@ class McapSink:
             self._string_units.append((w.add_channel(
                 f"/{unit}/strings", "protobuf", sid, {"strings": json.dumps(names)}),
                 [i for i, _ in items]))
+        self._tail = None  # (tick, row): the last row handed over, if ``every`` skipped it
         self._strings_last: dict[int, tuple[str, ...]] = {}
         self._strings_seq = 0
         self.layout = scene_layout(info)
@@ -151,6 +152,7 @@ class McapSink:
             return
         block = np.asarray(block)
         sel = self._selected(first_tick, len(block), self.every)
+        self._tail = skipped_last_row(first_tick, block, sel)
         ns = self._tick_ns(first_tick + sel)
         recs = self._records(first_tick + sel, ns, block[sel])
         scene = self._scene_messages(first_tick, block) if self.layout is not None else []
@@ -270,6 +272,14 @@ class McapSink:
             return
         self.closed = True
         try:
+            if self._tail is not None and self._units:  # a run that ended before its end
+                tick, row = self._tail
+                ns = self._tick_ns(np.array([tick]))
+                self.writer.write_records(
+                    self._records(np.array([tick]), ns, row[None]).tobytes(),
+                    np.array([c for c, _, _ in self._units], dtype=np.uint16),
+                    np.repeat(ns, len(self._units)),
+                    np.array([at for _, _, at in self._units], dtype=np.uint64))
             self.writer.add_metadata("status", {"status": "ok" if error is None else "error",
                                                 "error": error or ""})
             self.writer.finish()

@@ -30,7 +30,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
-from orchestrator.run.recording import RunInfo, SignalGroup
+from orchestrator.run.recording import RunInfo, SignalGroup, skipped_last_row
 
 from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layout
 
@@ -186,6 +186,7 @@ class RerunSink:
             rec.log(entity_path(g), rr.SeriesLines(
                 names=[series_name(n, u) for n, u in zip(g.names, g.units, strict=True)]),
                 static=True)
+        self._tail = None  # (tick, row): the last row handed over, if ``every`` skipped it
         self._strings_last: dict[int, str] = {}
         self.layout = scene_layout(info)
         self._box_done = False
@@ -227,22 +228,25 @@ class RerunSink:
         if self.rec is None or self.closed:
             return
         block = np.asarray(block)
-        rec, info = self.rec, self.info
+        rec = self.rec
         sel = self._selected(first_tick, len(block), self.every)
+        self._tail = skipped_last_row(first_tick, block, sel)
         if len(sel):
-            ticks = first_tick + sel
-            idx = [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
-                   rr.TimeColumn("sim_time", duration=_ns(info, ticks))]
-            rows = block[sel]  # fancy indexing: a copy, the master reuses its buffer
-            for g in info.log_groups:
-                # rows[:, cols] is a fresh copy (send_columns keeps references)
-                rec.send_columns(entity_path(g), indexes=idx,
-                                 columns=[_ScalarColumn(rows[:, g.columns])])
+            # fancy indexing: a copy, the master reuses its buffer
+            self._send_signals(first_tick + sel, block[sel])
         if self.layout is not None:
             self._write_scene(first_tick, block)
         # start the flush without waiting: the data reaches the file within milliseconds
         # while the master goes on (close() waits for everything)
         rec.flush(timeout_sec=0.0)
+
+    def _send_signals(self, ticks: np.ndarray, rows: np.ndarray) -> None:
+        idx = [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
+               rr.TimeColumn("sim_time", duration=_ns(self.info, ticks))]
+        for g in self.info.log_groups:
+            # rows[:, cols] is a fresh copy (send_columns keeps references)
+            self.rec.send_columns(entity_path(g), indexes=idx,
+                                  columns=[_ScalarColumn(rows[:, g.columns])])
 
     def _write_scene(self, first_tick: int, block: np.ndarray) -> None:
         rec, info, lay = self.rec, self.info, self.layout
@@ -299,6 +303,9 @@ class RerunSink:
             return
         rec = self.rec
         try:
+            if self._tail is not None:  # a run that ended before its end: its last tick
+                tick, row = self._tail
+                self._send_signals(np.array([tick]), row[None])
             if self.layout is not None and self.layout.pd is not None \
                     and len(self._desired.points):
                 rec.log("/world/desired_path", rr.LineStrips3D(
