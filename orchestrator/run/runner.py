@@ -11,6 +11,7 @@ import hashlib
 import json
 import os
 import signal
+import sys
 import threading
 import time
 from contextlib import contextmanager
@@ -329,9 +330,11 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
 
 def fork_is_worth_it() -> bool:
     """A writer process pays where there is a second core for it, and forking is safe only
-    from a process with one thread (a fork copies no other thread, nor the locks it held)."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return hasattr(os, "fork") and (cores or 1) > 1 and threading.active_count() == 1
+    from a process with one thread (a fork copies no other thread, nor the locks it held),
+    on Linux (macOS system libraries do not survive a fork without exec)."""
+    if not sys.platform.startswith("linux") or threading.active_count() != 1:
+        return False
+    return len(os.sched_getaffinity(0)) > 1
 
 
 def _describe(exc: BaseException) -> str:

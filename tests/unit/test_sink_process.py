@@ -166,3 +166,22 @@ def test_a_killed_parent_leaves_complete_files(tmp_path):
         time.sleep(0.05)
     got = rows_back(tmp_path, 2)
     assert got.tobytes() == np.arange(2 * 2500.0).reshape(2500, 2).tobytes()
+
+
+def test_no_fork_from_a_process_with_threads():
+    """A fork copies only the calling thread (and whatever locks the others held), so the
+    runner keeps the sinks in process where another thread runs (Dask workers, a user's)."""
+    import threading
+
+    from orchestrator.run.runner import fork_is_worth_it
+
+    one_thread = fork_is_worth_it()
+    assert one_thread == (sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1)
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert fork_is_worth_it() is False
+    finally:
+        stop.set()
+        t.join()
