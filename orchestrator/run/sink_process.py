@@ -160,8 +160,8 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
                 write_pending()
                 error = pickle.loads(conn.recv_bytes())
                 break
-    except (EOFError, OSError):  # the parent is gone: finish the files with what arrived
-        write_pending()
+    except Exception:  # noqa: BLE001 - the parent is gone (or its messages broke off):
+        write_pending()  # finish the files with what arrived
     if error is None and failed is not None:  # the parent did not know yet
         error = f"{type(failed).__name__}: {failed}"
     closing = None
@@ -216,8 +216,7 @@ class SinkProcess:
                 self._check(wait=0.001)  # the child is behind: wait (or learn it failed)
             self._check()
             self._ring.put(self._put, part)
-            self._put += len(part)
-            self._send(_HEAD.pack(_BLOCK, first_tick + k, len(part)))
+            self._send(_HEAD.pack(_BLOCK, first_tick + k, len(part)), rows=len(part))
 
     def write_strings(self, changes) -> None:
         self._check()
@@ -229,9 +228,8 @@ class SinkProcess:
         closing: BaseException | None = None
         try:
             try:
-                self._conn.send_bytes(_HEAD.pack(_CLOSE, 0, 0))
-                self._conn.send_bytes(pickle.dumps(error))
-            except OSError:
+                self._send(_HEAD.pack(_CLOSE, 0, 0), pickle.dumps(error))
+            except SinkError:
                 pass  # the child is gone; _reply says so
             closing = self._reply("close")
         finally:
@@ -245,12 +243,18 @@ class SinkProcess:
         if error is None:  # a failed run's error is already on its way up
             self._raise(self._failed or closing)
 
-    def _send(self, *messages: bytes) -> None:
+    def _send(self, *messages: bytes, rows: int = 0) -> None:
+        """Send ``messages`` (and count ``rows`` handed over) with Ctrl-C and SIGTERM held
+        back, so they are never cut in two: a signal is acted on right after."""
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
         try:
             for m in messages:
                 self._conn.send_bytes(m)
+            self._put += rows
         except OSError:
             raise self._gone("the run ended") from None
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def _reply(self, what: str) -> BaseException | None:
         """Wait for the child's answer to ``what``; an error reported on the way is kept."""
