@@ -42,11 +42,12 @@ def build_master(stop: float = 0.5, step: float = 1e-3) -> Master:
 
 def run_logged(out: Path, stop: float = 0.5, until_tick: int | None = None,
                error: str | None = None, log_signals: tuple[str, ...] = (),
-               writer_process: bool = False, **mcap_kw):
+               writer_process: bool = False, every: int = 1, **mcap_kw):
     m = build_master(stop)
     info = make_run_info(m, scenario_text=SCENARIO, package_version="test",
                          fmu_sha256={"plant": "0" * 64}, log_signals=log_signals)
-    sinks = [RerunSink(out / "run.rrd"), McapSink(out / "run.mcap", **mcap_kw)]
+    sinks = [RerunSink(out / "run.rrd", every=every),
+             McapSink(out / "run.mcap", every=every, **mcap_kw)]
     if writer_process:
         sinks = [SinkProcess(sinks)]
     for s in sinks:
@@ -265,17 +266,8 @@ def test_every_nth_tick_and_the_last_in_both_files(tmp_path):
 def test_a_run_that_ends_early_logs_its_last_tick_whatever_every_is(tmp_path, until_tick):
     """--every 500 of a 2 s run stopped (as a failure or a termination would) at tick 1234:
     ticks 0, 500, 1000 and, written on close, 1234; stopped at 1000: nothing twice."""
-    m = build_master(2.0)
-    info = make_run_info(m)
-    sinks = [SinkProcess([RerunSink(tmp_path / "run.rrd", every=500),
-                          McapSink(tmp_path / "run.mcap", every=500)])]
-    for s in sinks:
-        s.open(info)
-    m.sinks = sinks
-    m.run(until_tick=until_tick)
-    m.flush()
-    for s in sinks:
-        s.close("plant: doStep failed")
+    m, info = run_logged(tmp_path, stop=2.0, until_tick=until_tick, every=500,
+                         error="plant: doStep failed", writer_process=True)
     expect = sorted({0, 500, 1000, until_tick})
     for sig in (rrd_signals(tmp_path / "run.rrd"), mcap_signals(tmp_path / "run.mcap")):
         for key, (steps, _, _) in sig.items():
