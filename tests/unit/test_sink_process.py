@@ -168,20 +168,25 @@ def test_a_killed_parent_leaves_complete_files(tmp_path):
     assert got.tobytes() == np.arange(2 * 2500.0).reshape(2500, 2).tobytes()
 
 
+PROBE = """
+import sys, threading
+sys.path.insert(0, {root!r})
+from orchestrator.run.runner import fork_is_worth_it
+alone = fork_is_worth_it()
+stop = threading.Event()
+t = threading.Thread(target=stop.wait)
+t.start()
+print(alone, fork_is_worth_it())
+stop.set()
+"""
+
+
 def test_no_fork_from_a_process_with_threads():
     """A fork copies only the calling thread (and whatever locks the others held), so the
-    runner keeps the sinks in process where another thread runs (Dask workers, a user's)."""
-    import threading
-
-    from orchestrator.run.runner import fork_is_worth_it
-
-    one_thread = fork_is_worth_it()
-    assert one_thread == (sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1)
-    stop = threading.Event()
-    t = threading.Thread(target=stop.wait)
-    t.start()
-    try:
-        assert fork_is_worth_it() is False
-    finally:
-        stop.set()
-        t.join()
+    runner keeps the sinks in process where another thread runs (Dask workers, a user's).
+    In a fresh process (as `znn-cosim run` is), with two cores on Linux, it forks."""
+    out = subprocess.run([sys.executable, "-c", PROBE.format(root=str(ROOT))],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    can = sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1
+    assert out.stdout.split() == [str(can), "False"]
