@@ -125,9 +125,12 @@ def variables_from(md) -> dict[str, Variable]:
         # "" leaves Variable's default (discrete)
         variability = "" if sv.type != "Real" and sv.variability == "continuous" \
             else sv.variability
+        declared = sv.declaredType if sv.type == "Enumeration" else None
+        items = tuple((i.name, int(i.value)) for i in getattr(declared, "items", None) or ())
         variables[sv.name] = Variable(sv.name, sv.valueReference, sv.causality, sv.type, phys,
                                       start_value(sv), sv.description or "", port, index,
-                                      variability or "")
+                                      variability or "",
+                                      declared.name if declared is not None else "", items)
     return variables
 
 

@@ -35,6 +35,9 @@ class Variable:
     port: str = ""        # vector port name (``Pa`` for ``Pa[3]``)
     index: int = 0        # 0-based position in the port
     variability: str = ""  # FMI 2: continuous, discrete, fixed, tunable or constant
+    # an Enumeration's declared type: its name and its items, (name, value) in order
+    declared_type: str = ""
+    items: tuple[tuple[str, int], ...] = ()
 
     def __post_init__(self):
         if not self.variability:  # FMI 2's default, which only a Real can take

@@ -171,6 +171,46 @@ def test_integer_into_real_needs_a_declared_conversion(fmus, tmp_path):
             fmus, '"a.real_out" = { to = "b.int_in", convert = true }')))
 
 
+def with_enumeration(fmu: Path, out: Path, items: str, name: str = "Option") -> Path:
+    """A copy of the CTypes FMU whose ``Option`` type has ``items`` (and type ``name``)."""
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w") as dst:
+        for entry in src.infolist():
+            data = src.read(entry)
+            if entry.filename == "modelDescription.xml":
+                text = data.decode()
+                head, rest = text.split("<Enumeration>", 1)
+                _, tail = rest.split("</Enumeration>", 1)
+                text = f"{head}<Enumeration>{items}</Enumeration>{tail}"
+                data = text.replace('"Option"', f'"{name}"').encode()
+            dst.writestr(entry, data)
+    return out
+
+
+def test_enumerations_connect_only_with_the_same_items(fmus, tmp_path):
+    """An Enumeration output drives an Enumeration input whose declared type has the same
+    items (names and values), whatever the type is called; otherwise the check names both
+    ports and both item lists."""
+    other = with_enumeration(fmus["CTypes"], tmp_path / "Other.fmu",
+                             '<Item name="Off" value="0"/><Item name="On" value="1"/>', "Mode")
+    same = with_enumeration(fmus["CTypes"], tmp_path / "Same.fmu", "".join(
+        f'<Item name="Option{k}" value="{k}"/>' for k in (1, 2, 3)), "Choice")
+    text = types_scenario(fmus, '"a.enum_out" = "b.enum_in"')
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(write(tmp_path, "other", text.replace(
+            f'fmu = "{fmus["CTypes"]}"\n[components.b.parameters]',
+            f'fmu = "{other}"\n[components.b.parameters]')))
+    assert ("enumeration mismatch a.enum_out is Option {Option1=1, Option2=2, Option3=3}, "
+            "b.enum_in is Mode {Off=0, On=1}") in str(err.value)
+    renamed = text.replace(f'fmu = "{fmus["CTypes"]}"\n[components.b.parameters]',
+                           f'fmu = "{same}"\n[components.b.parameters]')
+    assert renamed != text
+    with Simulation(load_scenario(write(tmp_path, "same", renamed))) as sim:
+        sim.run()
+        assert sim.get("b.enum_out") == 3
+
+
 def stair_scenario(fmus, stop_at=9.0, step=0.2, stop=10.0) -> str:
     return f"""
 [simulation]

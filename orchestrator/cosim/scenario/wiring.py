@@ -65,6 +65,11 @@ def type_problem(source: str, target: str, convert: bool) -> str:
     return " (no conversion between these types)"
 
 
+def enum_text(v) -> str:
+    """An Enumeration's declared type as ``Option {Option1=1, Option2=2}``."""
+    return f"{v.declared_type} {{" + ", ".join(f"{n}={k}" for n, k in v.items) + "}"
+
+
 def check_connections(table, components, problems, broken=frozenset(),
                        excused=None) -> list[Connection]:
     result: list[Connection] = []
@@ -118,6 +123,11 @@ def check_connections(table, components, problems, broken=frozenset(),
                 if problem:
                     mismatches.append(f"type mismatch {sc}.{sn} is {sv.type}, "
                                       f"{dc}.{dn} is {dv.type}{problem}")
+                elif sv.type == dv.type == "Enumeration" and sv.items and dv.items \
+                        and sv.items != dv.items:
+                    mismatches.append(f"enumeration mismatch {sc}.{sn} is {enum_text(sv)}, "
+                                      f"{dc}.{dn} is {enum_text(dv)} (the items must be the "
+                                      "same names with the same values)")
                 elif (sv.type == dv.type == "Real" and sv.physical_unit and dv.physical_unit
                       and sv.physical_unit != dv.physical_unit):
                     mismatches.append(f"unit mismatch {sc}.{sn} [{sv.physical_unit}] -> "
