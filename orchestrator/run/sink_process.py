@@ -27,6 +27,7 @@ import os
 import pickle
 import signal
 import struct
+import time
 from multiprocessing import Pipe
 
 import numpy as np
@@ -268,11 +269,17 @@ class SinkProcess:
             self._failed = self._failed or exc
 
     def _gone(self, what: str) -> SinkError:
-        try:
-            pid, status = os.waitpid(self._pid, os.WNOHANG)
-            code = os.waitstatus_to_exitcode(status) if pid else None
-        except ChildProcessError:
-            code = None
+        code = None
+        # its socket closes a moment before it can be reaped; wait for that (up to 2 s)
+        for _ in range(200):
+            try:
+                pid, status = os.waitpid(self._pid, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if pid:
+                code = os.waitstatus_to_exitcode(status)
+                break
+            time.sleep(0.01)
         return SinkError(f"the writer process ended (exit code {code}) before {what}; "
                          "its files may be unfinished: znn-cosim recover RUN_DIR completes them")
 
