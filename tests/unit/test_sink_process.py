@@ -127,10 +127,12 @@ def test_the_childs_death_is_a_clear_error_in_the_parent(tmp_path):
     sp.open(info_of(1))
     sp.write(0, np.zeros((3, 1)))
     os.kill(sp._pid, signal.SIGKILL)
-    time.sleep(0.2)
+    deadline = time.monotonic() + 20
     with pytest.raises(SinkError, match=r"writer process ended \(exit code -9\)"):
-        for k in range(100):
+        for k in range(10**6):  # until the parent notices (at once, unless the machine is busy)
             sp.write(3 + k, np.zeros((1, 1)))
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
     sp.close("SinkError")  # the run's error: nothing more raised
     with pytest.raises(SinkError, match="recover"):
         sp2 = SinkProcess([Recorder(tmp_path)])
