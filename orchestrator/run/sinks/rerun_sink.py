@@ -60,6 +60,12 @@ def _ns(info: RunInfo, ticks: np.ndarray) -> np.ndarray:
     return (start + ticks.astype(np.int64) * step).astype("timedelta64[ns]")
 
 
+def _timelines(info: RunInfo, ticks: np.ndarray) -> list:
+    """The ``step`` and ``sim_time`` index columns of ``ticks``."""
+    return [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
+            rr.TimeColumn("sim_time", duration=_ns(info, ticks))]
+
+
 @lru_cache(maxsize=256)
 def _list_offsets(n: int, k: int) -> pa.Array:
     """Offsets of n lists of k values (the same for every full block of a port)."""
@@ -241,8 +247,7 @@ class RerunSink:
         rec.flush(timeout_sec=0.0)
 
     def _send_signals(self, ticks: np.ndarray, rows: np.ndarray) -> None:
-        idx = [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
-               rr.TimeColumn("sim_time", duration=_ns(self.info, ticks))]
+        idx = _timelines(self.info, ticks)
         for g in self.info.log_groups:
             # rows[:, cols] is a fresh copy (send_columns keeps references)
             self.rec.send_columns(entity_path(g), indexes=idx,
@@ -261,8 +266,7 @@ class RerunSink:
         if len(sel):
             ticks = first_tick + sel
             fr = scene_frames(lay, block[sel])
-            idx = [rr.TimeColumn("step", sequence=ticks.astype(np.int64)),
-                   rr.TimeColumn("sim_time", duration=_ns(info, ticks))]
+            idx = _timelines(info, ticks)
             rec.send_columns("/world/arm", indexes=idx, columns=[_StripColumn(fr.backbone)])
             if fr.base_position is not None:
                 rec.send_columns("/world/base", indexes=idx, columns=rr.Transform3D.columns(
