@@ -68,12 +68,6 @@ def _vectors(field: int, values: np.ndarray) -> np.ndarray:
     return rec
 
 
-def _points_field(points: np.ndarray) -> bytes:
-    """``LinePrimitive.points`` (field 5: Point3 x, y, z as fields 1-3) packed with numpy;
-    building a Point3 object per point costs ~100x more."""
-    return _vectors(5, np.asarray(points, dtype=float).reshape(-1, 3)).tobytes()
-
-
 @lru_cache(maxsize=64)
 def _line_parts(eid: str, frame: str, color: tuple, thickness: float) -> tuple[bytes, bytes]:
     """The fixed parts of a line entity: the SceneEntity fields after the timestamp and the
@@ -89,8 +83,26 @@ def _line_parts(eid: str, frame: str, color: tuple, thickness: float) -> tuple[b
 def line_entity(eid: str, frame: str, ns: int, points: np.ndarray, color, thickness: float
                 ) -> bytes:
     """A serialized SceneEntity with one line strip (for :func:`scene_update`)."""
+    return line_entities(eid, frame, [ns], np.asarray(points, dtype=float)[None], color,
+                         thickness)[0]
+
+
+def line_entities(eid: str, frame: str, ns, strips: np.ndarray, color, thickness: float
+                  ) -> list[bytes]:
+    """Serialized SceneEntities with one line strip each, one per time (ns) and strip of
+    ``strips`` (n, points, 3): the points (``LinePrimitive.points``, field 5) of all of them
+    packed with numpy in one go; a Point3 object per point would cost ~100x more."""
     rest, line = _line_parts(eid, frame, tuple(color), float(thickness))
-    return _timestamp(ns) + rest + _ld(11, line + _points_field(points))
+    strips = np.asarray(strips, dtype=float)
+    n = len(strips)
+    if not n:
+        return []
+    points = _vectors(5, strips.reshape(-1, 3)).reshape(n, -1)
+    width = points.shape[1]
+    head = _varint(11 << 3 | 2) + _varint(len(line) + width) + line
+    raw = points.tobytes()
+    return [_timestamp(t) + rest + head + raw[j * width:(j + 1) * width]
+            for j, t in enumerate(ns)]
 
 
 def cube_entity(eid: str, frame: str, ns: int, half_sizes: np.ndarray, centre: np.ndarray

@@ -216,9 +216,8 @@ class McapSink:
         if len(sel):
             fr = scene_frames(lay, block[sel])
             ts = self._tick_ns(first_tick + sel).tolist()
-            arm = [fx.scene_update([fx.line_entity("arm", "world", t, fr.backbone[j],
-                                                   fx.ARM_COLOR, 0.012)])
-                   for j, t in enumerate(ts)]
+            arm = [fx.scene_update([e]) for e in fx.line_entities(
+                "arm", "world", ts, fr.backbone, fx.ARM_COLOR, 0.012)]
             tfs = []
             if fr.base_position is not None:
                 tfs.append(fx.frame_transforms("world", "base", ts, fr.base_position,
