@@ -140,6 +140,13 @@ def log_estimate(scenario) -> dict[str, Any]:
             "results": 8 * n_sig * ticks, "per_tick_mcap": per_mcap, "per_tick_rrd": per_rrd}
 
 
+def logged_rows(info: RunInfo, first_tick: int, n: int, every: int) -> np.ndarray:
+    """Rows of a block of ``n`` ticks from ``first_tick`` that a sink logging every
+    ``every``-th tick writes: the multiples of ``every`` and the run's last tick."""
+    ticks = first_tick + np.arange(n)
+    return np.flatnonzero((ticks % every == 0) | (ticks == info.n_ticks - 1))
+
+
 def skipped_last_row(first_tick: int, block: np.ndarray, selected: np.ndarray):
     """(tick, row copy) of the block's last row where ``every`` skipped it (``selected``:
     the logged rows of the block), else None. A sink writes it on close, so a run that ends

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.run.recording import RunInfo, skipped_last_row
+from orchestrator.run.recording import RunInfo, logged_rows, skipped_last_row
 
 from ._signal_proto import (
     MessageLayout,
@@ -138,10 +138,6 @@ class McapSink:
             self._travelled = PathTrace(self.trace_every, final_tick=info.n_ticks - 1)
         self._file.flush()
 
-    def _selected(self, first_tick: int, n: int, every: int) -> np.ndarray:
-        ticks = first_tick + np.arange(n)
-        return np.flatnonzero((ticks % every == 0) | (ticks == self.info.n_ticks - 1))
-
     def _tick_ns(self, ticks: np.ndarray) -> np.ndarray:
         start = int(round(self.info.start * 1e9))
         step = int(round(self.info.step * 1e9))
@@ -151,7 +147,7 @@ class McapSink:
         if self.writer is None or self.closed:
             return
         block = np.asarray(block)
-        sel = self._selected(first_tick, len(block), self.every)
+        sel = logged_rows(self.info, first_tick, len(block), self.every)
         self._tail = skipped_last_row(first_tick, block, sel)
         ns = self._tick_ns(first_tick + sel)
         recs = self._records(first_tick + sel, ns, block[sel])
@@ -212,7 +208,7 @@ class McapSink:
                 t0 = info.tick_ns(first_tick)
                 msgs.append((self._base_ch, 0, t0, fx.scene_update(
                     [fx.cube_entity("base_box", "base", t0, *self._box)])))
-        sel = self._selected(first_tick, len(block), self.scene_every)
+        sel = logged_rows(self.info, first_tick, len(block), self.scene_every)
         if len(sel):
             fr = scene_frames(lay, block[sel])
             ts = self._tick_ns(first_tick + sel).tolist()

@@ -30,7 +30,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
-from orchestrator.run.recording import RunInfo, SignalGroup, skipped_last_row
+from orchestrator.run.recording import RunInfo, SignalGroup, logged_rows, skipped_last_row
 
 from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layout
 
@@ -225,17 +225,12 @@ class RerunSink:
             fmu_sha256_json=json.dumps(info.fmu_sha256, sort_keys=True),
             models_json=json.dumps(info.models, sort_keys=True)), static=True)
 
-    def _selected(self, first_tick: int, n: int, every: int) -> np.ndarray:
-        ticks = first_tick + np.arange(n)
-        last = self.info.n_ticks - 1
-        return np.flatnonzero((ticks % every == 0) | (ticks == last))
-
     def write(self, first_tick: int, block) -> None:
         if self.rec is None or self.closed:
             return
         block = np.asarray(block)
         rec = self.rec
-        sel = self._selected(first_tick, len(block), self.every)
+        sel = logged_rows(self.info, first_tick, len(block), self.every)
         self._tail = skipped_last_row(first_tick, block, sel)
         if len(sel):
             # fancy indexing: a copy, the master reuses its buffer
@@ -262,7 +257,7 @@ class RerunSink:
                                                       colors=[[120, 140, 170]],
                                                       fill_mode="solid"), static=True)
             self._box_done = True
-        sel = self._selected(first_tick, len(block), self.scene_every)
+        sel = logged_rows(self.info, first_tick, len(block), self.scene_every)
         if len(sel):
             ticks = first_tick + sel
             fr = scene_frames(lay, block[sel])
