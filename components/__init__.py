@@ -9,14 +9,16 @@ from components.cabin_robot import CabinRobot
 from components.causal_znn_controller import CausalZnnController
 from components.disturbance import Disturbance
 from components.model_based_controller import ModelBasedController
+from components.mujoco_robot import MujocoCabinRobot
 from components.path import DesiredPath
 from components.pneumatic_robot import PneumaticCabinRobot
 from components.znn_controller import ZnnController
 
 REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, DesiredPath, Disturbance,
                                            PneumaticCabinRobot, BroydenController,
-                                           ModelBasedController, CausalZnnController)}
+                                           ModelBasedController, CausalZnnController,
+                                           MujocoCabinRobot)}
 
 __all__ = ["REGISTRY", "CabinRobot", "ZnnController", "DesiredPath", "Disturbance",
            "PneumaticCabinRobot", "BroydenController", "ModelBasedController",
-           "CausalZnnController"]
+           "CausalZnnController", "MujocoCabinRobot"]

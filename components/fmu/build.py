@@ -226,9 +226,16 @@ def build_all(out_dir: str | Path = "fmus", force: bool = False,
               python: bool = True) -> list[Path]:
     """Build (or keep, when unchanged) every class in ``components.REGISTRY``: the native FMU
     where the model has a C file (else pythonfmu) in ``out_dir``, and with ``python`` the
-    pythonfmu FMU of every model in ``out_dir/python``."""
-    paths = [build_model(cls, out_dir, force=force, log=log, platforms=platforms)
-             for cls in components.REGISTRY.values()]
+    pythonfmu FMU of every model in ``out_dir/python``. A model whose optional package is
+    missing (MuJoCo) is skipped with a line saying what to install."""
+    from components.fmu.native.build import MissingDependency
+
+    paths = []
+    for cls in components.REGISTRY.values():
+        try:
+            paths.append(build_model(cls, out_dir, force=force, log=log, platforms=platforms))
+        except MissingDependency as exc:  # an optional extra: the other models still build
+            log(f"{cls.fmu_name}: skipped ({exc})")
     if python:
         paths += [build_fmu(cls, Path(out_dir) / PYTHON_SUBDIR, force=force, log=log)
                   for cls in components.REGISTRY.values()]

@@ -108,7 +108,8 @@ class Simulation:
                     params[spec.name][f"J0[{i}]"] = float(v)
             unit.setup(sc.start, {**params[spec.name], **spec.inputs})  # inputs: start values
             if cal and spec.name == cal["plant"]:
-                self.calibrated_J0 = calibrate_jacobian(unit, sc.start, sc.step, cal["delta"])
+                self.calibrated_J0 = calibrate_jacobian(unit, sc.start, sc.step, cal["delta"],
+                                                       cal.get("settle", 0.0))
         order = {name: i for i, name in enumerate(sc.components)}
         self.units.sort(key=lambda u: order[u.name])
         self.parameters = params

@@ -36,6 +36,7 @@ import sys
 import tempfile
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from xml.dom import minidom
 from xml.etree.ElementTree import tostring
@@ -60,6 +61,47 @@ CFLAGS = ("-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off")
 
 class BuildError(RuntimeError):
     """The C compiler failed or is missing; the message has its output."""
+
+
+class MissingDependency(BuildError):
+    """A model needs an optional package that is not installed (the message says which)."""
+
+
+@dataclass(frozen=True)
+class Extras:
+    """What a model's native build needs beyond its C files, from the component's optional
+    ``native_build()``: include folders, shared libraries to link and ship beside the binary
+    (found at run time through an ``$ORIGIN`` rpath), the platforms those exist for, and
+    files for the FMU's ``resources/`` and ``documentation/``."""
+
+    include_dirs: tuple[Path, ...] = ()
+    libraries: tuple[Path, ...] = ()
+    platforms: tuple[str, ...] | None = None
+    resources: tuple[tuple[str, bytes], ...] = ()
+    documentation: tuple[tuple[str, bytes], ...] = ()
+
+
+def extras(component_cls: type[Component]) -> Extras:
+    """The component's :class:`Extras` (none for a plain model); :class:`MissingDependency`
+    when an optional package it needs is not installed."""
+    declare = getattr(component_cls, "native_build", None)
+    if declare is None:
+        return Extras()
+    try:
+        spec = declare()
+    except ImportError as exc:
+        raise MissingDependency(f"{component_cls.fmu_name}: {exc}") from exc
+    for key in ("resources", "documentation"):
+        for fname in spec.get(key, {}):
+            if Path(fname).name != fname or fname in ("", ".", ".."):
+                raise BuildError(f"{component_cls.fmu_name}: {key} file name {fname!r} is "
+                                 "not a plain file name")
+    platforms = spec.get("platforms")
+    return Extras(tuple(Path(p) for p in spec.get("include_dirs", ())),
+                  tuple(Path(p) for p in spec.get("libraries", ())),
+                  None if platforms is None else tuple(platforms),
+                  tuple(sorted(spec.get("resources", {}).items())),
+                  tuple(sorted(spec.get("documentation", {}).items())))
 
 
 def host_platform() -> str:
@@ -114,23 +156,29 @@ def compiler(platform: str) -> list[str]:
     return [*zig, "-target", PLATFORMS[platform][0]]
 
 
-def compile_command(cc: Sequence[str], name: str, platform: str, out: Path) -> list[str]:
+def compile_command(cc: Sequence[str], name: str, platform: str, out: Path,
+                    extra: Extras = Extras()) -> list[str]:
     """The compile-and-link command, run inside a ``sources/`` folder."""
     flags = list(CFLAGS)
     if platform != "win64":
         flags.insert(1, "-fPIC")
     if platform == "linux64":
         flags.append("-Wl,--no-undefined")  # a missing model function fails the build
-    libs = ["-lm"] if platform != "win64" else []
-    return [*cc, *flags, "-I.", f"{name}.c", "fmi2_slave.c", "-o", str(out), *libs]
+    includes = [f"-I{d}" for d in extra.include_dirs]
+    libs = [str(lib) for lib in extra.libraries]
+    if libs:
+        libs.append("-Wl,-rpath,$ORIGIN")  # the shipped copies beside the binary
+    libs += ["-lm"] if platform != "win64" else []
+    return [*cc, *flags, "-I.", *includes, f"{name}.c", "fmi2_slave.c", "-o", str(out), *libs]
 
 
-def compile_binary(sources: Path, name: str, platform: str, out: Path) -> None:
+def compile_binary(sources: Path, name: str, platform: str, out: Path,
+                   extra: Extras = Extras()) -> None:
     """Compile the sources in ``sources`` into the shared library ``out`` (only that file:
     the linker's by-products, such as a Windows import library, stay behind)."""
     with tempfile.TemporaryDirectory(prefix=f"znn_cc_{name}_") as tmp:
         built = Path(tmp) / out.name
-        cmd = compile_command(compiler(platform), name, platform, built)
+        cmd = compile_command(compiler(platform), name, platform, built, extra)
         try:
             proc = subprocess.run(cmd, cwd=sources, capture_output=True, text=True)
         except OSError as exc:
@@ -214,7 +262,8 @@ def stage_sources(component_cls: type[Component], guid: str, dest: Path) -> list
     return sorted(p.name for p in dest.iterdir())
 
 
-def source_hash(component_cls: type[Component], platforms: Sequence[str]) -> str:
+def source_hash(component_cls: type[Component], platforms: Sequence[str],
+                extra: Extras = Extras()) -> str:
     """Content hash of everything the native FMU is built from (GUID-independent)."""
     with tempfile.TemporaryDirectory(prefix="znn_native_hash_") as tmp:
         stage = Path(tmp)
@@ -222,9 +271,12 @@ def source_hash(component_cls: type[Component], platforms: Sequence[str]) -> str
         h = hashlib.sha256()
         h.update(f"native\0{' '.join(CFLAGS)}\0{','.join(platforms)}\0".encode())
         h.update(_description_xml(component_cls, "{}"))
-        for f in sorted(stage.iterdir()):
-            data = f.read_bytes()
-            h.update(f"{f.name}\0{len(data)}\0".encode())
+        files = [(f.name, f.read_bytes()) for f in sorted(stage.iterdir())]
+        files += [(f"lib/{lib.name}", lib.read_bytes()) for lib in extra.libraries]
+        files += [(f"resources/{n}", b) for n, b in extra.resources]
+        files += [(f"documentation/{n}", b) for n, b in extra.documentation]
+        for fname, data in files:
+            h.update(f"{fname}\0{len(data)}\0".encode())
             h.update(data)
         return h.hexdigest()
 
@@ -247,10 +299,16 @@ def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus
     """Write ``out_dir/<fmu_name>.fmu`` from the model's C file (skipped when unchanged)."""
     name = component_cls.fmu_name
     platforms = parse_platforms(platforms)
+    extra = extras(component_cls)
+    if extra.platforms is not None:
+        unsupported = [p for p in platforms if p not in extra.platforms]
+        if unsupported:
+            raise BuildError(f"{name}: cannot be built for {', '.join(unsupported)} (its "
+                             f"libraries exist for {', '.join(extra.platforms)} only)")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{name}.fmu"
-    digest = source_hash(component_cls, platforms)
+    digest = source_hash(component_cls, platforms, extra)
     if keep_existing(target, digest, force, log, " (native)"):
         return target
     guid = guid_for(component_cls, digest)
@@ -261,9 +319,16 @@ def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus
         for plat in platforms:
             binary = root / "binaries" / plat / f"{name}{PLATFORMS[plat][1]}"
             binary.parent.mkdir(parents=True, exist_ok=True)
-            compile_binary(sources, name, plat, binary.resolve())
+            compile_binary(sources, name, plat, binary.resolve(), extra)
+            for lib in extra.libraries:
+                shutil.copyfile(lib, binary.parent / lib.name)
         (root / "modelDescription.xml").write_bytes(_description_xml(component_cls, guid))
         (root / "resources").mkdir()
+        for folder, files in (("resources", extra.resources),
+                              ("documentation", extra.documentation)):
+            for fname, data in files:
+                (root / folder).mkdir(exist_ok=True)
+                (root / folder / fname).write_bytes(data)
         (root / "resources" / HASH_FILE).write_text(digest + "\n")
         partial = out_dir / f".{name}.{os.getpid()}.partial.fmu"
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:

@@ -282,6 +282,7 @@ void fmi2FreeInstance(fmi2Component c)
 {
     if (!c) return;
     Slave *sl = slave_of(c);
+    if (sl->m.release) sl->m.release(&sl->m);
     free_strings(sl);
     free(sl->m.x);
     free(sl->name);

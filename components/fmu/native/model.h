@@ -34,6 +34,11 @@ struct ModelInstance {
     /* log an error with its reason (always reaches the FMI logger, debug logging or not) */
     void (*error)(ModelInstance *m, const char *fmt, ...);
     void *plumbing;      /* private to fmi2_slave.c */
+    /* A model that owns more than its state (e.g. a physics engine's objects) keeps it here,
+     * and sets `release` to free it; the plumbing calls release at fmi2FreeInstance. Both
+     * start NULL, and the FMU state never holds them (it holds x). */
+    void *data;
+    void (*release)(ModelInstance *m);
 };
 
 /* Defined by each model file. */

@@ -3,7 +3,8 @@
 Everything in it comes from the component's Python port declaration
 (``components.contract``), so the C model file repeats none of it by hand. For a port
 ``Pa`` (a vector of 5) the header defines ``VR_Pa`` (its first value reference) and
-``N_Pa`` (5); the start values sit in tables indexed by value reference, which the shared
+``N_Pa`` (5); a component's ``native_constants`` (name -> number) become ``#define``s;
+the start values sit in tables indexed by value reference, which the shared
 plumbing copies into the instance at instantiation.
 """
 
@@ -36,6 +37,8 @@ def ports_header(component: type[Component], guid: str) -> str:
         f"#define N_VARS {n_vars}",
         "",
     ]
+    for cname, value in getattr(component, "native_constants", {}).items():
+        lines.append(f"#define {cname} {value!r}")
     for port, vr in layout:
         lines.append(f"#define VR_{port.name} {vr}  /* {port.kind.value} "
                      f"{port.type.value} [{', '.join(dict.fromkeys(port.units()))}] */")

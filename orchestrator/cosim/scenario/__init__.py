@@ -29,6 +29,7 @@ A scenario::
     plant = "plant"
     controller = "ctrl"
     delta = 1e-4            # m
+    settle = 0.0            # s at rest after each drive (a dynamic plant), 0..10
 
 :func:`load_scenario` gathers every problem (naming component and port) and raises one
 :class:`ScenarioError` listing them all.

@@ -7,6 +7,7 @@ from __future__ import annotations
 from fnmatch import fnmatchcase
 
 _LOGGING = {"rerun": True, "mcap": True, "every": 1, "signals": []}
+MAX_SETTLE = 10.0  # s: [calibration] settle (12 experiments of this length at most)
 
 
 def check_logging(table, components, problems):
@@ -114,7 +115,7 @@ def check_calibration(table, components, problems, warnings, broken=frozenset())
     if not isinstance(table, dict):
         problems.append("[calibration] must be a table with plant and controller")
         return None
-    unknown = set(table) - {"plant", "controller", "delta", "enabled"}
+    unknown = set(table) - {"plant", "controller", "delta", "settle", "enabled"}
     for key in sorted(unknown):
         problems.append(f"[calibration]: unknown key {key!r}")
     if not table.get("enabled", True):
@@ -152,7 +153,15 @@ def check_calibration(table, components, problems, warnings, broken=frozenset())
     if ctrl in components and any(n.startswith("J0[") for n in components[ctrl].parameters):
         warnings.append(f"[calibration] replaces the {ctrl}.J0 given in the scenario or by "
                         "--set")
+    settle = table.get("settle", 0.0)
+    bad = False
     if not isinstance(delta, int | float) or isinstance(delta, bool) or not delta > 0:
         problems.append(f"[calibration]: delta = {delta!r} must be > 0 m")
+        bad = True
+    if (not isinstance(settle, int | float) or isinstance(settle, bool)
+            or not 0 <= settle <= MAX_SETTLE):
+        problems.append(f"[calibration]: settle = {settle!r} must be 0..{MAX_SETTLE:g} s")
+        bad = True
+    if bad or unknown:
         return None
-    return {"plant": plant, "controller": ctrl, "delta": float(delta)} if not unknown else None
+    return {"plant": plant, "controller": ctrl, "delta": float(delta), "settle": float(settle)}

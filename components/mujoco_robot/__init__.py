@@ -1,0 +1,3 @@
+from components.mujoco_robot.component import MujocoCabinRobot
+
+__all__ = ["MujocoCabinRobot"]
