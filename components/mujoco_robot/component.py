@@ -68,7 +68,7 @@ from .mjcf import BASES, mjcf
 
 STATIONS = 11          # backbone and bellow stations per section, both ends included
 DISCS_MAX = 20         # the largest discretisation an FMU state has room for
-MJ_STATE_MAX = 4096    # doubles of MuJoCo state an FMU state holds (discs <= DISCS_MAX)
+MJ_STATE_MAX = 1024    # doubles of MuJoCo state an FMU state holds (discs <= DISCS_MAX)
 SETTLE_DAMPING = 5.0   # damping factor while the arm settles to its initial equilibrium
 SETTLE_BASE_DAMPING = 1e4  # N s/m (and N m s/rad) on the base dofs while it settles
 SETTLE_STEPS_MAX = 20000   # physics steps at most
