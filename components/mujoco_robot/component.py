@@ -94,11 +94,17 @@ def import_mujoco():
     return mujoco
 
 
+_NO_RATE = ("a dynamic arm has no pose rate that answers the command of the same instant, so "
+            "the paper formulation (ZnnController, fed the plant's Pa_dot and Pa_ddot) cannot "
+            "run on it; use CausalZnnController, which estimates the rates from Pa and q")
+
+
 class MujocoCabinRobot(Component):
     fmu_name = "MujocoCabinRobot"
     fmu_description = ("Space in-cabin robot simulated by MuJoCo: a floating base and a "
                        "2-section arm of rigid discs with elastic joints, its 6 bellows "
                        "tendons on position servos")
+    absent_ports = {"Pa_dot": _NO_RATE, "Pa_ddot": _NO_RATE}  # the scenario checks say why
     native_constants = {"STATIONS": STATIONS, "DISCS_MAX": DISCS_MAX,
                         "MJ_STATE_MAX": MJ_STATE_MAX, "SETTLE_DAMPING": SETTLE_DAMPING,
                         "SETTLE_BASE_DAMPING": SETTLE_BASE_DAMPING,

@@ -197,3 +197,69 @@ def test_one_step_is_not_the_static_jacobian_and_settling_gives_it(fmu):
     rel = lambda J: np.linalg.norm(J - static) / np.linalg.norm(static)  # noqa: E731
     assert rel(one_step) > 0.1
     assert rel(settled) < 0.01
+
+
+# --- the scenarios, end to end: tracking and the 3D scene in both files ---------------------
+def test_cli_tracks_the_damped_arm_and_draws_bellows_discs_and_base(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import rerun as rr
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from orchestrator.run.sinks.mcap_read import read_mcap
+
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run",
+                           "mujoco_circle_damped_causal", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["samples"] == 20001
+    assert summary["position_rmse_mm"] <= 0.2
+    assert "MujocoCabinRobot" in (out / "scenario.toml").read_text()
+    chunks = rr.chunk.RrdReader(out / "run.rrd").stream().to_chunks()
+    entities = {c.entity_path for c in chunks}
+    assert {"/world/bellows", "/world/discs", "/world/base"} <= entities
+    bellows = next(c.to_record_batch() for c in chunks
+                   if c.entity_path == "/world/bellows" and not c.is_static)
+    strips = bellows.column("LineStrips3D:strips").to_pylist()[0]
+    assert len(strips) == 6 and all(len(s) == 11 for s in strips)
+    dec = DecoderFactory()
+    ids = set()
+    for schema, ch, msg in read_mcap(out / "run.mcap"):
+        if ch.topic == "/scene":
+            ids |= {e.id for e in dec.decoder_for("protobuf", schema)(msg.data).entities}
+    assert {"arm", "bellows", "discs"} <= ids
+
+
+def test_the_paper_formulation_on_the_dynamic_plant_is_refused_with_the_reason(fmu_dir,
+                                                                               tmp_path):
+    from orchestrator.cosim.scenario import ScenarioError, load_scenario
+
+    scenario = tmp_path / "paper_on_mujoco.toml"
+    scenario.write_text(f"""
+[simulation]
+stop = 1.0
+step = 0.001
+[components.plant]
+fmu = "{fmu_dir / 'MujocoCabinRobot.fmu'}"
+[components.path]
+fmu = "{fmu_dir / 'Path.fmu'}"
+[components.controller]
+fmu = "{fmu_dir / 'ZnnController.fmu'}"
+[connections]
+"path.Pd" = "controller.Pd"
+"path.Pd_dot" = "controller.Pd_dot"
+"plant.Pa" = "controller.Pa"
+"plant.Pa_dot" = "controller.Pa_dot"
+"plant.Pa_ddot" = "controller.Pa_ddot"
+"controller.qdot" = "plant.qdot"
+""")
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario(scenario)
+    text = str(exc.value)
+    for port in ("Pa_dot", "Pa_ddot"):
+        assert f"MujocoCabinRobot has no port plant.{port}: a dynamic arm" in text
+    assert "use CausalZnnController" in text

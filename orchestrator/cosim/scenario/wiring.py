@@ -4,6 +4,7 @@ connection."""
 
 from __future__ import annotations
 
+from components import REGISTRY
 from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo
 from orchestrator.cosim.ports import parse_port_ref, split_index
@@ -41,8 +42,10 @@ def _resolve(ref, components, causality, problems, where):
     info = spec.info
     names = info.port_names(port)  # a port, or one element such as "Pa[3]"
     if not names:
+        # one of our models may say why it lacks a port others have (absent_ports)
+        why = getattr(REGISTRY.get(info.model_name), "absent_ports", {}).get(port)
         problems.append(f"{where}: {info.model_name} has no port {comp}.{port}"
-                        f"{index_detail(info, port)}")
+                        f"{index_detail(info, port)}" + (f": {why}" if why else ""))
         return None
     actual = info.variables[names[0]].causality
     if actual != causality:

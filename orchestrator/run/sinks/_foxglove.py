@@ -20,6 +20,8 @@ from mcap_protobuf.schema import build_file_descriptor_set
 from ._signal_proto import varint as _varint
 
 ARM_COLOR = (0.9, 0.55, 0.16, 1.0)
+BELLOW_COLOR = (0.35, 0.67, 0.43, 1.0)
+DISC_COLOR = (0.78, 0.78, 0.82, 1.0)
 DESIRED_COLOR = (0.24, 0.63, 1.0, 1.0)
 TRAVELLED_COLOR = (1.0, 0.31, 0.31, 1.0)
 BASE_COLOR = (0.47, 0.55, 0.67, 0.8)
@@ -69,10 +71,11 @@ def _vectors(field: int, values: np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _line_parts(eid: str, frame: str, color: tuple, thickness: float) -> tuple[bytes, bytes]:
+def _line_parts(eid: str, frame: str, color: tuple, thickness: float,
+                kind: int = LinePrimitive.LINE_STRIP) -> tuple[bytes, bytes]:
     """The fixed parts of a line entity: the SceneEntity fields after the timestamp and the
     LinePrimitive fields before the points."""
-    line = LinePrimitive(type=LinePrimitive.LINE_STRIP, pose=Pose(orientation=Quaternion(w=1.0)),
+    line = LinePrimitive(type=kind, pose=Pose(orientation=Quaternion(w=1.0)),
                          thickness=thickness, scale_invariant=False,
                          color=Color(r=color[0], g=color[1], b=color[2], a=color[3]))
     entity = SceneEntity(frame_id=frame, id=eid, frame_locked=True)
@@ -87,12 +90,22 @@ def line_entity(eid: str, frame: str, ns: int, points: np.ndarray, color, thickn
                          thickness)[0]
 
 
-def line_entities(eid: str, frame: str, ns, strips: np.ndarray, color, thickness: float
-                  ) -> list[bytes]:
+def segment_entities(eid: str, frame: str, ns, strips: np.ndarray, color, thickness: float
+                     ) -> list[bytes]:
+    """Serialized SceneEntities, one per time (ns), each one ``LINE_LIST`` of every segment
+    of that row's strips (``strips``: (n, strips, points, 3))."""
+    strips = np.asarray(strips, dtype=float)
+    pairs = np.stack([strips[:, :, :-1], strips[:, :, 1:]], axis=3)  # (n, k, p - 1, 2, 3)
+    return line_entities(eid, frame, ns, pairs.reshape(len(strips), -1, 3), color, thickness,
+                         LinePrimitive.LINE_LIST)
+
+
+def line_entities(eid: str, frame: str, ns, strips: np.ndarray, color, thickness: float,
+                  kind: int = LinePrimitive.LINE_STRIP) -> list[bytes]:
     """Serialized SceneEntities with one line strip each, one per time (ns) and strip of
     ``strips`` (n, points, 3): the points (``LinePrimitive.points``, field 5) of all of them
     packed with numpy in one go; a Point3 object per point would cost ~100x more."""
-    rest, line = _line_parts(eid, frame, tuple(color), float(thickness))
+    rest, line = _line_parts(eid, frame, tuple(color), float(thickness), kind)
     strips = np.asarray(strips, dtype=float)
     n = len(strips)
     if not n:

@@ -212,8 +212,12 @@ class McapSink:
         if len(sel):
             fr = scene_frames(lay, block[sel])
             ts = self._tick_ns(first_tick + sel).tolist()
-            arm = [fx.scene_update([e]) for e in fx.line_entities(
-                "arm", "world", ts, fr.backbone, fx.ARM_COLOR, 0.012)]
+            parts = [fx.line_entities("arm", "world", ts, fr.backbone, fx.ARM_COLOR, 0.012)]
+            for eid, strips, color, width in (("bellows", fr.bellows, fx.BELLOW_COLOR, 0.006),
+                                              ("discs", fr.discs, fx.DISC_COLOR, 0.004)):
+                if strips is not None:
+                    parts.append(fx.segment_entities(eid, "world", ts, strips, color, width))
+            arm = [fx.scene_update(list(row)) for row in zip(*parts, strict=True)]
             tfs = []
             if fr.base_position is not None:
                 tfs.append(fx.frame_transforms("world", "base", ts, fr.base_position,

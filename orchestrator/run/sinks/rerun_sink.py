@@ -5,7 +5,8 @@ Layout (docs/design.md §6):
   ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``; a String
   output is a ``TextLog`` at ``/<unit>/<name>``, logged where it changes;
 - ``/world``: the 3D scene (see :mod:`orchestrator.run.sinks.scene`): ``/world/base``
-  (Transform3D + static Boxes3D), ``/world/arm`` (LineStrips3D backbone),
+  (Transform3D + static Boxes3D), ``/world/arm`` (LineStrips3D backbone), with a plant that
+  gives them ``/world/bellows`` and ``/world/discs`` (LineStrips3D),
   ``/world/end_effector`` (Transform3D + TransformAxes3D), ``/world/desired_path`` and
   ``/world/travelled_path`` (LineStrips3D, accumulated; the desired path is also logged
   static over the whole run on close);
@@ -93,7 +94,8 @@ class _ScalarColumn:
 
 
 class _StripColumn:
-    """A ``LineStrips3D`` strips column of one strip per row from (rows, points, 3) floats:
+    """A ``LineStrips3D`` strips column from (rows, points, 3) floats (one strip per row) or
+    (rows, strips, points, 3):
     what ``LineStrips3D.columns(strips=...).partition([1] * rows)`` gives, at 1/30 of its
     cost."""
 
@@ -103,13 +105,15 @@ class _StripColumn:
         nullable=False))))
 
     def __init__(self, strips: np.ndarray):
-        n, p, _ = strips.shape
+        if strips.ndim == 3:  # one strip per row
+            strips = strips[:, None]
+        n, k, p, _ = strips.shape  # rows, strips per row, points per strip
         inner = self._type.value_type
         points = pa.FixedSizeListArray.from_arrays(
             pa.array(np.ascontiguousarray(strips, dtype=np.float32).reshape(-1)),
             type=inner.value_type)
         self._array = pa.ListArray.from_arrays(
-            _list_offsets(n, 1), pa.ListArray.from_arrays(_list_offsets(n, p), points,
+            _list_offsets(n, k), pa.ListArray.from_arrays(_list_offsets(n * k, p), points,
                                                           type=inner), type=self._type)
 
     def component_descriptor(self):
@@ -204,6 +208,12 @@ class RerunSink:
             # only the style is static: static strips would hide the logged ones
             rec.log("/world/arm", rr.LineStrips3D.from_fields(colors=[[230, 140, 40]],
                                                               radii=[0.006]), static=True)
+            if self.layout.bellows:
+                rec.log("/world/bellows", rr.LineStrips3D.from_fields(
+                    colors=[[90, 170, 110]], radii=[0.003]), static=True)
+            if self.layout.ring_stations and self.layout.bellows:
+                rec.log("/world/discs", rr.LineStrips3D.from_fields(
+                    colors=[[200, 200, 210]], radii=[0.002]), static=True)
         rec.flush()
 
     def _log_metadata(self, info: RunInfo) -> None:
@@ -263,6 +273,11 @@ class RerunSink:
             fr = scene_frames(lay, block[sel])
             idx = _timelines(info, ticks)
             rec.send_columns("/world/arm", indexes=idx, columns=[_StripColumn(fr.backbone)])
+            if fr.bellows is not None:
+                rec.send_columns("/world/bellows", indexes=idx,
+                                 columns=[_StripColumn(fr.bellows)])
+            if fr.discs is not None:
+                rec.send_columns("/world/discs", indexes=idx, columns=[_StripColumn(fr.discs)])
             if fr.base_position is not None:
                 rec.send_columns("/world/base", indexes=idx, columns=rr.Transform3D.columns(
                     translation=fr.base_position, quaternion=fr.base_quaternion))

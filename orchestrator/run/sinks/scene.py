@@ -5,9 +5,17 @@ the unit with a ``backbone`` output is the plant (``Pa``, ``r0``, optional ``att
 output), the unit with a ``Pd`` output is the path. Without a ``backbone`` output there is
 no scene. Any missing piece (no ``r0``, no ``Pa``, no path) is just left out.
 
-Base attitude: the plant's ``attitude`` is an *input* and the master records outputs only.
-The scene uses an output port named ``attitude`` (3 wide) if some unit has one (the plant
-first), and otherwise takes the attitude as 0 (the paper's value).
+Base attitude: a plant that simulates its base's rotation (MujocoCabinRobot) gives it as a
+``base_quat`` output (w, x, y, z). Otherwise the plant's ``attitude`` is an *input* and the
+master records outputs only: the scene uses an output port named ``attitude`` (3 wide) if
+some unit has one (the plant first), and otherwise takes the attitude as 0 (the paper's
+value).
+
+Bellows and discs: a plant with a ``bellow_lines`` output (each of its 6 bellows as a
+polyline, the same number of stations as its backbone) gets them drawn, and a ring through
+the three bellows of a section at each station that is a disc (every station, unless the
+plant has a ``discs`` parameter, set in the scenario or, for our own model, its default:
+then the stations at whole disc indices).
 
 Frames: ``world`` (inertial), ``base`` (at r0, rotated by R_B = Rx(alpha) Ry(beta) Rz(theta),
 Eq. 6) and ``end_effector`` (at Pa[1..3], z axis along the tool direction
@@ -39,6 +47,9 @@ class SceneLayout:
     attitude: list[int] | None = None
     path: str | None = None
     pd: list[int] | None = None
+    base_quat: list[int] | None = None   # w, x, y, z
+    bellows: list[int] | None = None     # 6 polylines of n_points / 2 stations each
+    ring_stations: list[int] | None = None  # station indices (per section) with a disc
 
     @property
     def n_points(self) -> int:
@@ -54,6 +65,14 @@ def _find(groups: list[SignalGroup], port: str, width: int | None = None,
     return None
 
 
+def _default_discs(info: RunInfo, plant: str):
+    """The ``discs`` start value of the plant's model when it is one of ours, else None."""
+    from components import REGISTRY
+
+    cls = REGISTRY.get(info.models.get(plant, ""))
+    return cls.default_params().get("discs") if cls is not None else None
+
+
 def scene_layout(info: RunInfo) -> SceneLayout | None:
     """The scene's columns, or ``None`` when no unit has a ``backbone`` output."""
     bb = _find(info.groups, "backbone")
@@ -64,12 +83,27 @@ def scene_layout(info: RunInfo) -> SceneLayout | None:
     pa = _find(info.groups, "Pa", 5, plant)
     att = _find(info.groups, "attitude", 3, plant) or _find(info.groups, "attitude", 3)
     pd = _find(info.groups, "Pd", 3)
+    quat = _find(info.groups, "base_quat", 4, plant)
+    bellows = _find(info.groups, "bellow_lines", None, plant)
+    n_points = len(bb.columns) // 3
+    if bellows is not None and (n_points % 2 or len(bellows.columns) != 3 * 3 * n_points):
+        bellows = None  # 6 bellows of one section's stations each, or nothing
+    rings = None
+    if bellows is not None:
+        per_section = n_points // 2
+        discs = info.parameters.get(plant, {}).get("discs", _default_discs(info, plant))
+        rings = list(range(per_section))
+        if isinstance(discs, int) and discs > 0 and per_section > 1:
+            rings = [i for i in rings if (i * discs) % (per_section - 1) == 0]
     return SceneLayout(plant=plant, backbone=list(bb.columns),
                        r0=r0.columns[:3] if r0 else None,
                        pa=pa.columns[:5] if pa else None,
                        attitude=att.columns[:3] if att else None,
                        path=pd.source if pd else None,
-                       pd=pd.columns[:3] if pd else None)
+                       pd=pd.columns[:3] if pd else None,
+                       base_quat=quat.columns[:4] if quat else None,
+                       bellows=list(bellows.columns) if bellows else None,
+                       ring_stations=rings)
 
 
 # --- rotations (vectorised over rows; quaternions are x, y, z, w) ---------------------------
@@ -134,6 +168,32 @@ class SceneFrames:
     ee_position: np.ndarray | None       # (n, 3)
     ee_quaternion: np.ndarray | None     # (n, 4)
     desired: np.ndarray | None           # (n, 3) Pd[1..3]
+    bellows: np.ndarray | None = None    # (n, 6, stations, 3)
+    discs: np.ndarray | None = None      # (n, rings, RING_POINTS, 3)
+
+
+RING_POINTS = 17  # per disc ring, closed (the first point repeated)
+
+
+def disc_rings(bellows: np.ndarray, spine: np.ndarray, stations: list[int]) -> np.ndarray:
+    """(n, 2 * len(stations), RING_POINTS, 3): a circle through the three bellows of each
+    section at each listed station, centred on the backbone point there."""
+    n, _, per_section, _ = bellows.shape
+    angle = np.linspace(0.0, 2 * np.pi, RING_POINTS)
+    rings = []
+    for sec in (0, 1):
+        for i in stations:
+            b = bellows[:, 3 * sec:3 * sec + 3, i, :]          # (n, 3 bellows, 3)
+            c = spine[:, sec * per_section + i, :]             # (n, 3)
+            u = b[:, 0] - c
+            r = np.linalg.norm(u, axis=1, keepdims=True)
+            u = u / np.where(r > 0, r, 1.0)
+            normal = np.cross(b[:, 1] - b[:, 0], b[:, 2] - b[:, 0])
+            normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+            v = np.cross(normal, u)
+            rings.append(c[:, None] + r[:, None] * (np.cos(angle)[None, :, None] * u[:, None]
+                                                    + np.sin(angle)[None, :, None] * v[:, None]))
+    return np.stack(rings, axis=1)
 
 
 def scene_frames(layout: SceneLayout, rows: np.ndarray) -> SceneFrames:
@@ -143,14 +203,24 @@ def scene_frames(layout: SceneLayout, rows: np.ndarray) -> SceneFrames:
     spine = rows[:, layout.backbone].reshape(n, layout.n_points, 3)
     att = rows[:, layout.attitude] if layout.attitude else np.zeros((n, 3))
     base_p = rows[:, layout.r0] if layout.r0 else None
-    base_q = base_quaternion(att) if layout.r0 else None
+    base_q = None
+    if layout.r0 and layout.base_quat:
+        wxyz = rows[:, layout.base_quat]
+        base_q = np.concatenate([wxyz[:, 1:], wxyz[:, :1]], axis=1)  # x, y, z, w
+    elif layout.r0:
+        base_q = base_quaternion(att)
     ee_p = ee_q = None
     if layout.pa:
         pa = rows[:, layout.pa]
         ee_p = pa[:, :3].copy()
         ee_q = ee_quaternion(pa[:, 3], pa[:, 4])
     desired = rows[:, layout.pd] if layout.pd else None
-    return SceneFrames(spine, base_p, base_q, ee_p, ee_q, desired)
+    bellows = discs = None
+    if layout.bellows:
+        bellows = rows[:, layout.bellows].reshape(n, 6, layout.n_points // 2, 3)
+        if layout.ring_stations:
+            discs = disc_rings(bellows, spine, layout.ring_stations)
+    return SceneFrames(spine, base_p, base_q, ee_p, ee_q, desired, bellows, discs)
 
 
 def base_box(layout: SceneLayout, first_row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
