@@ -37,6 +37,8 @@ from components.controllers import check_controller_common, controller_ports, da
 
 class BroydenController(Component):
     fmu_name = "BroydenController"
+    # read only for the eps diagnostic: a plant without a pose rate may leave them unwired
+    diagnostic_inputs = ("Pa_dot", "Pa_ddot")
     fmu_description = ("Model-less resolved-rate tracking controller with a Broyden rank-one "
                        "secant Jacobian update (baseline for the ZNN controller)")
     ports = controller_ports((

@@ -40,6 +40,8 @@ def _with_q_feedthrough(ports: tuple) -> tuple:
 
 class ModelBasedController(Component):
     fmu_name = "ModelBasedController"
+    # read only for the eps diagnostic: a plant without a pose rate may leave them unwired
+    diagnostic_inputs = ("Pa_dot", "Pa_ddot")
     fmu_description = ("Known-model resolved-rate tracking controller: constant-curvature "
                        "Jacobian of the measured bellow lengths (reference for the ZNN)")
     ports = _with_q_feedthrough(controller_ports((

@@ -32,8 +32,15 @@ def quick(tmp_path_factory) -> Path:
 
 
 def grid():
-    return set(itertools.product(compare.PATHS, compare.DISTURBANCES, compare.PLANTS,
-                                 compare.CONTROLLERS))
+    """Every combination but the pairs that cannot be wired: the paper ZNN needs a Pa_dot
+    that the MuJoCo plant does not have."""
+    every = set(itertools.product(compare.PATHS, compare.DISTURBANCES, compare.PLANTS,
+                                  compare.CONTROLLERS))
+    unwired = {(p, c) for p, c in itertools.product(compare.PLANTS, compare.CONTROLLERS)
+               if compare.PLANTS[p][1] == "MujocoCabinRobot"
+               and compare.CONTROLLERS[c][1] == "ZnnController"}
+    assert set(compare.unwired_pairs()) == {("MujocoCabinRobot", "ZnnController")}
+    return {k for k in every if (k[2], k[3]) not in unwired}
 
 
 def test_compare_writes_every_file_with_one_row_per_case(quick):
@@ -66,7 +73,11 @@ def test_compare_writes_every_file_with_one_row_per_case(quick):
 def test_swapped_scenarios_are_written_and_valid(quick):
     files = sorted((quick / "scenarios").glob("*.toml"))
     fmus = {(p[1], c[1]) for p in compare.PLANTS.values() for c in compare.CONTROLLERS.values()}
-    assert len(files) == len(compare.PATHS) * len(fmus) == 16
+    fmus -= {("MujocoCabinRobot", "ZnnController")}
+    assert len(files) == len(compare.PATHS) * len(fmus) == 22
+    mj = load_scenario(quick / "scenarios" / "circle-MujocoCabinRobot-BroydenController.toml")
+    assert mj.calibration["settle"] == compare.grid.MUJOCO_SETTLE_QUICK_S > 0
+    assert not any(c.output.startswith("Pa_d") for c in mj.connections)
     rows = json.loads((quick / "compare.json").read_text())
     assert {(quick / r["scenario"]).resolve() for r in rows} == {f.resolve() for f in files}
     sc = load_scenario(quick / "scenarios" / "clover-PneumaticCabinRobot-BroydenController.toml",

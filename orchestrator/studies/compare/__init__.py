@@ -10,7 +10,9 @@ variant and the disturbance. The grid:
   ``dq_source = command``), Broyden with ``dq_source = measured``, model-based
   (ModelBasedController);
 - plants: ideal (CabinRobot), a 20 ms bellow lag (PneumaticCabinRobot ``tau = 0.02``),
-  Pa sensor noise (PneumaticCabinRobot ``sigma_Pa = 1e-4`` m / rad, no lag), both;
+  Pa sensor noise (PneumaticCabinRobot ``sigma_Pa = 1e-4`` m / rad, no lag), both; the
+  MuJoCo arm (MujocoCabinRobot) lightly and heavily damped (every controller but the paper
+  ZNN, which needs a ``Pa_dot`` it does not have: ``grid_keys``);
 - paths: circle, clover; gamma = 5 (the scenarios' value); disturbance: none or sinusoidal
   (Disturbance ``kind = sinusoidal`` with its defaults, the paper's 0.005 sin(5 pi t / Td)).
 
@@ -46,7 +48,9 @@ from orchestrator.studies.compare.grid import (
     QUICK_STOP_S,
     SIGMA_PA,
     TAU_S,
+    grid_keys,
     make_cases,
+    unwired_pairs,
     write_scenarios,
 )
 from orchestrator.studies.compare.readme import readme, verdict_line
@@ -55,6 +59,7 @@ from orchestrator.studies.compare.swaps import swap_components
 from orchestrator.studies.compare.table import COLUMNS, markdown_table, rows_of, status_of
 
 __all__ = ["COLUMNS", "CONTROLLERS", "DISTURBANCES", "LOST_MM", "PATHS", "PLANTS", "QUICK_STOP_S",
-           "SIGMA_PA", "TAU_S", "add_command", "cmd_compare", "compare", "make_cases",
+           "SIGMA_PA", "TAU_S", "add_command", "grid_keys", "unwired_pairs", "cmd_compare",
+           "compare", "make_cases",
            "markdown_table", "metrics", "readme", "rows_of", "status_of", "swap_components",
            "verdict_line", "write_scenarios"]

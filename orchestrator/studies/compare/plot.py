@@ -18,7 +18,7 @@ def plot(rows: Sequence[dict[str, Any]], target: Path) -> Path:
     fig, axes = plt.subplots(2, 2, figsize=(14, 8), sharey=True)
     ctrls, plants = list(CONTROLLERS), list(PLANTS)
     width = 0.8 / len(plants)
-    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
     values = [r["position_rmse_mm"] for r in rows if r["position_rmse_mm"]]
     lo = min(values) / 2 if values else 1e-3
     hi = max(values) * 4 if values else 1.0

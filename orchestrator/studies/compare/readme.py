@@ -53,7 +53,16 @@ def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick
           "- Plants: ideal `CabinRobot`; `PneumaticCabinRobot` with "
           f"`tau = {grid.TAU_S:g}` s (bellow lag); `PneumaticCabinRobot` with "
           f"`sigma_Pa = {grid.SIGMA_PA[0]:g}` (m, m, m, rad, rad) "
-          "Gaussian noise on the measured pose only (no lag); and both (lag and noise).",
+          "Gaussian noise on the measured pose only (no lag); and both (lag and noise); "
+          "`MujocoCabinRobot` (a physics-engine arm: inertia, elastic joints, servoed "
+          "bellows, a free base that also turns), lightly damped as it comes and heavily "
+          "damped (" + ", ".join(f"`{k.split('.', 1)[1]} = {v:g}`"
+                                 for k, v in grid.MUJOCO_DAMPED.items())
+          + "), its calibration waiting "
+          f"`settle = {grid.MUJOCO_SETTLE_S:g}` s after each drive. "
+          + "Not wired (so not run): " + "; ".join(
+              f"{c} on {p}: {why}" for (p, c), why in sorted(grid.unwired_pairs().items()))
+          + ".",
           "- Controllers: `ZnnController` PSAF and LAF (the paper formulation: Eq. 26 fed "
           "the plant's ideal `Pa_dot`, `Pa_ddot`); `CausalZnnController` PSAF and LAF (the "
           "causal ZNN: Eq. 26 fed only the sampled `Pa` and `q`, filter off); "
@@ -77,7 +86,8 @@ def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick
           + " (`filter.md`); and, when ecospy is installed, the causal and the paper "
           "formulation of the circle under ecospy, a foreign FMI master without feedthrough "
           "ordering (`ecospy.md`).",
-          "- Errors are against the **true** pose FK(q); with sensor noise the RMSE against "
+          "- Errors are against the **true** pose: FK(q), or the plant's `Pa_true` where it "
+          "has one (MuJoCo); with sensor noise the RMSE against "
           "the noisy measured `Pa` is `position_rmse_measured_mm`. RMSE = sqrt(mean |e|^2) "
           "over all samples, position in mm, orientation over the norm of the two angle "
           "errors in rad.",

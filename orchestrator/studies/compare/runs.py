@@ -11,21 +11,28 @@ from orchestrator.studies.compare.grid import LOST_MM
 
 
 def metrics(results: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Errors against the true pose FK(q), divergence time and Jacobian-estimate error.
+    """Errors against the true pose, divergence time and Jacobian-estimate error.
 
-    The plant geometry is the components' default (the compare never changes it) with the
-    base attitude 0 (unconnected, as in the scenarios).
+    The true pose is the plant's ``Pa_true`` output where it has one (the MuJoCo plant:
+    its kinematics are not the CC model's), else FK(q) with the components' default
+    geometry (the compare never changes it) and the base attitude 0 (unconnected, as in the
+    scenarios). The Jacobian errors compare with the CC model's J, so they are left out on
+    a plant with ``Pa_true``.
     """
     from components.robot.kinematics import ArmGeometry, forward
 
     t, q, pd = results["time"], find_port(results, "q"), find_port(results, "Pd")
     pa, jrec = find_port(results, "Pa"), find_port(results, "J")
+    pa_true = find_port(results, "Pa_true")
     ok = np.isfinite(q).all(axis=1) & np.isfinite(pd).all(axis=1)
     t, q, pd, pa = t[ok], q[ok], pd[ok], pa[ok]
     if len(t) == 0:
         return {}
     geo, att = ArmGeometry(), np.zeros(3)
-    true = np.array([forward(qk, att, geo).Pa for qk in q])
+    if pa_true is not None:
+        true, jrec = pa_true[ok], None
+    else:
+        true = np.array([forward(qk, att, geo).Pa for qk in q])
     ep, eo = pose_error_norms(pd - true)
     em, _ = pose_error_norms(pd - pa)
     lost = np.flatnonzero(~(ep <= LOST_MM))

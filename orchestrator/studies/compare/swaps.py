@@ -25,35 +25,59 @@ def swap_components(doc: dict[str, Any], models: dict[str, str]) -> tuple[dict, 
     The component's ``fmu`` becomes ``FMU_DIR/<model>.fmu`` (absolute; see
     :func:`relocate`), or its ``component`` the model when it ran in-process. Parameters
     the new model does not declare (the ZNN-only ``activation``, ``p``, ``xi`` for another
-    controller) are dropped, and so are connections into inputs it does not have; a
-    connection from an output it does not have is an error (something else needs it).
+    controller) are dropped, and so are connections into inputs it does not have, and
+    those from an output it does not have into an input the reader declares a diagnostic
+    (``diagnostic_inputs``); any other connection from an output it does not have is an
+    error (something needs it).
     Returns the new scenario and one note per thing dropped.
     """
     out, notes = copy.deepcopy(doc), []
+    declared = {}
     for role, model in models.items():
         comp, cls = out["components"][role], REGISTRY[model]
-        declared = {p.name: p for p in cls.ports}
+        declared[role] = {p.name: p for p in cls.ports}
         if "component" in comp:
             comp["component"] = model
         else:
             comp["fmu"] = str(FMU_DIR / f"{model}.fmu")
         params = comp.get("parameters")
         if params is not None:
-            gone = [k for k in params if k.partition("[")[0] not in declared]
+            gone = [k for k in params if k.partition("[")[0] not in declared[role]]
             comp["parameters"] = {k: v for k, v in params.items() if k not in gone}
             notes += [f"dropped {role}.parameters.{k} = {toml_value(params[k])} (not a "
                       f"parameter of {model})" for k in gone]
-        connections = {}
-        for src, dst in out.get("connections", {}).items():
-            if _port_of(src, role) not in (None, *declared):
-                raise ValueError(f"{model} has no output {src!r}, which {dst!r} reads")
-            if _port_of(dst, role) not in (None, *declared):
-                notes.append(f"dropped connection {src} -> {dst} ({model} has no such input)")
+    # connections after every swap: one into an input that is gone is dropped, so only a
+    # missing output that something still reads is an error
+    connections = {}
+    for src, dst in out.get("connections", {}).items():
+        role = next((r for r in models if _port_of(dst, r) not in (None, *declared[r])), None)
+        if role is not None:
+            notes.append(f"dropped connection {src} -> {dst} ({models[role]} has no such "
+                         "input)")
+            continue
+        missing = next((m for r, m in models.items()
+                        if _port_of(src, r) not in (None, *declared[r])), None)
+        if missing is not None:
+            reader = _role_model(out, dst)
+            if _port_of(dst, parse_port_ref(dst).component) in getattr(
+                    REGISTRY.get(reader), "diagnostic_inputs", ()):
+                notes.append(f"dropped connection {src} -> {dst} ({missing} has no such "
+                             f"output; {reader} reads it only for a diagnostic)")
                 continue
-            connections[src] = dst
-        if "connections" in out:
-            out["connections"] = connections
+            raise ValueError(f"{missing} has no output {src!r}, which {dst!r} reads")
+        connections[src] = dst
+    if "connections" in out:
+        out["connections"] = connections
     return out, notes
+
+
+def _role_model(doc: dict[str, Any], ref: str) -> str | None:
+    """The model name of the component ``ref`` (``comp.port``) names, where it is ours."""
+    parsed = parse_port_ref(ref)
+    comp = doc["components"].get(parsed.component, {}) if parsed else {}
+    if "component" in comp:
+        return comp["component"]
+    return Path(comp["fmu"]).stem if "fmu" in comp else None
 
 
 def _port_of(ref: str, role: str) -> str | None:
