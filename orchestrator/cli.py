@@ -287,6 +287,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     try:
+        from components.fmu.native.build import MissingDependency
         from orchestrator.cosim.model_info import ModelInfoError
         from orchestrator.cosim.scenario import ScenarioError
 
@@ -298,7 +299,7 @@ def _main(argv: list[str] | None) -> int:
         warnings.filterwarnings("ignore", category=RuntimeWarning)
     try:
         return args.func(args)
-    except (ScenarioError, ModelInfoError) as exc:
+    except (ScenarioError, ModelInfoError, MissingDependency) as exc:
         if args.debug:
             raise
         print(f"error: {exc}", file=sys.stderr)

@@ -235,7 +235,7 @@ def build_all(out_dir: str | Path = "fmus", force: bool = False,
         try:
             paths.append(build_model(cls, out_dir, force=force, log=log, platforms=platforms))
         except MissingDependency as exc:  # an optional extra: the other models still build
-            log(f"{cls.fmu_name}: skipped ({exc})")
+            log(f"{cls.fmu_name}: skipped: {exc}")
     if python:
         paths += [build_fmu(cls, Path(out_dir) / PYTHON_SUBDIR, force=force, log=log)
                   for cls in components.REGISTRY.values()]

@@ -212,9 +212,9 @@ static int check_parameters(ModelInstance *m) {
         n += real_range(m, isfinite(v) && v > 0, POS[k].name, v, allowed);
     }
     static const struct { int vr; const char *name, *unit; } NONNEG[] = {
-        {VR_k_axial, "k_axial", "N/m"}, {VR_c_axial, "c_axial", "N.s/m"},
-        {VR_k_bend, "k_bend", "N.m/rad"}, {VR_c_bend, "c_bend", "N.m.s/rad"},
-        {VR_kv, "kv", "N.s/m"}};
+        {VR_k_axial, "k_axial", "N/m"}, {VR_c_axial, "c_axial", "N*s/m"},
+        {VR_k_bend, "k_bend", "N*m/rad"}, {VR_c_bend, "c_bend", "N*m*s/rad"},
+        {VR_kv, "kv", "N*s/m"}};
     for (size_t k = 0; k < sizeof NONNEG / sizeof NONNEG[0]; k++) {
         double v = r[NONNEG[k].vr];
         snprintf(allowed, sizeof allowed, "0 <= %s < inf %s", NONNEG[k].name, NONNEG[k].unit);

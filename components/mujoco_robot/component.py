@@ -142,11 +142,11 @@ class MujocoCabinRobot(Component):
         param("b0", "m", (0.0, 0.0, 0.1), "Base CM to arm root, base frame", size=3),
         param("disc_radius", "m", 0.06, "Disc radius (inertia and drawing)"),
         param("k_axial", "N/m", 50.0, "Axial stiffness of a section"),
-        param("c_axial", "N.s/m", 0.5, "Axial damping of a section"),
-        param("k_bend", "N.m/rad", 2.0, "Bending and twist stiffness of a section"),
-        param("c_bend", "N.m.s/rad", 0.04, "Bending and twist damping of a section"),
+        param("c_axial", "N*s/m", 0.5, "Axial damping of a section"),
+        param("k_bend", "N*m/rad", 2.0, "Bending and twist stiffness of a section"),
+        param("c_bend", "N*m*s/rad", 0.04, "Bending and twist damping of a section"),
         param("kp", "N/m", 10000.0, "Bellow servo stiffness"),
-        param("kv", "N.s/m", 40.0, "Bellow servo damping"),
+        param("kv", "N*s/m", 40.0, "Bellow servo damping"),
         param("q0", "m", Q0_PAPER, "Initial bellow set-points", size=6),
         param("q_min", "m", 0.12, "Lower set-point limit (saturating)"),
         param("q_max", "m", 0.28, "Upper set-point limit (saturating)"),
@@ -182,8 +182,8 @@ class MujocoCabinRobot(Component):
                            ("timestep", "s")):
             v = params[name]
             check_range(errs, name, v, bool(np.isfinite(v)) and v > 0, f"0 < {name} < inf {unit}")
-        for name, unit in (("k_axial", "N/m"), ("c_axial", "N.s/m"), ("k_bend", "N.m/rad"),
-                           ("c_bend", "N.m.s/rad"), ("kv", "N.s/m")):
+        for name, unit in (("k_axial", "N/m"), ("c_axial", "N*s/m"), ("k_bend", "N*m/rad"),
+                           ("c_bend", "N*m*s/rad"), ("kv", "N*s/m")):
             v = params[name]
             check_range(errs, name, v, bool(np.isfinite(v)) and v >= 0,
                         f"0 <= {name} < inf {unit}")

@@ -263,3 +263,34 @@ fmu = "{fmu_dir / 'ZnnController.fmu'}"
     for port in ("Pa_dot", "Pa_ddot"):
         assert f"MujocoCabinRobot has no port plant.{port}: a dynamic arm" in text
     assert "use CausalZnnController" in text
+
+
+# --- without the optional extra -----------------------------------------------------------------
+HIDE_MUJOCO = "import sys; sys.modules['mujoco'] = None; from orchestrator.cli import main; "
+
+
+@pytest.mark.parametrize(("args", "rc", "text"), [
+    (["run", "mujoco_circle_damped_causal", "--stop-time", "0.01"], 2,
+     "error: MujocoCabinRobot needs MuJoCo: pip install 'znn-cosim[mujoco]'"),
+    (["build", "--no-python"], 0,
+     "MujocoCabinRobot: skipped: MujocoCabinRobot needs MuJoCo: pip install 'znn-cosim[mujoco]'"),
+])
+def test_without_mujoco_build_and_run_say_what_to_install(tmp_path, args, rc, text):
+    import subprocess
+    import sys
+
+    if args[0] == "run":
+        args = [*args, "--out", str(tmp_path / "run")]
+    else:
+        args = [*args, "--out", str(tmp_path / "fmus")]
+    code = HIDE_MUJOCO + f"raise SystemExit(main({args!r}))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == rc, proc.stdout + proc.stderr
+    assert text in proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    if args[0] == "run":
+        assert not (tmp_path / "run").exists()  # nothing ran
+    else:
+        built = {p.name for p in (tmp_path / "fmus").glob("*.fmu")}
+        assert "CabinRobot.fmu" in built and "MujocoCabinRobot.fmu" not in built

@@ -93,6 +93,10 @@ def test_base_units():
     assert base_unit("m/s2") == {"m": 1, "s": -2}
     assert base_unit("Hz") == {"s": -1} and base_unit("1/s") == {"s": -1}
     assert base_unit("1") == {} and base_unit("rad/m") == {"rad": 1, "m": -1}
+    # the MuJoCo plant's forces, stiffnesses and dampings
+    assert base_unit("N") == {"kg": 1, "m": 1, "s": -2}
+    assert base_unit("N*s/m") == {"kg": 1, "s": -1}
+    assert base_unit("N*m*s/rad") == {"kg": 1, "m": 2, "s": -1, "rad": -1}
     with pytest.raises(ValueError):
         base_unit("furlong")
 

@@ -90,7 +90,7 @@ def extras(component_cls: type[Component]) -> Extras:
     try:
         spec = declare()
     except ImportError as exc:
-        raise MissingDependency(f"{component_cls.fmu_name}: {exc}") from exc
+        raise MissingDependency(str(exc)) from exc
     for key in ("resources", "documentation"):
         for fname in spec.get(key, {}):
             if Path(fname).name != fname or fname in ("", ".", ".."):

@@ -37,7 +37,8 @@ _BASE = ("kg", "m", "s", "rad")
 
 def base_unit(unit: str) -> dict[str, int | float]:
     """SI exponents of our unit strings (``m/s2`` -> {m: 1, s: -2}; ``Hz`` -> {s: -1};
-    ``1`` -> {}), the BaseUnit an SSP Unit definition requires."""
+    ``N*s/m`` -> {kg: 1, s: -1}; ``1`` -> {}), the BaseUnit an SSP Unit definition
+    requires."""
     result: dict[str, int | float] = {}
     num, _, den = unit.partition("/")
     for part, sign in ((num, 1), (den, -1)):
@@ -47,6 +48,10 @@ def base_unit(unit: str) -> dict[str, int | float]:
                 continue
             if token == "Hz":
                 result["s"] = result.get("s", 0) - sign
+                continue
+            if token == "N":  # kg m / s2
+                for base, power in (("kg", 1), ("m", 1), ("s", -2)):
+                    result[base] = result.get(base, 0) + sign * power
                 continue
             m = re.fullmatch(r"(kg|m|s|rad)(\d*)", token)
             if m is None:
