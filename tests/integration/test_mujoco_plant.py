@@ -294,3 +294,29 @@ def test_without_mujoco_build_and_run_say_what_to_install(tmp_path, args, rc, te
     else:
         built = {p.name for p in (tmp_path / "fmus").glob("*.fmu")}
         assert "CabinRobot.fmu" in built and "MujocoCabinRobot.fmu" not in built
+
+
+def test_rebuild_from_the_fmus_own_sources(fmu, tmp_path):
+    """The README's rebuild: the FMU's sources/ and the wheel's headers, linked against the
+    library the FMU ships; the rebuilt binary steps exactly as the original."""
+    import shutil
+    import subprocess
+
+    from components.fmu.native.build import Extras, compile_command, compiler, host_platform
+    from components.mujoco_robot import library
+    from tests.native_equivalence import unzipped
+
+    original = unzipped(fmu, tmp_path / "original")
+    folder = tmp_path / "rebuilt"
+    shutil.copytree(original, folder)
+    plat = host_platform()
+    so = folder / "binaries" / plat / f"{NAME}.so"
+    shipped = next((folder / "binaries" / plat).glob("libmujoco.so.*"))
+    so.unlink()
+    extra = Extras(include_dirs=(library.include_dir(),), libraries=(shipped,))
+    subprocess.run(compile_command(compiler(plat), NAME, plat, so, extra),
+                   cwd=folder / "sources", check=True, capture_output=True)
+    rebuilt = step_alone(FmuUnit("r", folder), {}, bellow_wave, 200, H)
+    first = step_alone(FmuUnit("o", original), {}, bellow_wave, 200, H)
+    np.testing.assert_array_equal(rebuilt[1], first[1])
+    assert np.ptp(rebuilt[1]) > 0
