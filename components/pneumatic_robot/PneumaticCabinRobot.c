@@ -1,6 +1,6 @@
 /* PneumaticCabinRobot: the C twin of component.py. CabinRobot's kinematics and outputs
  * (../robot/arm_plant.h) with rate-limited first-order bellows and seeded Gaussian
- * noise on Pa; see README.md. No FMI code. */
+ * noise on Pa (Pa_true: the pose without it); see README.md. No FMI code. */
 #include <math.h>
 
 #include "model.h"
@@ -78,6 +78,7 @@ void model_outputs(ModelInstance *m) {
     double rate[N_qdot];
     actual_rate(m, rate);
     cabin_outputs(m, x + X_Q, rate, x + X_PA_DOT_PREV, x[X_H_PREV], x[X_SATURATED]);
+    for (int j = 0; j < N_Pa; j++) m->r[VR_Pa_true + j] = m->r[VR_Pa + j];  /* before the noise */
     if (noise_on(m))
         for (int j = 0; j < N_Pa; j++) m->r[VR_Pa + j] += m->r[VR_sigma_Pa + j] * x[X_NOISE + j];
 }

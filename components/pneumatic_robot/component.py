@@ -14,7 +14,8 @@ parameters. Per bellow j, with the command held over a step ``[t_k, t_k + h]``:
   counter-based generator ``components.noise`` keyed by ``(seed, step index k, element)``,
   so runs and restored states repeat exactly, and the C twin draws the same numbers.
   Only ``Pa`` is noisy; ``Pa_dot``, ``Pa_ddot``, ``q``, ``r0``, the backbone and the section
-  configuration are true values.
+  configuration are true values, and ``Pa_true`` is ``FK(q)`` without the noise (what a
+  noisy run's tracking error is measured against).
 
 Outputs use the *actual* bellow rate at ``t_k`` (the right limit ``v(t_k+)``):
 ``Pa_dot = J(q_k) v(t_k+)``, with ``v(t_k+) = u_k`` for ``tau = 0`` (the rate jumps with
@@ -37,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from components import noise
-from components.contract import State, Type, check_range, param
+from components.contract import State, Type, check_range, out, param
 from components.pose import PA_UNITS
 from components.robot.plant import ArmPlant
 
@@ -49,6 +50,8 @@ class PneumaticCabinRobot(ArmPlant):
     fmu_description = ("Space in-cabin robot (CabinRobot kinematics) with first-order, "
                        "rate-limited pneumatic bellows and optional seeded Gaussian noise on Pa")
     ports = ArmPlant.ports + (
+        out("Pa_true", PA_UNITS, "End-effector pose FK(q) without the sensor noise (the "
+            "truth a noisy run is scored against)", size=5, depends_on=("attitude",)),
         param("tau", "s", 0.0, "Bellow time constant, commanded to actual rate (0: ideal)"),
         param("rate_max", "m/s", RATE_MAX_DEFAULT,
               "Bellow rate limit, |actual rate| <= rate_max (saturating, > 0)"),
@@ -97,6 +100,7 @@ class PneumaticCabinRobot(ArmPlant):
         rate = self.actual_rate(state, inputs, params)
         values = super().outputs(t, state, {"qdot": rate, "attitude": inputs["attitude"]},
                                  params)
+        values["Pa_true"] = values["Pa"].copy()
         if np.any(np.asarray(params["sigma_Pa"]) > 0):
             values["Pa"] = values["Pa"] + params["sigma_Pa"] * state["noise"]
         return values

@@ -153,7 +153,10 @@ def test_one_line_plant_swap_at_the_fmu_defaults_equals_the_ideal_plant():
         with Simulation(check_scenario(t, stop_time=STOP), keep_results=True) as sim:
             sim.run()
             runs.append(sim.results())
-    assert runs[1].keys() == runs[0].keys()
+    # the pneumatic plant adds one output, its noise-free pose, equal to Pa without noise
+    assert runs[1].keys() - runs[0].keys() == {"plant.Pa_true"}
+    assert runs[0].keys() <= runs[1].keys()
+    np.testing.assert_array_equal(runs[1]["plant.Pa_true"], runs[0]["plant.Pa"])
     for key in runs[0]:
         np.testing.assert_array_equal(runs[1][key], runs[0][key], err_msg=key)
 

@@ -58,7 +58,8 @@ def test_readme_port_table_is_current(cls):
 def test_pneumatic_ports_extend_cabin_robot():
     n = len(CabinRobot.ports)
     assert PneumaticCabinRobot.ports[:n] == CabinRobot.ports
-    assert all(p.kind is Kind.PARAMETER for p in PneumaticCabinRobot.ports[n:])
+    extra = PneumaticCabinRobot.ports[n:]
+    assert [p.name for p in extra if p.kind is not Kind.PARAMETER] == ["Pa_true"]
 
 
 @pytest.mark.parametrize("cls", (BroydenController, ModelBasedController))
@@ -223,6 +224,25 @@ def test_sensor_noise_is_seeded_deterministic_and_has_the_set_std():
     o0 = CabinRobot().outputs(0.0, CabinRobot().initial_state(CabinRobot.make_params()), ins,
                               CabinRobot.make_params())
     assert np.array_equal(o["Pa_dot"], o0["Pa_dot"]) and np.array_equal(o["r0"], o0["r0"])
+
+
+@settings(max_examples=20, deadline=None)
+@given(qdot=arrays(np.float64, 6, elements=st.floats(-0.05, 0.05)),
+       attitude=arrays(np.float64, 3, elements=st.floats(-0.5, 0.5)),
+       sigma=st.sampled_from([0.0, 1e-4, 1e-2]), seed=st.integers(0, 2**31 - 1))
+def test_true_pose_is_fk_of_q_and_the_noise_is_all_in_pa(qdot, attitude, sigma, seed):
+    """Pa_true = FK(q) at every step, whatever the noise; Pa - Pa_true = sigma n_k."""
+    comp = PneumaticCabinRobot()
+    params = comp.make_params({"sigma_Pa": np.full(5, sigma), "seed": seed, "tau": 0.01})
+    state = comp.initial_state(params)
+    ins = {"qdot": qdot, "attitude": attitude}
+    for k in range(5):
+        o = comp.outputs(k * 1e-3, state, ins, params)
+        fk = forward(o["q"], attitude, ArmGeometry()).Pa
+        np.testing.assert_allclose(o["Pa_true"], fk, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(o["Pa"] - o["Pa_true"], sigma * state["noise"], rtol=0,
+                                   atol=1e-15)
+        state = comp.advance(k * 1e-3, 1e-3, state, ins, params)
 
 
 # --- Broyden -----------------------------------------------------------------------------
