@@ -8,6 +8,7 @@ from components.broyden_controller import BroydenController
 from components.cabin_robot import CabinRobot
 from components.causal_znn_controller import CausalZnnController
 from components.disturbance import Disturbance
+from components.kalman_znn_controller import KalmanZnnController
 from components.model_based_controller import ModelBasedController
 from components.path import DesiredPath
 from components.pneumatic_robot import PneumaticCabinRobot
@@ -15,8 +16,9 @@ from components.znn_controller import ZnnController
 
 REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, DesiredPath, Disturbance,
                                            PneumaticCabinRobot, BroydenController,
-                                           ModelBasedController, CausalZnnController)}
+                                           ModelBasedController, CausalZnnController,
+                                           KalmanZnnController)}
 
 __all__ = ["REGISTRY", "CabinRobot", "ZnnController", "DesiredPath", "Disturbance",
            "PneumaticCabinRobot", "BroydenController", "ModelBasedController",
-           "CausalZnnController"]
+           "CausalZnnController", "KalmanZnnController"]

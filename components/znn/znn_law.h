@@ -1,7 +1,7 @@
 /* ZnnController's law (Eq. 28), damped pseudo-inverse, Eq. 26 step and parameter check,
  * shared by ZnnController.c and CausalZnnController.c (which has the same law and
- * parameters). Include after the model's generated ports header: it uses its VR_ macros.
- * No allocation. */
+ * parameters) and KalmanZnnController.c (the law without Eq. 26, so no qdot_eps). Include
+ * after the model's generated ports header: it uses its VR_ macros. No allocation. */
 #ifndef ZNN_ZNN_LAW_H
 #define ZNN_ZNN_LAW_H
 
@@ -92,7 +92,9 @@ static int znn_check(ModelInstance *m) {
     snprintf(buf, sizeof buf, "%d", p);
     n += range_error(m, p >= 3 && p % 2 == 1, "p", buf, "odd integer p >= 3");
     n += real_range(m, r[VR_xi] >= 2, "xi", r[VR_xi], "xi >= 2");
+#ifdef VR_qdot_eps  /* the ZNN formulations' qdot^+ guard; a law without Eq. 26 has none */
     n += real_range(m, r[VR_qdot_eps] > 0, "qdot_eps", r[VR_qdot_eps], "> 0 m/s");
+#endif
     n += real_range(m, r[VR_sigma_min] > 0, "sigma_min", r[VR_sigma_min], "> 0");
     n += real_range(m, r[VR_damping] >= 0, "damping", r[VR_damping], ">= 0");
     int any = 0, finite = 1;
@@ -131,6 +133,7 @@ static void znn_mat_vec(const double *J, const double *v, double out[NP]) {
     }
 }
 
+#ifdef VR_qdot_eps
 /* One forward-Euler step (h s) of Eq. 26 with the damped qdot^+, in place on J:
  * J + h (Pa_ddot - J qddot + gamma (Pa_dot - J qdot)) qdot^+. */
 static void znn_eq26_step(const ModelInstance *m, double *J, double h, const double *pa_dot,
@@ -145,5 +148,6 @@ static void znn_eq26_step(const ModelInstance *m, double *J, double h, const dou
     for (int j = 0; j < NP; j++)
         for (int k = 0; k < NQ; k++) J[NQ * j + k] += h * (res[j] * pinv_row[k]);
 }
+#endif
 
 #endif

@@ -20,6 +20,7 @@ from components import REGISTRY, CabinRobot
 from components.broyden_controller import BroydenController
 from components.contract import Kind, copy_state
 from components.controllers import damped_pinv
+from components.kalman_znn_controller import KalmanZnnController
 from components.model_based_controller import ModelBasedController
 from components.pneumatic_robot import PneumaticCabinRobot
 from components.port_table import render
@@ -28,7 +29,7 @@ from components.znn_controller import ZnnController
 from tests.paper_loop import paper_loop
 
 Q0 = np.array([0.200, 0.210, 0.190, 0.200, 0.210, 0.190])
-NEW = (PneumaticCabinRobot, BroydenController, ModelBasedController)
+NEW = (PneumaticCabinRobot, BroydenController, ModelBasedController, KalmanZnnController)
 
 
 def _signature(ports):

@@ -1,0 +1,3 @@
+from .component import KalmanZnnController
+
+__all__ = ["KalmanZnnController"]
