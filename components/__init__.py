@@ -10,6 +10,7 @@ from components.causal_znn_controller import CausalZnnController
 from components.disturbance import Disturbance
 from components.kalman_znn_controller import KalmanZnnController
 from components.model_based_controller import ModelBasedController
+from components.mujoco_robot import MujocoCabinRobot
 from components.path import DesiredPath
 from components.pneumatic_robot import PneumaticCabinRobot
 from components.znn_controller import ZnnController
@@ -17,8 +18,8 @@ from components.znn_controller import ZnnController
 REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, DesiredPath, Disturbance,
                                            PneumaticCabinRobot, BroydenController,
                                            ModelBasedController, CausalZnnController,
-                                           KalmanZnnController)}
+                                           KalmanZnnController, MujocoCabinRobot)}
 
 __all__ = ["REGISTRY", "CabinRobot", "ZnnController", "DesiredPath", "Disturbance",
            "PneumaticCabinRobot", "BroydenController", "ModelBasedController",
-           "CausalZnnController", "KalmanZnnController"]
+           "CausalZnnController", "KalmanZnnController", "MujocoCabinRobot"]
