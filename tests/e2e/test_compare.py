@@ -186,3 +186,30 @@ def test_compare_has_help():
     assert proc.returncode == 0, proc.stderr
     for option in ("--out", "--quick", "--workers", "--inprocess"):
         assert option in proc.stdout
+
+
+def test_damping_study_is_written_with_its_boundaries(quick):
+    """With MuJoCo installed the quick compare runs the damping study's smoke cases: one
+    row per (controller, zeta, sigma), the table lists each, and the boundaries follow
+    from the rows."""
+    pytest.importorskip("mujoco")
+    damping = compare.damping
+    rows = json.loads((quick / "damping.json").read_text())
+    want = {(c, None, s) for c in damping.CONTROLLERS for s in damping.QUICK_NOISE}
+    want |= {(c, z, s) for c, (_, mj, _) in damping.CONTROLLERS.items() if mj
+             for z in damping.QUICK_RATIOS for s in damping.QUICK_NOISE}
+    assert {(r["controller"], r["zeta"], r["sigma_Pa"]) for r in rows} == want
+    assert len(rows) == len(want)
+    for r in rows:
+        if r["zeta"] is not None:
+            assert abs(r["zeta_reached"] / r["zeta"] - 1) <= 0.01
+    bounds = json.loads((quick / "damping_boundaries.json").read_text())
+    for ctrl in ("causal", "kalman"):
+        for s in damping.QUICK_NOISE:
+            r = next(x for x in rows if (x["controller"], x["zeta"], x["sigma_Pa"])
+                     == (ctrl, damping.QUICK_RATIOS[0], s))
+            got = bounds[ctrl][f"{s:g}"]["tracks_from_zeta"]
+            assert (got == damping.QUICK_RATIOS[0]) == (r["status"] == "tracks")
+    text = (quick / "damping.md").read_text()
+    assert "Quick run" in text and "![RMSE over damping and noise](damping.png)" in text
+    assert (quick / "damping.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

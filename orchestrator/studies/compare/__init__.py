@@ -16,7 +16,11 @@ variant and the disturbance. The grid:
 
 Then the causal ZNN's studies (PSAF, circle): a bellow-lag sweep (``lag_sweep.*``), Pa noise
 with and without its low-pass over a few seeds (``filter.*``), and, when ecospy is
-installed, both ZNN formulations under ecospy (``ecospy.*``, ``foreign``).
+installed, both ZNN formulations under ecospy (``ecospy.*``, ``foreign``); and, when
+MuJoCo is installed, the damping and pose-noise study (``damping.*``, ``damping``: the
+MuJoCo arm's least-damped mode at damping ratios 0.05-0.8 x pose noise 0-0.3 mm for the
+causal ZNN and KalmanZnnController, the paper formulation beside them on the kinematic
+plant; ``--only damping`` runs it alone).
 
 Output (``--out DIR``): ``compare.md`` / ``compare.csv`` / ``compare.json`` (one row per
 run, failures and divergences included), ``compare.png`` (position RMSE, grouped bars,
@@ -36,6 +40,7 @@ scenario), ``runs`` (per-run figures, in the worker), ``table``, ``plot``, ``fin
 
 from __future__ import annotations
 
+from orchestrator.studies.compare import damping
 from orchestrator.studies.compare.command import add_command, cmd_compare, compare
 from orchestrator.studies.compare.grid import (
     CONTROLLERS,
@@ -54,7 +59,8 @@ from orchestrator.studies.compare.runs import metrics
 from orchestrator.studies.compare.swaps import swap_components
 from orchestrator.studies.compare.table import COLUMNS, markdown_table, rows_of, status_of
 
-__all__ = ["COLUMNS", "CONTROLLERS", "DISTURBANCES", "LOST_MM", "PATHS", "PLANTS", "QUICK_STOP_S",
-           "SIGMA_PA", "TAU_S", "add_command", "cmd_compare", "compare", "make_cases",
+__all__ = ["COLUMNS", "CONTROLLERS", "DISTURBANCES", "LOST_MM", "PATHS", "PLANTS",
+           "QUICK_STOP_S", "SIGMA_PA", "TAU_S", "add_command", "cmd_compare", "compare",
+           "damping", "make_cases",
            "markdown_table", "metrics", "readme", "rows_of", "status_of", "swap_components",
            "verdict_line", "write_scenarios"]

@@ -8,6 +8,7 @@ import time
 from concurrent.futures import Executor
 from pathlib import Path
 
+from orchestrator.studies.compare import damping
 from orchestrator.studies.compare.causal import (
     filter_markdown,
     foreign_markdown,
@@ -15,7 +16,7 @@ from orchestrator.studies.compare.causal import (
     study_rows,
 )
 from orchestrator.studies.compare.foreign import foreign_rows
-from orchestrator.studies.compare.grid import LOST_MM, QUICK_STOP_S, make_cases
+from orchestrator.studies.compare.grid import LOST_MM, QUICK_STOP_S, make_cases, write_scenarios
 from orchestrator.studies.compare.plot import plot
 from orchestrator.studies.compare.readme import readme
 from orchestrator.studies.compare.table import markdown_table, rows_of
@@ -24,13 +25,26 @@ from orchestrator.studies.sweep import DEFAULT_WORKERS, run_cases, write_table
 
 def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
             inprocess: bool = False, executor: Executor | None = None,
-            progress: bool = False, command: str = "znn-cosim compare") -> list[dict]:
-    """Run the grid into ``out``; returns the table rows (as in compare.json)."""
+            progress: bool = False, command: str = "znn-cosim compare",
+            only: str | None = None) -> list[dict]:
+    """Run the grid into ``out``; returns the table rows (as in compare.json).
+    ``only = "damping"`` runs the damping study alone (damping.* only; returns [])."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     wall = time.perf_counter()
-    cases = make_cases(out, quick, inprocess)
+    cases = [] if only == "damping" else make_cases(out, quick, inprocess)
+    if damping.available():
+        cases += damping.make_cases(write_scenarios(out / "scenarios"), quick, inprocess,
+                                    QUICK_STOP_S if quick else None)
+    elif only == "damping":
+        raise ValueError("the damping study needs MuJoCo: pip install '.[mujoco]'")
     results = run_cases(cases, executor=executor, workers=workers, progress=progress)
+    damp = damping.rows(results)
+    if damp:
+        damping.write(damp, out, QUICK_STOP_S if quick else 20.0)
+    if only == "damping":
+        return []
+    results = [r for r in results if r.case.swept.get("study") != "damping"]
     rows = rows_of([r for r in results if "study" not in r.case.swept], out)
     write_table(rows, out, "compare")
     lag, filt = study_rows(results, "lag"), study_rows(results, "filter")
@@ -52,9 +66,9 @@ def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
     wall = time.perf_counter() - wall
     (out / "README.md").write_text(readme(rows, wall_s=wall, workers=workers, quick=quick,
                                           inprocess=inprocess, command=command, lag=lag,
-                                          filt=filt, foreign=foreign))
+                                          filt=filt, foreign=foreign, damping_rows=damp))
     meta = {"wall_time_s": wall, "workers": workers, "quick": quick, "inprocess": inprocess,
-            "runs": len(rows), "study_runs": len(lag) + len(filt),
+            "runs": len(rows), "study_runs": len(lag) + len(filt) + len(damp),
             "ecospy_runs": len(foreign), "command": command}
     (out / "compare_meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     return rows
@@ -69,7 +83,10 @@ def cmd_compare(args) -> int:
         + (f" --workers {args.workers}" if args.workers != DEFAULT_WORKERS else "")
     check_out_folder(out)  # before any run
     rows = compare(out, args.quick, args.workers, args.inprocess, progress=not args.quiet,
-                   command=command)
+                   command=command, only=args.only)
+    if args.only == "damping":
+        print(f"wrote {out}/damping.md, damping.csv, damping.json, damping.png")
+        return 0
     counts = {s: sum(r["status"] == s for r in rows) for s in ("tracks", "diverged", "failed")}
     print(f"{len(rows)} grid runs: {counts['tracks']} track, {counts['diverged']} diverged, "
           f"{counts['failed']} failed; wrote {out}/README.md, compare.md, compare.csv, "
@@ -85,7 +102,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                                    "lagged-and-noisy plants, circle and clover, with and "
                                    "without the sinusoidal disturbance; then the causal "
                                    "ZNN's lag sweep and Pa-noise filter study, and (when "
-                                   "ecospy is installed) both ZNN formulations under ecospy; "
+                                   "ecospy is installed) both ZNN formulations under ecospy, "
+                                   "and (when MuJoCo is installed) the damping and pose-noise "
+                                   "study on the MuJoCo arm; "
                                    "write tables (Markdown, CSV, JSON), a plot and README.md.")
     p.add_argument("--out", metavar="DIR", help="output folder (default: logs/compare)")
     p.add_argument("--quick", action="store_true",
@@ -94,5 +113,8 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                    help=f"worker processes (default: {DEFAULT_WORKERS})")
     p.add_argument("--inprocess", action="store_true",
                    help="step our models in-process instead of through their FMUs")
+    p.add_argument("--only", choices=("damping",),
+                   help="run one study alone: damping (the MuJoCo arm's damping ratio x pose "
+                        "noise; needs MuJoCo)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)

@@ -31,7 +31,8 @@ def verdict_line(rows: Sequence[dict[str, Any]], path: str, dist: str, plant: st
 
 def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick: bool,
            inprocess: bool, command: str, lag: Sequence[dict[str, Any]] = (),
-           filt: Sequence[dict[str, Any]] = (), foreign: Sequence[dict[str, Any]] = ()) -> str:
+           filt: Sequence[dict[str, Any]] = (), foreign: Sequence[dict[str, Any]] = (),
+           damping_rows: Sequence[dict[str, Any]] = ()) -> str:
     """The discussion, every statement computed from ``rows`` (compare.json) and the causal
     ZNN's studies (``lag``: lag_sweep.json, ``filt``: filter.json, ``foreign``: ecospy.json)."""
     n = len(rows)
@@ -104,6 +105,16 @@ def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick
     if not foreign:
         L += ["", "ecospy is not installed here, so the foreign-master runs were skipped "
               "(`pip install ecospy tbb`)."]
+    L += ["", "## Damping and pose noise on the MuJoCo arm", ""]
+    if damping_rows:
+        from orchestrator.studies.compare.damping import findings as damping_findings
+
+        L += ["The circle on `MujocoCabinRobot` with its least-damped mode's damping ratio "
+              "swept and pose noise added, tables and plot in `damping.md`:", ""]
+        L += damping_findings(damping_rows)
+    else:
+        L += ["MuJoCo is not installed here, so the damping study was skipped "
+              "(`pip install '.[mujoco]'`)."]
     L += ["", "## Limits", "",
           "- The grid: one seed, one lag (20 ms), one noise level, one gain (gamma = 5), one "
           "step size (1 ms); no parameter of any controller was adjusted for a plant (the "
