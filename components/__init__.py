@@ -8,6 +8,7 @@ from components.broyden_controller import BroydenController
 from components.cabin_robot import CabinRobot
 from components.causal_znn_controller import CausalZnnController
 from components.disturbance import Disturbance
+from components.kalman_znn_controller import KalmanZnnController
 from components.model_based_controller import ModelBasedController
 from components.mujoco_robot import MujocoCabinRobot
 from components.path import DesiredPath
@@ -17,8 +18,8 @@ from components.znn_controller import ZnnController
 REGISTRY = {cls.fmu_name: cls for cls in (CabinRobot, ZnnController, DesiredPath, Disturbance,
                                            PneumaticCabinRobot, BroydenController,
                                            ModelBasedController, CausalZnnController,
-                                           MujocoCabinRobot)}
+                                           KalmanZnnController, MujocoCabinRobot)}
 
 __all__ = ["REGISTRY", "CabinRobot", "ZnnController", "DesiredPath", "Disturbance",
            "PneumaticCabinRobot", "BroydenController", "ModelBasedController",
-           "CausalZnnController", "MujocoCabinRobot"]
+           "CausalZnnController", "KalmanZnnController", "MujocoCabinRobot"]
