@@ -216,9 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build", help="build our FMUs into fmus/",
                        description="Build CabinRobot, ZnnController, Path, Disturbance (and "
                                    "the swap-in components) as FMI 2.0 co-simulation FMUs: "
-                                   "native C FMUs where a model has a C file, pythonfmu "
-                                   "FMUs for the others and, for every model, under "
-                                   "OUT/python/.")
+                                   "native C FMUs where a model has a C file (every "
+                                   "bundled model has one), and pythonfmu FMUs for "
+                                   "every model under OUT/python/.")
     p.add_argument("--out", default=None,
                    help="output folder (default: the project's fmus/, or the user cache "
                         "$XDG_CACHE_HOME/znn-cosim/fmus for an installed package)")

@@ -40,7 +40,7 @@ int model_check(ModelInstance *m) {
 }
 
 static void update_pinv(ModelInstance *m) {
-    znn_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
+    controller_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
 }
 
 void model_init(ModelInstance *m) {
@@ -135,7 +135,7 @@ void model_outputs(ModelInstance *m) {
         double y[NY], zf[MAX_SECTIONS * 2 * NY], rate[NY], Jq[NP];
         sample(m, y, x + X_ZI, zf);
         for (int j = 0; j < NY; j++) rate[j] = (y[j] - x[X_Y1 + j]) / x[X_H1];
-        znn_mat_vec(J, rate + NP, Jq);
+        controller_mat_vec(J, rate + NP, Jq);
         for (int j = 0; j < NP; j++) r[VR_eps + j] = rate[j] - Jq[j];
     } else {  /* one sample: no rate yet */
         for (int j = 0; j < NP; j++) r[VR_eps + j] = 0.0;

@@ -1,7 +1,7 @@
 /* ZnnController: the C twin of component.py and activation.py (Wang et al. 2023, Eqs.
  * 21-28; see README.md). Control law (Eq. 28) qdot = J^+ (Pd_dot + gamma F(Pd - Pa) + zeta)
  * with the damped pseudo-inverse of the 5x6 J through its SVD (one-sided Jacobi, in
- * ../znn/znn_law.h), and the Eq. 26 Jacobian update by forward Euler. No FMI code. */
+ * ../controllers.h), and the Eq. 26 Jacobian update by forward Euler. No FMI code. */
 #include <string.h>
 
 #include "model.h"
@@ -17,7 +17,7 @@ const size_t MODEL_N_STATE = X_N;
 int model_check(ModelInstance *m) { return znn_check(m); }
 
 static void update_pinv(ModelInstance *m) {
-    znn_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
+    controller_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
 }
 
 void model_init(ModelInstance *m) {
@@ -33,7 +33,7 @@ void model_outputs(ModelInstance *m) {
     const double *J = m->x + X_J;
     double *qdot = r + VR_qdot, Jq[NP];
     znn_law(m, m->x + X_PINV, qdot);
-    znn_mat_vec(J, qdot, Jq);
+    controller_mat_vec(J, qdot, Jq);
     for (int j = 0; j < NP; j++) {
         r[VR_e + j] = r[VR_Pd + j] - r[VR_Pa + j];
         r[VR_eps + j] = r[VR_Pa_dot + j] - Jq[j];

@@ -82,6 +82,22 @@ def test_every_paper_source_is_native():
     assert {"Path", "Disturbance"} <= set(NATIVE)
 
 
+def test_every_bundled_scenario_names_native_fmus_only():
+    """Each FMU a bundled scenario names is ours and native (the parametrized tests below
+    then show it loads in a C host and has no Python symbols)."""
+    import tomllib
+
+    root = FsPath(__file__).resolve().parents[2] / "scenarios"
+    named = {}
+    for f in sorted(root.glob("*.toml")):
+        for comp in tomllib.loads(f.read_text()).get("components", {}).values():
+            if "fmu" in comp:
+                named.setdefault(FsPath(comp["fmu"]).stem, []).append(f.name)
+                assert FsPath(comp["fmu"]).parent.name == "fmus", (f.name, comp["fmu"])
+    assert {"BroydenController", "ModelBasedController", "CausalZnnController"} <= set(named)
+    assert set(named) <= set(NATIVE), {n: named[n] for n in set(named) - set(NATIVE)}
+
+
 # --- (a) a C host, (b) no Python symbols, (c) fmpy validate -------------------------------
 @pytest.mark.parametrize("name", NATIVE)
 def test_c_host_runs_1000_steps(unzip, c_host, name):

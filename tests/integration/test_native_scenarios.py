@@ -1,6 +1,7 @@
 """Whole bundled runs through the native FMUs equal the in-process Python components.
 
-Each scenario runs twice over its full 20 s: as written (the native FMUs, fmus/<Name>.fmu)
+Each scenario (the paper's loop, and the Broyden and model-based swaps) runs twice over its
+full 20 s: as written (the native FMUs, fmus/<Name>.fmu)
 and with ``inprocess=True``. Every recorded signal must agree within REL of its physical
 quantity's range over the run (``tests.native_equivalence.quantity_scale`` says why not its
 own range). ``circle_pneumatic`` (the paper formulation on the 20 ms bellow lag) is left
@@ -19,7 +20,11 @@ from tests.native_equivalence import assert_equivalent, quantity_scale
 # the causal update takes the second difference of the sampled q: a 1-ulp difference of q
 # (3e-17 m) enters it as 3e-11 m/s^2 at h = 1 ms (see tests/unit/test_native_models.py)
 SCENARIOS = {"paper_circle": 1e-9, "paper_clover": 1e-9,
-             "paper_circle_causal": 1e-7, "paper_clover_causal": 1e-7}
+             "paper_circle_causal": 1e-7, "paper_clover_causal": 1e-7,
+             "circle_model_based": 1e-9,
+             # the secant update divides by |dq|^2 of a micrometre step: in-process against
+             # itself with gamma 1 ulp off, Pa_ddot moves by as much as native does (§3.1)
+             "circle_broyden": 1e-6}
 
 
 def record(name: str, inprocess: bool):

@@ -20,7 +20,14 @@ import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
-from components import CabinRobot, CausalZnnController, PneumaticCabinRobot, ZnnController
+from components import (
+    BroydenController,
+    CabinRobot,
+    CausalZnnController,
+    ModelBasedController,
+    PneumaticCabinRobot,
+    ZnnController,
+)
 from components.contract import Kind
 from components.controllers import J0_DEFAULT
 from components.robot.plant import Q0_PAPER
@@ -31,7 +38,8 @@ from tests.paper_loop import CAUSAL_WIRING, paper_loop
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
 
-NATIVE = (CabinRobot, ZnnController, PneumaticCabinRobot, CausalZnnController)
+NATIVE = (CabinRobot, ZnnController, PneumaticCabinRobot, CausalZnnController,
+          BroydenController, ModelBasedController)
 TOL = 1e-9
 FLOOR = 1e-12
 SETTINGS = settings(max_examples=40, deadline=None,
@@ -220,6 +228,70 @@ def test_causal_controller_matches_python(libs, case):
     assert worst < TOL, where
 
 
+
+def sampled_pose_and_bellows(draw, inputs, steps):
+    """Replace the drawn Pa and q by smooth moving ones (quadratic in t), Pd kept at its
+    offset from Pa: a secant update needs bellows that move."""
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    pa0, pa1, pa2 = draw(vec(5, -0.5, 0.5)), draw(moving(5, 0.05)), draw(vec(5, -0.5, 0.5))
+    q0 = np.array(Q0_PAPER) + draw(vec(6, -0.02, 0.02))
+    q1, q2 = draw(moving(6, 0.01)), draw(vec(6, -0.1, 0.1))
+    for k, inp in enumerate(inputs):
+        pa = pa0 + pa1 * t[k] + pa2 * t[k] ** 2
+        inp["Pd"] = inp["Pd"] - inp["Pa"] + pa
+        inp["Pa"] = pa
+        inp["q"] = q0 + q1 * t[k] + q2 * t[k] ** 2
+
+
+@st.composite
+def broyden_case(draw):
+    params, inputs, steps = draw(controller_case())
+    params = {k: params[k] for k in ("J0", "gamma", "sigma_min", "damping")}
+    params.update({"update_gain": draw(st.sampled_from([0.0, 0.3, 1.0])),
+                   "dq_eps": draw(st.sampled_from([0.0, 1e-7, 1e-4])),
+                   "dq_min": draw(st.sampled_from([0.0, 1e-5, 1e-2])),
+                   "dq_source": draw(st.sampled_from(["command", "measured"]))})
+    sampled_pose_and_bellows(draw, inputs, steps)
+    return params, inputs, steps
+
+
+@SETTINGS
+@given(case=broyden_case())
+def test_broyden_controller_matches_python(libs, case):
+    params, inputs, steps = case
+    cls = BroydenController
+    trajectories = run_both(cls, libs[cls], params, inputs, steps)
+    assume(max(np.linalg.cond(J.reshape(5, 6)) for J in trajectories["J"][0]) < 1e4)
+    worst, where = worst_relative_error(trajectories)
+    assert worst < TOL, where
+
+
+@st.composite
+def model_based_case(draw):
+    params, inputs, steps = draw(controller_case())
+    params = {k: params[k] for k in ("gamma", "damping")}
+    params.update({"d": draw(st.floats(0.03, 0.08)), "m0": draw(st.floats(0.5, 10)),
+                   "m1": draw(st.floats(0.1, 2)), "m2": draw(st.floats(0.1, 2)),
+                   "b0": draw(vec(3, -0.2, 0.2)), "attitude": draw(vec(3, -0.6, 0.6)),
+                   "sigma_min": draw(st.sampled_from([1e-3, 0.05, 1.0]))})
+    sampled_pose_and_bellows(draw, inputs, steps)
+    return params, inputs, steps
+
+
+# a straight arm: vertical n, the Taylor branch and the vertical-n rows of J
+STRAIGHT_CONTROL = ({}, [{"q": np.full(6, 0.2), "Pd": np.full(5, 0.01 * k)} for k in range(7)],
+                    [1e-3] * 6)
+
+
+@SETTINGS
+@example(case=STRAIGHT_CONTROL)
+@given(case=model_based_case())
+def test_model_based_controller_matches_python(libs, case):
+    params, inputs, steps = case
+    cls = ModelBasedController
+    worst, where = worst_relative_error(run_both(cls, libs[cls], params, inputs, steps))
+    assert worst < TOL, where
+
 @settings(max_examples=30, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(order=st.integers(1, 8), cutoff_h=st.floats(0.02, 0.45), h=st.sampled_from([1e-3, 1e-2]),
@@ -334,6 +406,26 @@ def test_causal_check_messages(libs, cutoff, order, gamma):
     messages_match(CausalZnnController, libs[CausalZnnController],
                    {"filter_cutoff": cutoff, "filter_order": order, "gamma": gamma})
 
+
+
+@SETTINGS
+@given(source=st.sampled_from(["command", "measured", "it's", ""]), gamma=bad | st.just(5.0),
+       gain=st.sampled_from([-0.1, 0.0, 0.5, 1.5, math.nan]), small=bad, J0_zero=st.booleans())
+def test_broyden_check_messages(libs, source, gamma, gain, small, J0_zero):
+    messages_match(BroydenController, libs[BroydenController],
+                   {"dq_source": source, "gamma": gamma, "update_gain": gain,
+                    "dq_eps": small, "dq_min": -small, "sigma_min": small, "damping": small,
+                    "J0": np.zeros(30) if J0_zero else J0_DEFAULT})
+
+
+@SETTINGS
+@given(gamma=bad | st.just(5.0), small=bad, d=bad | st.just(0.05), m0=bad | st.just(5.0),
+       b0=st.sampled_from([(0.0, 0.0, 0.1), (0.0, math.nan, 0.1), (math.inf, 0.0, 0.0)]),
+       attitude=st.sampled_from([(0.0, 0.0, 0.0), (0.1, -4.0, 0.0), (math.nan, 0.0, 3.0)]))
+def test_model_based_check_messages(libs, gamma, small, d, m0, b0, attitude):
+    messages_match(ModelBasedController, libs[ModelBasedController],
+                   {"gamma": gamma, "sigma_min": small, "damping": small, "d": d, "m0": m0,
+                    "m1": small, "m2": d, "b0": b0, "attitude": attitude})
 
 def test_check_messages_can_fail(libs):
     """The message comparison sees a problem: every parameter wrong at once."""
