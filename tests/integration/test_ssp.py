@@ -69,11 +69,22 @@ def test_round_trip_gives_the_same_wiring_and_parameters(archive, causal):
     assert (back.start, back.stop, back.step) == (causal.start, causal.stop, causal.step)
     assert back.logging == causal.logging
     assert list(back.components) == list(causal.components)
+    omitted = {}
     for name, spec in causal.components.items():
         got = back.components[name]
         assert got.info.model_name == spec.info.model_name
         assert got.fmu.read_bytes() == spec.fmu.read_bytes()
-        assert got.parameters == calibrated[name]          # J0 included, bit for bit
+        # String parameters at the FMU's start value are left out (OMSimulator takes no
+        # String value); the FMU starts with that value anyway
+        left_out = {k: v for k, v in calibrated[name].items() if k not in got.parameters}
+        for k, v in left_out.items():
+            var = spec.info.variables[k]
+            assert var.type == "String" and v == var.start, (name, k)
+            omitted[f"{name}.{k}"] = v
+        assert got.parameters == {k: v for k, v in calibrated[name].items()
+                                  if k not in left_out}   # J0 included, bit for bit
+    assert omitted == {"path.shape": "circle", "noise.kind": "none",
+                       "controller.activation": "psaf"}
     assert len([k for k in back.components["controller"].parameters if k.startswith("J0[")]) \
         == 30
     assert sorted(map(astuple, back.connections)) == sorted(map(astuple, causal.connections))

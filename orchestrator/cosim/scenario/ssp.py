@@ -1,13 +1,27 @@
 """SSP 1.0 archives (System Structure and Parameterization) in and out, via pyssp-standard.
 
 Out (:func:`write_ssp`): ``resources/<Model>.fmu`` for every FMU, ``SystemStructure.ssd``
-(one Component per unit with its input, output and set-parameter connectors, Real ones with
-their unit; one Connection per connected scalar) and ``resources/<component>.ssv`` per
-component, bound to it by a ParameterBinding. The time grid is the DefaultExperiment
-(start, stop); SSP 1.0 has no step size, so it travels in an annotation of type
-``org.znn-cosim.experiment`` (with the logging options and the [tracking] roles); a
-foreign archive without it gets the checks' "missing step" problem. SSP 1.0 has no
-delayed connections either: a scenario with one is refused rather than silently changed.
+(one Component per unit with its connectors, Real ones with their unit; one Connection per
+connected scalar) and ``resources/<component>.ssv`` per component, bound to it by a
+ParameterBinding. The time grid is the DefaultExperiment (start, stop); SSP 1.0 has no
+step size, so it travels in an annotation of type ``org.znn-cosim.experiment`` (with the
+logging options and the [tracking] roles); a foreign archive without it gets the checks'
+"missing step" problem. SSP 1.0 has no delayed connections either: a scenario with one is
+refused rather than silently changed.
+
+What the other tools' readers need, so each runs the archive as it is (docs/design.md §5):
+
+- a connector for an output, for a connected input and for a set parameter, never for an
+  unconnected input (FMPy's ``get_connections`` wires such an input to the source of the
+  input before it) nor of type String (OMSimulator's ``Connector::NewConnector`` takes
+  Real, Integer, Boolean and Enumeration only, and a failed connector ends the
+  component's connector list);
+- String parameters in the .ssv only where they differ from the FMU's start value
+  (OMSimulator's ``Values::importStartValuesHelper`` reads ssv:Real, ssv:Integer and
+  ssv:Boolean and logs an error for anything else);
+- the system's type and step for OMSimulator (an ``org.openmodelica`` annotation, first in
+  the system's Annotations) and the algorithm and step for libcosim (a
+  ``com.opensimulationplatform`` annotation in the DefaultExperiment).
 
 In (:func:`ssp_to_toml`): the archive is unpacked into a cache folder keyed by its hash and
 turned into the scenario document the TOML loader reads (FMU paths absolute), so an archive
@@ -30,6 +44,12 @@ from orchestrator.cosim.scenario.model import Scenario, ScenarioError
 from orchestrator.cosim.scenario.toml_text import dumps
 
 ANNOTATION = "org.znn-cosim.experiment"
+# The system annotations other tools read, matched there by prefixed element name, so the
+# prefixes must be exactly these.
+OMS_TYPE, OMS_NS = "org.openmodelica", \
+    "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+OSP_TYPE, OSP_NS = "com.opensimulationplatform", \
+    "http://opensimulationplatform.com/SSP/OSPAnnotations"
 FMU_MIME = "application/x-fmu-sharedlibrary"
 _SSD = "SystemStructure.ssd"
 _BASE = ("kg", "m", "s", "rad")
@@ -98,6 +118,7 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
     kinds = {"Real": lambda u: TypeReal(u or None), "Integer": lambda u: TypeInteger(),
              "Enumeration": lambda u: TypeInteger(), "Boolean": lambda u: TypeBoolean(),
              "String": lambda u: TypeString()}
+    connected = {(c.target, c.input) for c in scenario.connections}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.unlink(missing_ok=True)
@@ -124,9 +145,13 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
                 comp = Component()
                 comp.name, comp.component_type = name, FMU_MIME
                 comp.source = fmus[spec.fmu]
-                params = parameters.get(name, spec.parameters)
+                params = {k: v for k, v in parameters.get(name, spec.parameters).items()
+                          if not _string_default(spec.info.variables[k], v)}
                 for var in spec.info.variables.values():
-                    if var.causality in ("input", "output") or var.name in params:
+                    if var.type == "String":
+                        continue
+                    if var.causality == "output" or var.name in params or \
+                            (name, var.name) in connected:
                         comp.connectors.append(Connector(name=var.name, kind=var.causality,
                                                          type_=kinds[var.type](
                                                              var.physical_unit)))
@@ -164,24 +189,52 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
                                             scenario.logging.items()}, **extra})
             exp.annotations.add_annotation(note)
             ssd.default_experiment = exp
-        _schema_order(ssp.get_file_temp_path(_SSD))
+        _finish_ssd(ssp.get_file_temp_path(_SSD), scenario.step)
     return out
 
 
-def _schema_order(ssd_path: Path) -> None:
-    """pyssp-standard 0.9.1 writes DefaultExperiment before Units; the schema wants
-    System, Enumerations, Units, DefaultExperiment, MetaData, ..."""
+def _string_default(var, value: Any) -> bool:
+    """A String parameter at the FMU's own start value (left out of the .ssv)."""
+    return var.type == "String" and var.start is not None and str(value) == str(var.start)
+
+
+def _finish_ssd(ssd_path: Path, step: float) -> None:
+    """The system annotations for OMSimulator and libcosim, and the schema's order of the
+    root's children (pyssp-standard 0.9.1 writes DefaultExperiment before Units; the schema
+    wants System, Enumerations, Units, DefaultExperiment, MetaData, ...)."""
     from lxml import etree
 
-    tree = etree.parse(str(ssd_path))
-    root = tree.getroot()
+    old = etree.parse(str(ssd_path)).getroot()
+    # the prefixes are declared on the root: libcosim's reader (a boost property tree)
+    # takes an xmlns attribute inside osp:Algorithm for an algorithm and refuses it
+    root = etree.Element(old.tag, dict(old.attrib),
+                         nsmap={**old.nsmap, "oms": OMS_NS, "osp": OSP_NS})
+    root.extend(list(old))
+    tree = etree.ElementTree(root)
     ns = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+    ssc = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
+    system = root.find(f"{ns}System")
+    # last child of ssd:System, as the schema orders it
+    notes = etree.SubElement(system, f"{ns}Annotations")
+    # OMSimulator reads only the first ssc:Annotation (Model::getSystemType): a
+    # FixedStepMaster makes the system weakly coupled (co-simulation FMUs)
+    oms = etree.SubElement(notes, f"{ssc}Annotation", type=OMS_TYPE)
+    info = etree.SubElement(etree.SubElement(oms, f"{{{OMS_NS}}}Annotations"),
+                            f"{{{OMS_NS}}}SimulationInformation")
+    etree.SubElement(info, f"{{{OMS_NS}}}FixedStepMaster", description="oms-ma",
+                     stepSize=repr(step))
+    # libcosim's ssp_parser takes its algorithm and step from the DefaultExperiment
+    exp_notes = root.find(f"{ns}DefaultExperiment/{ns}Annotations")
+    osp = etree.SubElement(exp_notes, f"{ssc}Annotation", type=OSP_TYPE)
+    algorithm = etree.SubElement(osp, f"{{{OSP_NS}}}Algorithm")
+    etree.SubElement(algorithm, f"{{{OSP_NS}}}FixedStepAlgorithm", baseStepSize=repr(step))
     rank = {f"{ns}{t}": i for i, t in enumerate(
         ("System", "Enumerations", "Units", "DefaultExperiment", "MetaData",
          "SignalDictionaries", "Annotations"))}
     children = sorted(root, key=lambda e: rank.get(e.tag, len(rank)))
     for child in children:
         root.append(child)  # re-appending moves it, in sorted order
+    etree.indent(tree, space="  ")
     tree.write(str(ssd_path), xml_declaration=True, encoding="utf-8", pretty_print=True)
 
 
