@@ -37,7 +37,7 @@ int model_check(ModelInstance *m) {
 }
 
 static void update_pinv(ModelInstance *m) {
-    znn_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
+    controller_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
 }
 
 void model_init(ModelInstance *m) {
@@ -76,7 +76,7 @@ void model_outputs(ModelInstance *m) {
     command(m, r + VR_qdot);
     for (int j = 0; j < NP; j++) r[VR_e + j] = r[VR_Pd + j] - r[VR_Pa + j];
     excursion(m, phi, z);
-    znn_mat_vec(J, phi, Jphi);
+    controller_mat_vec(J, phi, Jphi);
     for (int j = 0; j < NP; j++) r[VR_eps + j] = (z[j] - Jphi[j]) / r[VR_highpass_time];
     memcpy(r + VR_J, J, sizeof(double) * N_J);
 }
@@ -92,7 +92,7 @@ static void kalman_step(double *J, double *P, const double phi[NQ], const double
     }
     for (int i = 0; i < NQ; i++) s += phi[i] * Pphi[i];
     for (int i = 0; i < NQ; i++) K[i] = Pphi[i] / s;
-    znn_mat_vec(J, phi, Jphi);
+    controller_mat_vec(J, phi, Jphi);
     for (int j = 0; j < NP; j++)
         for (int k = 0; k < NQ; k++) J[NQ * j + k] += (z[j] - Jphi[j]) * K[k];
     for (int i = 0; i < NQ; i++)
