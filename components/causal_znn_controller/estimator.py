@@ -21,7 +21,13 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy import signal
+
+
+def _signal():
+    """scipy.signal, imported on first use: only a run with a filter pays its import."""
+    from scipy import signal
+
+    return signal
 
 
 def backward_difference(x0: np.ndarray, x1: np.ndarray, h1: float) -> np.ndarray:
@@ -37,7 +43,7 @@ def second_difference(x0: np.ndarray, x1: np.ndarray, x2: np.ndarray, h1: float,
 
 @functools.lru_cache(maxsize=32)
 def _sos(cutoff_hz: float, order: int, h: float) -> np.ndarray:
-    return signal.butter(order, cutoff_hz, btype="lowpass", output="sos", fs=1.0 / h)
+    return _signal().butter(order, cutoff_hz, btype="lowpass", output="sos", fs=1.0 / h)
 
 
 def lowpass_sos(cutoff_hz: float, order: int, h: float) -> np.ndarray:
@@ -51,10 +57,10 @@ def lowpass_sos(cutoff_hz: float, order: int, h: float) -> np.ndarray:
 
 def lowpass_start(sos: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """Filter state for a signal that has been constant at ``x0`` forever."""
-    return signal.sosfilt_zi(sos)[:, :, None] * np.asarray(x0, dtype=float)[None, None, :]
+    return _signal().sosfilt_zi(sos)[:, :, None] * np.asarray(x0, dtype=float)[None, None, :]
 
 
 def lowpass_step(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """One sample through the filter: (filtered sample, new state); ``zi`` is not changed."""
-    y, zf = signal.sosfilt(sos, np.asarray(x, dtype=float)[None, :], axis=0, zi=zi)
+    y, zf = _signal().sosfilt(sos, np.asarray(x, dtype=float)[None, :], axis=0, zi=zi)
     return y[0], zf
