@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import ctypes
 import shutil
-import tempfile
 import time
 import weakref
 from collections import deque
@@ -35,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackFunctions,
@@ -67,6 +66,7 @@ from orchestrator.cosim.model_info import (
     variables_from,
 )
 from orchestrator.cosim.units import Unit, UnitError, UnitTerminated, Variable
+from orchestrator.cosim.unpacked import release, unpacked
 
 _perf_ns = time.perf_counter_ns
 # the FMI call suffix of the types the signal row holds as int32 (fmi2Get<suffix>)
@@ -81,11 +81,10 @@ class FmuUnit(FmuStates, Unit):
                  logging_on: bool = True):
         self.name = name
         self.fmu_path = Path(fmu)
-        self._own_dir = not self.fmu_path.is_dir()
-        # our own temporary folder, removed on every exit path (also when the extraction
-        # itself is interrupted)
-        self.unzip_dir = Path(tempfile.mkdtemp(prefix="znn_fmu_")) if self._own_dir \
-            else self.fmu_path
+        self.unpack_s = 0.0  # s spent unpacking (or verifying the cached copy)
+        self._own_dir = False  # a private temporary copy, removed on every exit path
+        self._cached = False   # the shared, verified cache folder (unpacked.py)
+        self.unzip_dir = self.fmu_path
         self._c = None
         self._fmu = None
         self._failed: str | None = None
@@ -104,8 +103,11 @@ class FmuUnit(FmuStates, Unit):
         # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
         self.wall_ns: dict[str, int] = dict.fromkeys(PROTOTYPES, 0)
         try:
-            if self._own_dir:
-                extract(self.fmu_path, unzipdir=str(self.unzip_dir))
+            if not self.fmu_path.is_dir():
+                t0 = _perf_ns()
+                self.unzip_dir, self._cached = unpacked(self.fmu_path)
+                self._own_dir = not self._cached
+                self.unpack_s = (_perf_ns() - t0) * 1e-9
             md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
             check_supported(md, str(self.fmu_path))
             check_runnable(dir_has(self.unzip_dir), md, str(self.fmu_path))
@@ -449,6 +451,10 @@ class FmuUnit(FmuStates, Unit):
     def _cleanup_dir(self) -> None:
         if self._own_dir:
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            self._own_dir = False
+        elif self._cached:
+            release(self.unzip_dir)
+            self._cached = False
 
     def __del__(self):
         try:

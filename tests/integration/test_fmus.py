@@ -117,7 +117,11 @@ def test_fmu_unit_reads_the_same_layout(fmu_dir, name):
         assert unit.can_get_state
     finally:
         unit.close()
-    assert not unit.unzip_dir.exists()
+    # unpacked once into the content-keyed cache, which outlives the unit
+    from orchestrator.cosim.unpacked import cache_root
+
+    assert unit.unzip_dir.parent == cache_root()
+    assert (unit.unzip_dir / "modelDescription.xml").is_file()
 
 
 # --- each FMU through fmpy's FMU2Slave equals the in-process component --------------------

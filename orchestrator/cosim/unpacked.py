@@ -1,0 +1,148 @@
+"""Each FMU unpacked once per build, in a per-user cache keyed by its content.
+
+``$XDG_CACHE_HOME/znn-cosim/unpacked/<sha256 of the .fmu>/`` holds the archive's files,
+read-only. A folder is used only when it verifies against the archive itself: the same
+member names and sizes, and each file's CRC-32 equal to the one in the archive's directory
+(the archive is trusted: its SHA-256 is the key). Anything else (a partial copy, an edited
+file, a stray one, a folder not owned by this user or writable by others) is replaced by a
+fresh extraction, written into a temporary folder beside it and renamed into place, so
+parallel runs never see half a folder. A process that drives the same FMU twice gets a
+private copy for the second instance, as before the cache (a shared library is loaded once
+per path, and a model's globals would be shared).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import stat
+import tempfile
+import zipfile
+import zlib
+from pathlib import Path
+
+_IN_USE: dict[Path, int] = {}  # cache folder -> live units using it in this process
+
+
+def cache_root() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "znn-cosim" / "unpacked"
+
+
+def _private(path: Path) -> bool:
+    """Owned by this user and not writable by group or others."""
+    try:
+        st = path.lstat()
+    except OSError:
+        return False
+    return (stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid()
+            and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH))
+
+
+def _crc(path: Path) -> int:
+    crc = 0
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            crc = zlib.crc32(chunk, crc)
+    return crc
+
+
+def verifies(folder: Path, archive: zipfile.ZipFile) -> bool:
+    """``folder`` holds exactly the archive's files, each with its size and CRC-32."""
+    if not _private(folder):
+        return False
+    want = {i.filename.rstrip("/"): i for i in archive.infolist() if not i.is_dir()}
+    found = set()
+    for dirpath, dirnames, filenames in os.walk(folder):
+        for d in dirnames:
+            if Path(dirpath, d).is_symlink():
+                return False
+        for name in filenames:
+            p = Path(dirpath, name)
+            rel = p.relative_to(folder).as_posix()
+            info = want.get(rel)
+            if info is None or p.is_symlink() or p.stat().st_size != info.file_size \
+                    or _crc(p) != info.CRC:
+                return False
+            found.add(rel)
+    return found == set(want)
+
+
+def _read_only(folder: Path) -> None:
+    for dirpath, _, filenames in os.walk(folder):
+        for name in filenames:
+            os.chmod(Path(dirpath, name), 0o444)
+    for dirpath, dirnames, _ in os.walk(folder, topdown=False):
+        for d in dirnames:
+            os.chmod(Path(dirpath, d), 0o555)
+    os.chmod(folder, 0o555)
+
+
+def remove(folder: Path) -> None:
+    """Delete a (read-only) cache folder."""
+    if not folder.exists():
+        return
+    for dirpath, _, _ in os.walk(folder):
+        os.chmod(dirpath, 0o700)
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def _extract(archive: zipfile.ZipFile, dest: Path) -> None:
+    root = dest.resolve()
+    for info in archive.infolist():
+        target = (dest / info.filename).resolve()
+        if root != target and root not in target.parents:  # no member outside the folder
+            raise zipfile.BadZipFile(f"member {info.filename!r} leaves the folder")
+    archive.extractall(dest)
+
+
+def unpacked(fmu: Path) -> tuple[Path, bool]:
+    """(folder, shared): the verified cache folder of ``fmu`` (shared = True; release it
+    with :func:`release`), or a private temporary copy (shared = False) when this process
+    uses the cache folder already or the cache is not writable."""
+    fmu = Path(fmu)
+    data = fmu.read_bytes()
+    digest = hashlib.sha256(data).hexdigest()
+    folder = cache_root() / digest
+    with zipfile.ZipFile(fmu) as archive:
+        if _IN_USE.get(folder):
+            return _private_copy(archive), False
+        try:
+            if not verifies(folder, archive):
+                root = folder.parent
+                root.mkdir(parents=True, exist_ok=True, mode=0o700)
+                tmp = Path(tempfile.mkdtemp(prefix=f".{digest[:16]}.", dir=root))
+                try:
+                    _extract(archive, tmp)
+                    _read_only(tmp)
+                    remove(folder)  # one that did not verify
+                    try:
+                        os.rename(tmp, folder)
+                    except OSError:  # another process renamed its copy first
+                        if not verifies(folder, archive):
+                            raise
+                finally:
+                    remove(tmp)
+        except OSError:
+            return _private_copy(archive), False
+    _IN_USE[folder] = _IN_USE.get(folder, 0) + 1
+    return folder, True
+
+
+def _private_copy(archive: zipfile.ZipFile) -> Path:
+    tmp = Path(tempfile.mkdtemp(prefix="znn_fmu_"))
+    try:
+        _extract(archive, tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return tmp
+
+
+def release(folder: Path) -> None:
+    n = _IN_USE.get(folder, 0) - 1
+    if n > 0:
+        _IN_USE[folder] = n
+    else:
+        _IN_USE.pop(folder, None)
