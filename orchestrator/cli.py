@@ -11,6 +11,7 @@ import json
 import os
 import signal
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -34,8 +35,10 @@ def cmd_run(args) -> int:
     )
     from orchestrator.run.session import Simulation
 
+    t0 = time.perf_counter()
     scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time,
                              inprocess=args.inprocess)
+    scenario_s = time.perf_counter() - t0
     logging = scenario.logging
     rerun = logging["rerun"] and not args.no_rerun
     mcap = logging["mcap"] and not args.no_mcap
@@ -64,7 +67,7 @@ def cmd_run(args) -> int:
         # would fail it
         with deferred_signals() as pending:
             try:
-                sim = Simulation(scenario, log_sink=fmu_log)
+                sim = Simulation(scenario, log_sink=fmu_log, scenario_s=scenario_s)
             except UnitError as exc:
                 started = True  # keep fmu.log: it holds the FMU's messages
                 print(f"error: setting up the run failed: {exc} (FMU messages: "

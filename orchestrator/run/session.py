@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import functools
+import time
 from pathlib import Path
 from typing import Any
 
@@ -64,16 +65,24 @@ class Simulation:
     After :meth:`close` (the end of its ``with`` block) every method raises RuntimeError.
     """
 
-    def __init__(self, scenario: Scenario, log_sink=None, keep_results: bool = False):
+    def __init__(self, scenario: Scenario, log_sink=None, keep_results: bool = False,
+                 scenario_s: float | None = None):
         self._closed = False
         self.scenario = scenario
         self._log_sink = log_sink
         self.units: list[Unit] = []
         self.calibrated_J0: np.ndarray | None = None
+        # s per setup step, for summary.json (the caller may add the scenario's load)
+        self.setup_times: dict[str, float] = dict.fromkeys(
+            ("unpack_s", "load_s", "instantiate_s", "calibration_s", "plan_s"), 0.0)
+        if scenario_s is not None:  # reading, checking and building what it names
+            self.setup_times = {"scenario_s": scenario_s, **self.setup_times}
         try:
             self._setup()
+            t0 = time.perf_counter()
             self.master = Master(self.units, scenario.connections, scenario.start,
                                  scenario.stop, scenario.step, keep=keep_results)
+            self.setup_times["plan_s"] = time.perf_counter() - t0
             self._columns = self._port_columns()
             # the summary's "after the transient" window: 2 s, or half of a shorter run
             self._summary = RunningSummary(min(SUMMARY_TRANSIENT_S,
@@ -90,8 +99,10 @@ class Simulation:
              stop_time: float | None = None, inprocess: bool = False,
              step: float | None = None, keep_results: bool = False) -> Simulation:
         """``stop_time`` and ``step`` (s) replace the scenario file's values."""
-        return cls(load_scenario(source, overrides, stop_time, inprocess, step=step),
-                   keep_results=keep_results)
+        t0 = time.perf_counter()
+        scenario = load_scenario(source, overrides, stop_time, inprocess, step=step)
+        return cls(scenario, keep_results=keep_results,
+                   scenario_s=time.perf_counter() - t0)
 
     def _setup(self) -> None:
         sc = self.scenario
@@ -100,15 +111,24 @@ class Simulation:
         if cal:  # the plant first: the controller's J0 comes from driving it
             specs.sort(key=lambda s: s.name != cal["plant"])
         params = {s.name: dict(s.parameters) for s in specs}
+        times, clock = self.setup_times, time.perf_counter
         for spec in specs:
+            t0 = clock()
             unit = make_unit(spec, self._log_sink)
             self.units.append(unit)
+            unpack = getattr(unit, "unpack_s", 0.0)
+            times["unpack_s"] += unpack
+            times["load_s"] += clock() - t0 - unpack
             if cal and spec.name == cal["controller"]:
                 for i, v in enumerate(self.calibrated_J0.reshape(-1), start=1):
                     params[spec.name][f"J0[{i}]"] = float(v)
+            t0 = clock()
             unit.setup(sc.start, {**params[spec.name], **spec.inputs})  # inputs: start values
+            times["instantiate_s"] += clock() - t0
             if cal and spec.name == cal["plant"]:
+                t0 = clock()
                 self.calibrated_J0 = calibrate_jacobian(unit, sc.start, sc.step, cal["delta"])
+                times["calibration_s"] += clock() - t0
         order = {name: i for i, name in enumerate(sc.components)}
         self.units.sort(key=lambda u: order[u.name])
         self.parameters = params
