@@ -12,12 +12,11 @@ module-level callback serves every instance and dispatches on ``componentEnviron
 (fmpy's logger proxy keeps a single global target, which misroutes messages between
 instances and dangles once that target is collected, so it is not used).
 
-The fast path (``get_real``/``set_real``/``do_step``) calls the shared library through
-ctypes prototypes on raw pointers (``fmi2_api``): value references are converted once per
-distinct vr array and cached with their value buffers, so a call does no list building.
-The master's per-tick calls are bound once (``bind_get_real``/``bind_set_real``: partials
-of ``_call`` on raw pointers into the master's row), so they keep the same checks. Inside
-``Master.run`` only sampled ticks are timed (``Unit.timing_weight``).
+Calls go through ctypes prototypes on raw pointers (``fmi2_api``). The Python executor's
+per-tick calls are bound once (``bind_get``/``bind_set``: partials of ``_call`` on raw
+pointers into the row), so they keep the same checks; the C kernel calls the same
+functions and hands their failing statuses to :meth:`check_status`. Inside ``Master.run``
+only sampled ticks are timed (``Unit.timing_weight``).
 """
 
 from __future__ import annotations
@@ -28,8 +27,7 @@ import time
 import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
-from ctypes import c_char_p, c_void_p
-from functools import partial
+from ctypes import c_void_p
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +55,7 @@ from orchestrator.cosim.fmi2_api import (
     Buffers,
 )
 from orchestrator.cosim.fmu_state import FmuState, FmuStates
+from orchestrator.cosim.fmu_values import FmuValues
 from orchestrator.cosim.model_info import (
     check_runnable,
     check_supported,
@@ -65,7 +64,7 @@ from orchestrator.cosim.model_info import (
     status_name,
     variables_from,
 )
-from orchestrator.cosim.units import Unit, UnitError, UnitTerminated, Variable
+from orchestrator.cosim.units import Unit, UnitError, UnitTerminated
 from orchestrator.cosim.unpacked import release, unpacked
 
 _perf_ns = time.perf_counter_ns
@@ -73,7 +72,7 @@ _perf_ns = time.perf_counter_ns
 _INT_CALLS = {"Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 
 
-class FmuUnit(FmuStates, Unit):
+class FmuUnit(FmuValues, FmuStates, Unit):
     """Drives one FMI 2.0 co-simulation FMU (a ``.fmu`` file or an unzipped folder)."""
 
     def __init__(self, name: str, fmu: str | Path, *, log_size: int = 200,
@@ -93,11 +92,10 @@ class FmuUnit(FmuStates, Unit):
         self.time = 0.0
         self.log_messages: deque[tuple[int, str, str]] = deque(maxlen=log_size)
         self._log_seq = 0
+        self.log_count = ctypes.c_int64(0)
         self._log_sink = log_sink
         self._logging_on = logging_on  # pythonfmu forwards no message at all without it
         self._live_states: dict[int, fmi2FMUstate] = {}
-        self._bufs: dict[bytes, Buffers] = {}
-        self._by_id: dict[int, tuple[np.ndarray, Buffers]] = {}
         self._bound: list[tuple[Buffers, np.ndarray]] = []  # alive while bound calls are
         self._fast: dict[str, Any] = {}
         # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
@@ -141,51 +139,65 @@ class FmuUnit(FmuStates, Unit):
 
     # --- the choke point -----------------------------------------------------------------
     def _call(self, fname: str, *args: Any) -> Any:
-        """Call FMI function ``fname`` with ``args`` (after the instance); check the status."""
-        fn = self._fast.get(fname)
-        if fn is not None:
-            # the per-tick case: _fast holds the status-returning calls of a healthy
-            # instance (emptied when it fails), so one lookup decides it
-            mark = self._log_seq
-            w = self.timing_weight  # 0 on the ticks Master.run does not sample
-            if w:
-                t0 = _perf_ns()
-                status = fn(self._c, *args)
-                self.wall_ns[fname] += (_perf_ns() - t0) * w
-            else:
-                status = fn(self._c, *args)
-            if status <= WARNING:
-                return status
-            if status == DISCARD and fname == "fmi2DoStep":
-                self._discarded(mark)  # raises: terminated by request, or failed
-            self._fail(fname)
-            label = status_name(status) or f"status {status}"
-            raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
-        if self._failed is not None and fname != "fmi2FreeInstance":
-            raise UnitError(self.name, fname, "not called", self.time,
-                            f"the instance failed in {self._failed}; only fmi2FreeInstance "
-                            "may be called on it")
+        """Call FMI function ``fname`` with ``args`` (after the instance); check the status.
+        ``_fast`` holds the status-returning calls of a healthy instance (emptied when it
+        fails), so on the per-tick path one lookup finds the function."""
+        fn = self._fast.get(fname) or self._usable(fname)
+        mark = self._log_seq
+        w = self.timing_weight  # 0 on the ticks Master.run does not sample
+        if w:
+            t0 = _perf_ns()
+            status = fn(self._c, *args)
+            self.wall_ns[fname] += (_perf_ns() - t0) * w
+        else:
+            status = fn(self._c, *args)
+        if status <= WARNING:
+            return status
+        return self.check_status(fname, status, mark)
+
+    def _usable(self, fname: str):
+        """``fname`` outside ``_fast``: refused on a failed instance or when missing."""
+        if fname != "fmi2FreeInstance":
+            self.check_healthy(fname)
         fn = self._fn.get(fname)
         if fn is None:
             self._fail(self._failed or fname)
             raise UnitError(self.name, fname, "missing", self.time,
                             f"the FMU does not export {fname}")
+        return fn
+
+    def _instantiate(self, *args: Any) -> c_void_p:
         mark = self._log_seq
-        if fname == "fmi2Instantiate":
-            result = fn(*args)
-            if not result:
-                self._fail(fname)
-                raise UnitError(self.name, fname, "NULL", self.time, self._messages_since(mark))
-            return result
-        if fname == "fmi2FreeInstance":
-            fn(self._c, *args)
-            return None
-        status = fn(self._c, *args)
-        if status > WARNING:
-            self._fail(fname)
-            label = status_name(status) or f"status {status}"
-            raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
-        return status
+        result = self._usable("fmi2Instantiate")(*args)
+        if not result:
+            self._fail("fmi2Instantiate")
+            raise UnitError(self.name, "fmi2Instantiate", "NULL", self.time,
+                            self._messages_since(mark))
+        return c_void_p(result)
+
+    def check_status(self, fname: str, status: int, mark: int) -> int:
+        """The status of a per-tick call ``fname`` made with ``mark`` log messages before
+        it (also by the C kernel): passes fmi2OK and fmi2Warning, else raises."""
+        if status <= WARNING:
+            return status
+        if status == DISCARD and fname == "fmi2DoStep":
+            self._discarded(mark)  # raises: terminated by request, or failed
+        self._fail(fname)
+        label = status_name(status) or f"status {status}"
+        raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
+
+    def check_healthy(self, fname: str = "fmi2DoStep") -> None:
+        """Raise if the instance failed: only fmi2FreeInstance may be called on it."""
+        if self._failed is not None:
+            raise UnitError(self.name, fname, "not called", self.time,
+                            f"the instance failed in {self._failed}; only fmi2FreeInstance "
+                            "may be called on it")
+
+    @property
+    def needs_interpreter(self) -> bool:
+        """A pythonfmu FMU: its slave runs in this interpreter."""
+        tool = self.model_description.generationTool or ""
+        return "PythonFMU" in tool or (self.unzip_dir / "resources" / "slavemodule.txt").exists()
 
     def _discarded(self, mark: int) -> None:
         """``fmi2DoStep`` returned fmi2Discard: raise UnitTerminated when the FMU asks to
@@ -234,6 +246,7 @@ class FmuUnit(FmuStates, Unit):
         entry = (int(status), text(category), text(message))
         self.log_messages.append(entry)
         self._log_seq += 1
+        self.log_count.value = self._log_seq  # read by the C kernel before each call
         if self._log_sink is not None:
             try:
                 self._log_sink(self.name, *entry)
@@ -259,10 +272,9 @@ class FmuUnit(FmuStates, Unit):
         cb.componentEnvironment = self._log_key
         self._callbacks = cb  # keep alive as long as the instance
         resources = (self.unzip_dir / "resources").resolve().as_uri().encode()
-        self._c = c_void_p(self._call(
-            "fmi2Instantiate", self.name.encode(), 1,
-            self.model_description.guid.encode(), resources,
-            ctypes.addressof(cb), 0, int(self._logging_on)))
+        self._c = self._instantiate(self.name.encode(), 1,
+                                    self.model_description.guid.encode(), resources,
+                                    ctypes.addressof(cb), 0, int(self._logging_on))
         self._call("fmi2SetupExperiment", int(tolerance is not None),
                    float(tolerance or 0.0), float(start_time),
                    int(stop_time is not None), float(stop_time or 0.0))
@@ -270,143 +282,6 @@ class FmuUnit(FmuStates, Unit):
         self.set_values(parameters)
         self._call("fmi2ExitInitializationMode")
         self._initialized = True
-
-    def set_values(self, values: Mapping[str, Any]) -> None:
-        """Set variables of any type by flat name (parameters, inputs, start values)."""
-        by_type: dict[str, tuple[list[int], list[Any]]] = {}
-        for name, value in values.items():
-            try:
-                var = self.variables[name]
-            except KeyError:
-                raise KeyError(f"{self.name} ({self.model_name}) has no variable {name!r}") \
-                    from None
-            vrs, vals = by_type.setdefault(var.type, ([], []))
-            vrs.append(var.vr)
-            vals.append(value)
-        for typ, (vrs, vals) in by_type.items():
-            vr_arr = np.array(vrs, dtype=np.uint32)
-            vp, n = c_void_p(vr_arr.ctypes.data), len(vrs)
-            if typ == "Real":
-                buf = np.array(vals, dtype=np.float64)
-                self._call("fmi2SetReal", vp, n, c_void_p(buf.ctypes.data))
-            elif typ in ("Integer", "Enumeration"):
-                buf = np.array(vals, dtype=np.int32)
-                self._call("fmi2SetInteger", vp, n, c_void_p(buf.ctypes.data))
-            elif typ == "Boolean":
-                buf = np.array([1 if v else 0 for v in vals], dtype=np.int32)
-                self._call("fmi2SetBoolean", vp, n, c_void_p(buf.ctypes.data))
-            elif typ == "String":
-                arr = (c_char_p * n)(*[str(v).encode() for v in vals])
-                self._call("fmi2SetString", vp, n, ctypes.cast(arr, c_void_p))
-            else:
-                raise TypeError(f"{self.name}: cannot set {typ} variables")
-
-    def get_values(self, names: list[str]) -> dict[str, Any]:
-        """Read variables of any type by flat name."""
-        out: dict[str, Any] = {}
-        groups: dict[str, list[Variable]] = {}
-        for n in names:
-            groups.setdefault(self.variables[n].type, []).append(self.variables[n])
-        for typ, vars_ in groups.items():
-            vr_arr = np.array([v.vr for v in vars_], dtype=np.uint32)
-            vp, n = c_void_p(vr_arr.ctypes.data), len(vars_)
-            if typ == "Real":
-                buf = np.zeros(n)
-                self._call("fmi2GetReal", vp, n, c_void_p(buf.ctypes.data))
-                vals = buf.tolist()
-            elif typ in ("Integer", "Enumeration", "Boolean"):
-                buf = np.zeros(n, dtype=np.int32)
-                fname = "fmi2GetBoolean" if typ == "Boolean" else "fmi2GetInteger"
-                self._call(fname, vp, n, c_void_p(buf.ctypes.data))
-                vals = [bool(x) for x in buf] if typ == "Boolean" else buf.tolist()
-            elif typ == "String":
-                arr = (c_char_p * n)()
-                self._call("fmi2GetString", vp, n, ctypes.cast(arr, c_void_p))
-                vals = [(s or b"").decode() for s in arr]
-            else:
-                raise TypeError(f"{self.name}: cannot get {typ} variables")
-            out.update({v.name: x for v, x in zip(vars_, vals, strict=True)})
-        return {n: out[n] for n in names}
-
-    # --- fast path -----------------------------------------------------------------------
-    def _buffers(self, vrs) -> Buffers:
-        # the master passes the same read-only vr arrays (Unit.vrs) every tick: found by
-        # identity; the entry holds the array, so its id is not reused while cached
-        hit = self._by_id.get(id(vrs))
-        if hit is not None and hit[0] is vrs:
-            return hit[1]
-        arr = vrs if type(vrs) is np.ndarray else np.asarray(vrs, dtype=np.uint32)
-        key = arr.tobytes() + arr.dtype.char.encode()
-        b = self._bufs.get(key)
-        if b is None:
-            if len(self._bufs) > 1024:
-                self._bufs.clear()
-                self._by_id.clear()
-            b = self._bufs[key] = Buffers(arr)
-        if arr is vrs and not arr.flags.writeable:
-            self._by_id[id(vrs)] = (vrs, b)
-        return b
-
-    def get_real(self, vrs: np.ndarray) -> np.ndarray:
-        hit = self._by_id.get(id(vrs))  # _buffers' first lookup, inlined for the tick
-        b = hit[1] if hit is not None and hit[0] is vrs else self._buffers(vrs)
-        self._call("fmi2GetReal", b.vr_ptr, b.n, b.val_ptr)
-        return b.values.copy()
-
-    def set_real(self, vrs: np.ndarray, values: np.ndarray) -> None:
-        hit = self._by_id.get(id(vrs))
-        b = hit[1] if hit is not None and hit[0] is vrs else self._buffers(vrs)
-        b.values[:] = values
-        self._call("fmi2SetReal", b.vr_ptr, b.n, b.val_ptr)
-
-    def bind_get_real(self, vrs: np.ndarray, out: np.ndarray) -> Callable[[], Any]:
-        b = self._bound_buffers(vrs, out)
-        # the plain function with self bound by the partial: no bound-method hop per call
-        return partial(type(self)._call, self, "fmi2GetReal", b.vr_ptr, b.n,
-                       c_void_p(out.ctypes.data))
-
-    def bind_set_real(self, vrs: np.ndarray, src: np.ndarray) -> Callable[[], Any]:
-        b = self._bound_buffers(vrs, src)
-        return partial(type(self)._call, self, "fmi2SetReal", b.vr_ptr, b.n,
-                       c_void_p(src.ctypes.data))
-
-    def bind_get(self, type_, vrs, out, names):
-        if type_ not in _INT_CALLS:
-            return super().bind_get(type_, vrs, out, names)
-        b = self._bound_buffers(vrs, out)
-        ints = np.zeros(len(vrs), dtype=np.int32)  # fmi2Integer and fmi2Boolean are int
-        self._bound.append((b, ints))
-        call = partial(self._call, "fmi2Get" + _INT_CALLS[type_], b.vr_ptr, b.n,
-                       c_void_p(ints.ctypes.data))
-
-        def get() -> None:
-            call()
-            out[:] = ints
-        return get
-
-    def bind_set(self, type_, vrs, src, names):
-        if type_ not in _INT_CALLS:
-            return super().bind_set(type_, vrs, src, names)
-        b = self._bound_buffers(vrs, src)
-        ints = np.zeros(len(vrs), dtype=np.int32)
-        self._bound.append((b, ints))
-        call = partial(self._call, "fmi2Set" + _INT_CALLS[type_], b.vr_ptr, b.n,
-                       c_void_p(ints.ctypes.data))
-        boolean = type_ == "Boolean"
-
-        def set_() -> None:
-            ints[:] = src != 0 if boolean else src
-            call()
-        return set_
-
-    def _bound_buffers(self, vrs: np.ndarray, values: np.ndarray) -> Buffers:
-        if values.dtype != np.float64 or not values.flags.c_contiguous \
-                or values.size != len(vrs):
-            raise ValueError(f"{self.name}: a bound call needs a contiguous float64 array "
-                             f"of {len(vrs)} values")
-        b = Buffers(np.asarray(vrs, dtype=np.uint32))
-        self._bound.append((b, values))  # the C side keeps raw pointers into both
-        return b
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
@@ -431,7 +306,7 @@ class FmuUnit(FmuStates, Unit):
                             self._call("fmi2Terminate")
                     except UnitError as e:
                         self.terminate_error = e
-                self._call("fmi2FreeInstance")
+                self._usable("fmi2FreeInstance")(self._c)
                 self._live_states.clear()
         finally:
             self._closed = True
@@ -442,7 +317,6 @@ class FmuUnit(FmuStates, Unit):
                 except Exception:
                     pass
                 self._fmu = None
-            self._bufs.clear()
             self._bound.clear()
             self._fast = {}
             UNITS.pop(getattr(self, "_log_key", 0), None)
