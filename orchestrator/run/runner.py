@@ -35,8 +35,9 @@ LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
 
 
 class Interrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM, raised between steps (never inside an FMU: pythonfmu slaves run
-    in this interpreter, and an exception raised inside one turns into fmi2Fatal)."""
+    """Ctrl-C or SIGTERM, raised between blocks of steps (never inside an FMU: pythonfmu
+    slaves run in this interpreter, and an exception raised inside one turns into
+    fmi2Fatal)."""
 
     def __init__(self, signum: int):
         self.signum = signum
@@ -48,7 +49,7 @@ _DEFERRED: list[list[int]] = []  # the pending list of the outermost deferred_si
 
 @contextmanager
 def deferred_signals():
-    """Turn SIGINT/SIGTERM into a flag that the run loop checks after each step. Nested
+    """Turn SIGINT/SIGTERM into a flag that the run loop checks after each block. Nested
     uses share the outer flag, so a signal between setup and the run loop is not lost."""
     if _DEFERRED:
         yield _DEFERRED[0]
@@ -269,14 +270,15 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
         for sink in sinks:
             sink.open(info)
             opened.append(sink)
-        master.sinks = opened
+            master.observe(sink)
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=master.n_steps, unit="step", delay=1.0, mininterval=0.25,
+            bar = tqdm(total=master.n_steps + 1, unit="tick", delay=1.0, mininterval=0.25,
                        desc=sc.path.stem if sc.path else "run", leave=False)
+            master.observe(_Progress(bar))
         with deferred_signals() as pending:
-            sim.run(on_tick=_on_tick(pending, bar))
+            sim.run(on_block=_on_block(pending))
     except UnitError as exc:
         error = str(exc)
     except KeyboardInterrupt:  # Interrupted, or a Ctrl-C outside the run loop
@@ -357,13 +359,21 @@ def unit_timing(units, before: dict[str, dict[str, float]], wall: float) -> dict
     return out
 
 
-def _on_tick(pending: list[int], bar):
-    """Per-step hook: act on deferred signals; advance the progress bar every 100 steps."""
+class _Progress:
+    """An observer: the progress bar advances by each recorded block."""
 
-    def on_tick(tick: int) -> None:
+    def __init__(self, bar):
+        self.bar = bar
+
+    def write(self, first_tick: int, block) -> None:
+        self.bar.update(len(block))
+
+
+def _on_block(pending: list[int]):
+    """After each block of ticks: act on deferred signals."""
+
+    def on_block(tick: int) -> None:
         if pending:
             raise Interrupted(pending[0])
-        if bar is not None and tick % 100 == 0:
-            bar.update(100)
 
-    return on_tick
+    return on_block

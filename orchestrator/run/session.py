@@ -89,7 +89,7 @@ class Simulation:
                                                (scenario.stop - scenario.start) / 2),
                                            roles=scenario.tracking, columns=self._columns)
             self._tap = _SummaryTap(self)
-            self.master.taps.append(self._tap)
+            self.master.observe(self._tap)
         except BaseException:
             self.close()
             raise
@@ -151,8 +151,9 @@ class Simulation:
         self.master.run(until_tick=tick)
 
     @_open
-    def run(self, on_tick=None) -> None:
-        self.master.run(on_tick=on_tick)
+    def run(self, on_block=None) -> None:
+        """To the stop time; ``on_block(tick)`` after each block of ticks."""
+        self.master.run(on_block=on_block)
 
     # --- variables --------------------------------------------------------------------------
     def _unit(self, comp: str) -> Unit:
@@ -283,7 +284,7 @@ class _SummaryTap:
     def catch_up(self) -> None:
         m = self.sim.master
         if m.ticks_done > self.done:
-            self.write(self.done, m._buf[self.done - m._base:m.ticks_done - m._base])
+            self.write(self.done, m.rows(self.done, m.ticks_done))
 
 
 __all__ = ["HistoryNotKept", "Simulation", "UnitError", "summarize", "make_unit"]

@@ -295,7 +295,8 @@ def test_string_changes_are_recorded_where_they_happen(fmus, tmp_path):
             sinks = [McapSink(folder / "run.mcap"), RerunSink(folder / "run.rrd")]
             for sink in sinks:
                 sink.open(info)
-            sim.master.sinks = sinks
+            for sink in sinks:
+                sim.master.observe(sink)
             sim.run_until(0.004)
             sim.set("a.string_in", "two")
             sim.run()

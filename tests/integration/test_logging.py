@@ -52,7 +52,8 @@ def run_logged(out: Path, stop: float = 0.5, until_tick: int | None = None,
         sinks = [SinkProcess(sinks)]
     for s in sinks:
         s.open(info)
-    m.sinks = sinks
+    for s in sinks:
+        m.observe(s)
     m.run(until_tick=until_tick)
     m.flush()
     for s in sinks:
@@ -250,7 +251,8 @@ def test_every_nth_tick_and_the_last_in_both_files(tmp_path):
              McapSink(tmp_path / "run.mcap", every=1000)]
     for s in sinks:
         s.open(info)
-    m.sinks = sinks
+    for s in sinks:
+        m.observe(s)
     m.run()
     m.flush()
     for s in sinks:
@@ -323,7 +325,8 @@ CHILD = textwrap.dedent("""
 
     for s in sinks:
         s.open(info)
-    m.sinks = sinks + [Progress()]
+    for s in sinks + [Progress()]:
+        m.observe(s)
     m.run()
 """)
 

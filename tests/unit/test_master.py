@@ -221,7 +221,7 @@ def test_a_window_master_hands_the_sinks_the_same_ticks_as_a_keeping_one(flush_e
                         Connection("g1", "y", "g2", "u", delayed=True)], 0.0, 0.02, 0.001,
                    keep=keep)
         sink = _Collect()
-        m.sinks = [sink]
+        m.observe(sink)
         m.run()
         m.flush()
         runs.append(sink.rows())

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from components import REGISTRY
-from orchestrator.cosim.master import Connection
 from orchestrator.cosim.model_info import ModelInfo
+from orchestrator.cosim.plan import Connection
 
 PROJECT_ROOT = Path(__file__).resolve().parents[3]
 _PACKAGE_DIR = Path(__file__).resolve().parents[2]  # orchestrator/

@@ -4,8 +4,8 @@ connection."""
 
 from __future__ import annotations
 
-from orchestrator.cosim.master import Connection, CycleError, compile_plan
 from orchestrator.cosim.model_info import ModelInfo
+from orchestrator.cosim.plan import Connection, CycleError, compile_plan
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.units import VariableQueries
 
