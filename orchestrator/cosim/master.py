@@ -11,8 +11,9 @@ A feedthrough cycle is an error unless a connection in it is declared delayed; a
 input receives its source's value from the previous tick. After the last step the outputs
 at ``t_end`` are evaluated and recorded too, so a run of N steps has N + 1 samples.
 
-The executor (``executor.py``) runs the plan; the master runs blocks of ticks up to the
-next flush and hands each block to its observers.
+An executor runs the plan: the C kernel where it can drive every unit, else the plain
+Python executor (``kernel.executor_for``); both give the same rows, bit for bit. The
+master runs blocks of ticks up to the next flush and hands each block to its observers.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from orchestrator.cosim.executor import PythonExecutor
+from orchestrator.cosim.kernel import executor_for
 from orchestrator.cosim.plan import (  # noqa: F401 - the master's names for them
     Connection,
     CycleError,
@@ -61,13 +62,15 @@ class Master:
     :class:`HistoryNotKept`. The observers (:meth:`observe`: the running summary, the
     sinks, a progress bar; see ``orchestrator.run.recording``) get the recorded rows in
     blocks of ``flush_every`` ticks, in the order they were added, so a killed run loses
-    at most one block; they must copy what they keep.
+    at most one block; they must copy what they keep. ``executor``: "auto" (the C kernel
+    where it can), "kernel" or "python"; ``executor_reason`` says why Python runs it.
     """
 
     flush_every = 500  # ticks: ~25 ms of a native run; fewer, larger blocks for the sinks
 
     def __init__(self, units: Sequence[Unit], connections: Sequence[Connection],
-                 start: float, stop: float, step: float, keep: bool = True):
+                 start: float, stop: float, step: float, keep: bool = True,
+                 executor: str = "auto"):
         if not (step > 0 and math.isfinite(step) and math.isfinite(stop - start)):
             raise ValueError(f"start, stop and step must be finite and step > 0 s (got "
                              f"{start}, {stop}, {step})")
@@ -75,7 +78,7 @@ class Master:
         self.start, self.step_size = float(start), float(step)
         self.n_steps = int(round((stop - start) / step))
         self.plan = compile_plan(self.units, connections)
-        self.executor = PythonExecutor(self.plan, self.units)
+        self.executor, self.executor_reason = executor_for(self.plan, self.units, executor)
         self.tick = 0
         self.keep = keep
         rows = self.n_steps + 1 if keep else min(self.n_steps + 1, self.flush_every + 1)

@@ -60,13 +60,14 @@ class Simulation:
 
     ``keep_results``: keep every tick for :meth:`results` (memory grows with the run:
     8 bytes per signal and tick); without it the master holds a bounded window and the
-    summary is accumulated as the run goes.
+    summary is accumulated as the run goes. ``executor``: "auto" (the C kernel where it
+    can drive every unit), "kernel" or "python" (see ``Master``).
 
     After :meth:`close` (the end of its ``with`` block) every method raises RuntimeError.
     """
 
     def __init__(self, scenario: Scenario, log_sink=None, keep_results: bool = False,
-                 scenario_s: float | None = None):
+                 scenario_s: float | None = None, executor: str = "auto"):
         self._closed = False
         self.scenario = scenario
         self._log_sink = log_sink
@@ -81,7 +82,8 @@ class Simulation:
             self._setup()
             t0 = time.perf_counter()
             self.master = Master(self.units, scenario.connections, scenario.start,
-                                 scenario.stop, scenario.step, keep=keep_results)
+                                 scenario.stop, scenario.step, keep=keep_results,
+                                 executor=executor)
             self.setup_times["plan_s"] = time.perf_counter() - t0
             self._columns = self._port_columns()
             # the summary's "after the transient" window: 2 s, or half of a shorter run
@@ -97,12 +99,13 @@ class Simulation:
     @classmethod
     def load(cls, source: str | Path | None = None, overrides: dict[str, Any] | None = None,
              stop_time: float | None = None, inprocess: bool = False,
-             step: float | None = None, keep_results: bool = False) -> Simulation:
+             step: float | None = None, keep_results: bool = False,
+             executor: str = "auto") -> Simulation:
         """``stop_time`` and ``step`` (s) replace the scenario file's values."""
         t0 = time.perf_counter()
         scenario = load_scenario(source, overrides, stop_time, inprocess, step=step)
         return cls(scenario, keep_results=keep_results,
-                   scenario_s=time.perf_counter() - t0)
+                   scenario_s=time.perf_counter() - t0, executor=executor)
 
     def _setup(self) -> None:
         sc = self.scenario

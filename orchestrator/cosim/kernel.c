@@ -1,0 +1,155 @@
+/* The plan's per-tick sequence for a block of ticks, in C (orchestrator/cosim/kernel.py).
+ *
+ * It calls each FMU's fmi2Set/Get and fmi2DoStep through the function pointers the
+ * Python side loaded, in the plan's order, on the same row as the Python executor, and
+ * returns at the end of the block or at the first call whose status fails (above
+ * fmi2Warning, as the choke point) or the first screen that finds a non-finite value:
+ * the Python side then reports it through the unit's choke point. No Python C-API: it is
+ * loaded with ctypes and releases nothing but what it is given.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <time.h>
+
+typedef int (*get_real_f)(void *, const uint32_t *, size_t, double *);
+typedef int (*set_real_f)(void *, const uint32_t *, size_t, const double *);
+typedef int (*get_int_f)(void *, const uint32_t *, size_t, int32_t *);
+typedef int (*set_int_f)(void *, const uint32_t *, size_t, const int32_t *);
+typedef int (*do_step_f)(void *, double, double, int);
+
+/* op kinds, and the FMI functions timed per unit (kernel.py has the same numbers) */
+enum { GET_REAL, GET_INT, GET_BOOL, SET_REAL, SET_INT, SET_BOOL, SCREEN };
+enum { F_DO_STEP, F_GET_REAL, F_SET_REAL, F_GET_INT, F_SET_INT, F_GET_BOOL, F_SET_BOOL, N_F };
+static const int FN_OF[] = {F_GET_REAL, F_GET_INT, F_GET_BOOL, F_SET_REAL, F_SET_INT,
+                            F_SET_BOOL};
+
+typedef struct { int32_t kind, unit, n, first; } op_t;  /* first: into vrs and slots */
+
+typedef struct {
+    void *component;
+    void *fn[N_F];
+    const int64_t *log_seq;  /* the unit's count of log messages, for the choke point */
+} unit_t;
+
+typedef struct {
+    int32_t n_signals, n_ops, n_delayed, n_steps;
+    const unit_t *units;
+    const op_t *ops, *delayed;
+    const uint32_t *vrs;
+    const int64_t *slots;
+    const int32_t *steps;    /* unit per doStep, in order */
+    double *cur;             /* the tick's row (shared with the Python executor) */
+    double *scratch;         /* as long as the longest call */
+    int32_t *ints;
+    int64_t *ns;             /* [unit * N_F + function] += ns * weight on timed ticks */
+} plan_t;
+
+enum { DONE, FAILED_STATUS, NON_FINITE };
+enum { IN_DELAYED, IN_SEQUENCE, IN_STEP };
+
+typedef struct {
+    int32_t result, phase, index, status;
+    int64_t mark, ticks_recorded, ticks_stepped;
+} outcome_t;
+
+static int64_t now_ns(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+/* One get or set (not a screen) on `row`; returns the FMI status. */
+static int call(const plan_t *p, const op_t *op, const double *from, int64_t weight) {
+    const unit_t *u = &p->units[op->unit];
+    const uint32_t *vr = p->vrs + op->first;
+    const int64_t *slot = p->slots + op->first;
+    size_t n = (size_t)op->n;
+    int status = 0;
+    int64_t t0 = weight ? now_ns() : 0;
+    switch (op->kind) {
+    case GET_REAL:
+        status = ((get_real_f)u->fn[F_GET_REAL])(u->component, vr, n, p->scratch);
+        for (size_t k = 0; k < n; k++) p->cur[slot[k]] = p->scratch[k];
+        break;
+    case GET_INT:
+    case GET_BOOL:
+        status = ((get_int_f)u->fn[op->kind == GET_INT ? F_GET_INT : F_GET_BOOL])(
+            u->component, vr, n, p->ints);
+        for (size_t k = 0; k < n; k++) p->cur[slot[k]] = (double)p->ints[k];
+        break;
+    case SET_REAL:
+        for (size_t k = 0; k < n; k++) p->scratch[k] = from[slot[k]];
+        status = ((set_real_f)u->fn[F_SET_REAL])(u->component, vr, n, p->scratch);
+        break;
+    case SET_INT:
+        for (size_t k = 0; k < n; k++) p->ints[k] = (int32_t)from[slot[k]];
+        status = ((set_int_f)u->fn[F_SET_INT])(u->component, vr, n, p->ints);
+        break;
+    case SET_BOOL:
+        for (size_t k = 0; k < n; k++) p->ints[k] = from[slot[k]] != 0.0;
+        status = ((set_int_f)u->fn[F_SET_BOOL])(u->component, vr, n, p->ints);
+        break;
+    }
+    if (weight) p->ns[op->unit * N_F + FN_OF[op->kind]] += (now_ns() - t0) * weight;
+    return status;
+}
+
+static int fail(outcome_t *out, int result, int phase, int index, int status, int64_t mark) {
+    out->result = result;
+    out->phase = phase;
+    out->index = index;
+    out->status = status;
+    out->mark = mark;
+    return result;
+}
+
+/* Ticks first .. first + n - 1: delayed sets (from the previous row: `prev` for the
+ * first), the sequence, the row into rows[i], doStep on every unit. `timed` (ascending)
+ * and `weights`: the ticks whose calls are timed, and what each counts for. */
+int znn_run_block(const plan_t *p, int64_t first, int64_t n, double *rows,
+                  const double *prev, double start, double h, const int64_t *timed,
+                  const int64_t *weights, int64_t n_timed, outcome_t *out) {
+    int64_t next = 0;
+    size_t width = (size_t)p->n_signals;
+    out->result = DONE;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t tick = first + i;
+        double t = start + (double)tick * h; /* as Master.time() */
+        while (next < n_timed && timed[next] < tick) next++;
+        int64_t w = next < n_timed && timed[next] == tick ? weights[next] : 0;
+        const double *before = i == 0 ? prev : rows + (size_t)(i - 1) * width;
+        if (tick > 0 && before != NULL) {
+            for (int32_t j = 0; j < p->n_delayed; j++) {
+                const op_t *op = &p->delayed[j];
+                int64_t mark = *p->units[op->unit].log_seq;
+                int status = call(p, op, before, w);
+                if (status > 1) return fail(out, FAILED_STATUS, IN_DELAYED, j, status, mark);
+            }
+        }
+        for (int32_t j = 0; j < p->n_ops; j++) {
+            const op_t *op = &p->ops[j];
+            if (op->kind == SCREEN) {
+                for (size_t k = 0; k < width; k++)
+                    if (!isfinite(p->cur[k])) return fail(out, NON_FINITE, IN_SEQUENCE, j, 0, 0);
+                continue;
+            }
+            int64_t mark = *p->units[op->unit].log_seq;
+            int status = call(p, op, p->cur, w);
+            if (status > 1) return fail(out, FAILED_STATUS, IN_SEQUENCE, j, status, mark);
+        }
+        memcpy(rows + (size_t)i * width, p->cur, width * sizeof(double));
+        out->ticks_recorded = tick + 1;
+        for (int32_t j = 0; j < p->n_steps; j++) {
+            const unit_t *u = &p->units[p->steps[j]];
+            int64_t mark = *u->log_seq;
+            int64_t t0 = w ? now_ns() : 0;
+            int status = ((do_step_f)u->fn[F_DO_STEP])(u->component, t, h, 1);
+            if (w) p->ns[p->steps[j] * N_F + F_DO_STEP] += (now_ns() - t0) * w;
+            if (status > 1) return fail(out, FAILED_STATUS, IN_STEP, j, status, mark);
+        }
+        out->ticks_stepped = tick + 1;
+    }
+    return DONE;
+}
