@@ -34,6 +34,10 @@ def print_summary(summary: dict) -> None:
         rows.append(("base displacement (max)",
                      fmt_value(summary.get("base_displacement_max_mm"), "mm")))
     rows.append(("wall time", fmt_value(summary.get("wall_time_s"), "s")))
+    if summary.get("executor"):
+        rows.append(("executor", summary["executor"] + (f" ({summary['executor_reason']})"
+                                                        if summary.get("executor_reason")
+                                                        else "")))
     for name, value in rows:
         print(f"  {name:<24} {value}")
     print_signals(summary.get("signals") or {}, tracked="position_rmse_mm" in summary)

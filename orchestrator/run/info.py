@@ -132,6 +132,12 @@ def describe_run(folder: Path) -> str:
              f"  status: {s.get('status')}" + (f" ({s['error']})" if s.get("error") else ""),
              f"  steps: {s.get('steps')} of {s.get('step_s')} s, wall time "
              f"{s.get('wall_time_s', float('nan')):.3f} s"]
+    if s.get("executor"):
+        lines.append(f"  executor: {s['executor']}"
+                     + (f" ({s['executor_reason']})" if s.get("executor_reason") else ""))
+    if s.get("setup_s"):
+        lines.append("  setup: " + ", ".join(f"{k.removesuffix('_s')} {v:.3f} s"
+                                             for k, v in s["setup_s"].items()))
     for key in ("position_rmse_mm", "orientation_rmse_rad"):
         if s.get(key) is not None:
             lines.append(f"  {key}: {s[key]:.6g}")

@@ -323,7 +323,8 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
                        calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
                                       if sim.calibrated_J0 is not None else None),
                        unit_timing=unit_timing(sim.units, before, wall),
-                       setup_s=dict(sim.setup_times))
+                       setup_s=dict(sim.setup_times), executor=master.executor.name,
+                       executor_reason=master.executor_reason)
         if folder is not None:
             (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     if late is not None:
