@@ -8,6 +8,8 @@ per master here)."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import zipfile
 from dataclasses import astuple
 from pathlib import Path
@@ -174,4 +176,26 @@ def test_done_when_causal_circle_runs_from_the_ssp_in_ecospy_and_ours(archive, c
     assert np.isfinite(theirs["position_rmse_mm"])
     assert theirs["position_rmse_mm"] == pytest.approx(ours["position_rmse_mm"], rel=0.10)
     print(f"position RMSE over {STOP} s: ecospy {theirs['position_rmse_mm']:.4f} mm, "
+          f"ours {ours['position_rmse_mm']:.4f} mm")
+
+
+def test_libcosim_runs_our_ssp_and_tracks_as_ours(archive, causal, tmp_path):
+    """libcosimpy (libcosim, a C++ master) runs the exported archive from the file alone
+    (``benchmarks/libcosim_run.py``, in its own process: a wrong step size crashes it);
+    the position RMSE agrees with ``znn-cosim run NAME.ssp`` within 10 %."""
+    pytest.importorskip("libcosimpy")
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "libcosim_run.py"
+    proc = subprocess.run([sys.executable, str(script), str(archive), "--step",
+                           str(causal.step), "--stop", str(STOP), "--rmse"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    theirs = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert theirs["ok"] and theirs["samples"] >= causal.n_steps
+    out = tmp_path / "run"
+    assert main(["run", str(archive), "--out", str(out), "--no-rerun", "--no-mcap",
+                 "-q"]) == 0
+    ours = json.loads((out / "summary.json").read_text())
+    assert np.isfinite(theirs["position_rmse_mm"])
+    assert theirs["position_rmse_mm"] == pytest.approx(ours["position_rmse_mm"], rel=0.10)
+    print(f"position RMSE over {STOP} s: libcosim {theirs['position_rmse_mm']:.4f} mm, "
           f"ours {ours['position_rmse_mm']:.4f} mm")
