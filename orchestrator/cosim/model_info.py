@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import zipfile
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -164,14 +164,27 @@ def _fmi_version(path: Path) -> str | None:
     return None
 
 
+_READ: dict[tuple, ModelInfo] = {}  # per process, by file identity
+
+
 def from_fmu(path: str | Path) -> ModelInfo:
     """Read an FMU's modelDescription; raises ModelInfoError for non-FMUs, model exchange
-    only FMUs and FMI versions other than 2.0."""
-    import fmpy
-
+    only FMUs and FMI versions other than 2.0. An unchanged file is read once per process."""
     path = Path(path)
     if not path.exists():
         raise ModelInfoError(f"FMU not found: {path}")
+    st = path.stat()
+    key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    if key not in _READ:
+        _READ[key] = _from_fmu(path)
+    info = _READ[key]  # a copy of its tables: a caller may edit them
+    return replace(info, variables=dict(info.variables), dependencies=dict(info.dependencies),
+                   ranges=dict(info.ranges))
+
+
+def _from_fmu(path: Path) -> ModelInfo:
+    import fmpy
+
     if not zipfile.is_zipfile(path):
         raise ModelInfoError(f"not an FMU (not a zip archive): {path}")
     _check_version(_fmi_version(path), path.name)

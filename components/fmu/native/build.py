@@ -214,8 +214,43 @@ def stage_sources(component_cls: type[Component], guid: str, dest: Path) -> list
     return sorted(p.name for p in dest.iterdir())
 
 
+_HASHES: dict[tuple, str] = {}  # source_hash per process, while its inputs are unchanged
+
+
+def _inputs_key(component_cls: type[Component], platforms: Sequence[str]) -> tuple | None:
+    """What :func:`source_hash` reads, cheaply: each source file's path, size and mtime,
+    and the unformatted modelDescription (the formatting is the costly part)."""
+    src = model_source(component_cls)
+    if src is None:
+        return None
+    name = component_cls.fmu_name
+    try:
+        units = [src, NATIVE_DIR / "fmi2_slave.c"]
+        files = [*units, *_local_headers(units, {f"{name}_ports.h", "ports.h"}).values(),
+                 *(fmi_headers_dir() / h for h in FMI_HEADERS)]
+        stats = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
+    except (BuildError, OSError):
+        return None
+    root = model_description(component_cls, "{}", name, LOG_CATEGORIES,
+                             generation_tool=GENERATOR, needs_execution_tool=False,
+                             source_files=(f"{name}.c", "fmi2_slave.c"))
+    return (component_cls.__module__, component_cls.__qualname__, tuple(platforms), stats,
+            hashlib.sha256(tostring(root)).hexdigest(), ports_header(component_cls, "{}"))
+
+
 def source_hash(component_cls: type[Component], platforms: Sequence[str]) -> str:
-    """Content hash of everything the native FMU is built from (GUID-independent)."""
+    """Content hash of everything the native FMU is built from (GUID-independent);
+    computed once per process while none of it changes."""
+    key = _inputs_key(component_cls, platforms)
+    if key is not None and key in _HASHES:
+        return _HASHES[key]
+    digest = _source_hash(component_cls, platforms)
+    if key is not None:
+        _HASHES[key] = digest
+    return digest
+
+
+def _source_hash(component_cls: type[Component], platforms: Sequence[str]) -> str:
     with tempfile.TemporaryDirectory(prefix="znn_native_hash_") as tmp:
         stage = Path(tmp)
         stage_sources(component_cls, "{}", stage)
