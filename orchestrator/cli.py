@@ -171,7 +171,18 @@ def cmd_recover(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+CORE = ("run", "validate", "info", "build", "replay", "recover")  # defined in this module
+
+
+def _command(argv: list[str] | None) -> str | None:
+    """The command word of ``argv`` (the first word that is not an option), or None."""
+    words = sys.argv[1:] if argv is None else argv
+    return next((w for w in words if not w.startswith("-")), None)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; for one of the ``CORE`` commands, without the studies' commands, so a
+    run imports none of their modules."""
     parser = argparse.ArgumentParser(
         prog="znn-cosim",
         description="FMI 2.0 co-simulation of the ZNN model-free tracking controller for a "
@@ -245,8 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir")
     p.set_defaults(func=cmd_recover)
 
+    if command in CORE:
+        return parser
     # the studies register their own subcommands; imported directly so a broken module
-    # fails loudly instead of its command vanishing
+    # fails loudly instead of its command vanishing (help and every other command)
     from orchestrator.run import export
     from orchestrator.studies import compare, paper, sweep
 
@@ -293,7 +306,7 @@ def _main(argv: list[str] | None) -> int:
         from orchestrator.cosim.model_info import ModelInfoError
         from orchestrator.cosim.scenario import ScenarioError
 
-        parser = build_parser()
+        parser = build_parser(_command(argv))
         args = parser.parse_args(argv)
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
