@@ -72,6 +72,17 @@ _perf_ns = time.perf_counter_ns
 _INT_CALLS = {"Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 
 
+_DESCRIPTIONS: dict[Path, Any] = {}  # by verified cache folder: its content is its name
+
+
+def _model_description(folder: Path, cached: bool):
+    if not cached:
+        return read_model_description(str(folder / "modelDescription.xml"))
+    if folder not in _DESCRIPTIONS:
+        _DESCRIPTIONS[folder] = read_model_description(str(folder / "modelDescription.xml"))
+    return _DESCRIPTIONS[folder]
+
+
 class FmuUnit(FmuValues, FmuStates, Unit):
     """Drives one FMI 2.0 co-simulation FMU (a ``.fmu`` file or an unzipped folder)."""
 
@@ -106,7 +117,7 @@ class FmuUnit(FmuValues, FmuStates, Unit):
                 self.unzip_dir, self._cached = unpacked(self.fmu_path)
                 self._own_dir = not self._cached
                 self.unpack_s = (_perf_ns() - t0) * 1e-9
-            md = read_model_description(str(self.unzip_dir / "modelDescription.xml"))
+            md = _model_description(self.unzip_dir, self._cached)
             check_supported(md, str(self.fmu_path))
             check_runnable(dir_has(self.unzip_dir), md, str(self.fmu_path))
             self.model_description = md
