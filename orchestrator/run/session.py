@@ -100,10 +100,12 @@ class Simulation:
     def load(cls, source: str | Path | None = None, overrides: dict[str, Any] | None = None,
              stop_time: float | None = None, inprocess: bool = False,
              step: float | None = None, keep_results: bool = False,
-             executor: str = "auto") -> Simulation:
-        """``stop_time`` and ``step`` (s) replace the scenario file's values."""
+             executor: str = "auto", build: bool = True) -> Simulation:
+        """``stop_time`` and ``step`` (s) replace the scenario file's values; ``build``:
+        (re)build our FMUs it names first, when missing or stale."""
         t0 = time.perf_counter()
-        scenario = load_scenario(source, overrides, stop_time, inprocess, step=step)
+        scenario = load_scenario(source, overrides, stop_time, inprocess, step=step,
+                                 build=build)
         return cls(scenario, keep_results=keep_results,
                    scenario_s=time.perf_counter() - t0, executor=executor)
 

@@ -141,7 +141,8 @@ def run_case(case: Case) -> CaseResult:
     try:
         source = case.bundle.unpack() if case.bundle is not None else case.scenario
         sim = Simulation.load(source, case.overrides, case.stop_time, case.inprocess,
-                              step=case.step, keep_results=True)  # metrics, series
+                              step=case.step, keep_results=True,  # metrics, series
+                              build=case.scenario not in _BUILT)
     except Exception as exc:  # ScenarioError, UnitError during setup, anything else
         return _failed(case, exc, wall)
     try:
@@ -221,11 +222,16 @@ def _cost(case: Case) -> float:
     return (case.stop_time or 20.0) / (case.step or 1e-3)
 
 
+_BUILT: set[str] = set()  # scenarios whose FMUs this process (or its parent) built
+
+
 def build_fmus_once(cases: Sequence[Case]) -> None:
-    """Build missing or stale FMUs in this process, so workers never build them at once."""
+    """Build missing or stale FMUs in this process, so workers never build them at once
+    (a forked worker knows they are built and does not check again)."""
     for scenario in sorted({c.scenario for c in cases if not c.inprocess}):
         try:
             load_scenario(scenario)
+            _BUILT.add(scenario)
         except ScenarioError:
             pass  # the workers report it in the rows of this scenario
 
