@@ -36,7 +36,7 @@ def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
     write_table(table(results), out, "runs")
     runs = by_name(results)
     texts = write_tables(runs, out)
-    figures = write_figures(runs, out)
+    figures = write_figures(runs, out, workers)
     claims = evaluate_claims(runs)
     (out / "claims.json").write_text(json.dumps(claims_json(claims), indent=1) + "\n")
     failed = [r.case.name for r in results if not r.ok]

@@ -137,19 +137,31 @@ def activation_comparison(runs: Mapping[str, CaseResult], noise: str, title: str
     return _finish(fig, path)
 
 
-def write_figures(runs: Mapping[str, CaseResult], out: Path) -> list[Path]:
-    """fig08..fig13 PNGs; a figure whose runs failed is skipped."""
-    written = []
+def write_figures(runs: Mapping[str, CaseResult], out: Path, workers: int = 1) -> list[Path]:
+    """fig08..fig13 PNGs; a figure whose runs failed is skipped. With ``workers`` > 1
+    they are drawn in that many processes at once (each figure is independent)."""
+    jobs: list[tuple] = []
     for number, shape in ((8, "circle"), (9, "clover")):
         run = runs.get(case_name("main", shape, "laf", TABLE3_GAMMA, "none"))
         if run is not None and run.ok:
-            written.append(single_run(
-                run, f"{shape.capitalize()} path, LAF, γ = {TABLE3_GAMMA:g}, no noise "
-                     f"(cf. paper Fig. {number})", out / f"fig{number:02d}_{shape}_laf.png"))
-    written.append(gamma_comparison(runs, out / "fig10_gamma.png"))
+            jobs.append((single_run, run,
+                         f"{shape.capitalize()} path, LAF, γ = {TABLE3_GAMMA:g}, no noise "
+                         f"(cf. paper Fig. {number})", out / f"fig{number:02d}_{shape}_laf.png"))
+    gamma_runs = {k: r for k, r in runs.items() if k.startswith("main")}
+    jobs.append((gamma_comparison, gamma_runs, out / "fig10_gamma.png"))
     for number, noise, what in ((11, "none", "no noise"), (12, "sinusoidal", "sinusoidal noise"),
                                 (13, "abrupt", "abrupt noise")):
-        written.append(activation_comparison(
-            runs, noise, f"Circle path, γ = {TABLE3_GAMMA:g}, {what}: LAF vs PSAF "
-                         f"(cf. paper Fig. {number})", out / f"fig{number}_{noise}.png"))
-    return written
+        jobs.append((activation_comparison, gamma_runs, noise,
+                     f"Circle path, γ = {TABLE3_GAMMA:g}, {what}: LAF vs PSAF "
+                     f"(cf. paper Fig. {number})", out / f"fig{number}_{noise}.png"))
+    if workers <= 1:
+        return [fn(*args) for fn, *args in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        return list(pool.map(_draw, jobs))
+
+
+def _draw(job: tuple) -> Path:
+    fn, *args = job
+    return fn(*args)
