@@ -238,15 +238,86 @@ def _inputs_key(component_cls: type[Component], platforms: Sequence[str]) -> tup
             hashlib.sha256(tostring(root)).hexdigest(), ports_header(component_cls, "{}"))
 
 
+def _tree_key(component_cls: type[Component], platforms: Sequence[str]) -> str | None:
+    """A key that changes whenever anything the source hash depends on may have: the
+    path, size and mtime of every file of the components package (the models, their C
+    twins, the description generator), of the model's C files and headers and of the FMI
+    headers, the versions of Python, numpy and fmpy, the flags and platforms."""
+    import numpy
+    from fmpy import __version__ as fmpy_version
+
+    src = model_source(component_cls)
+    if src is None:
+        return None
+    try:
+        root = NATIVE_DIR.parents[1]  # components/
+        files = sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c", ".h"))
+        units = [src, NATIVE_DIR / "fmi2_slave.c"]  # the model's C file may lie elsewhere
+        files += [*units, *_local_headers(units, {f"{component_cls.fmu_name}_ports.h",
+                                                  "ports.h"}).values()]
+        files += [fmi_headers_dir() / h for h in FMI_HEADERS]
+        h = hashlib.sha256(f"{component_cls.__module__}.{component_cls.__qualname__}\0"
+                           f"{sys.version}\0{numpy.__version__}\0{fmpy_version}\0"
+                           f"{' '.join(CFLAGS)}\0{','.join(platforms)}\0".encode())
+        for f in files:
+            st = f.stat()
+            h.update(f"{f}\0{st.st_size}\0{st.st_mtime_ns}\0".encode())
+        return h.hexdigest()
+    except (BuildError, OSError):
+        return None
+
+
+def _memo_file() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "znn-cosim" / "native-source-hashes.json"
+
+
+def _remembered(key: str) -> str | None:
+    import json
+
+    try:
+        return json.loads(_memo_file().read_text()).get(key)
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _remember(key: str, digest: str, keep: int = 64) -> None:
+    """Write the memo beside itself and rename it into place (parallel runs)."""
+    import json
+
+    path = _memo_file()
+    try:
+        memo = json.loads(path.read_text())
+        memo = memo if isinstance(memo, dict) else {}
+    except (OSError, ValueError):
+        memo = {}
+    memo[key] = digest
+    memo = dict(list(memo.items())[-keep:])
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp.write_text(json.dumps(memo))
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
 def source_hash(component_cls: type[Component], platforms: Sequence[str]) -> str:
-    """Content hash of everything the native FMU is built from (GUID-independent);
-    computed once per process while none of it changes."""
+    """Content hash of everything the native FMU is built from (GUID-independent).
+    Computed once per process while its inputs are unchanged, and remembered in the user
+    cache under :func:`_tree_key` across processes."""
+    tree = _tree_key(component_cls, platforms)
+    if tree is not None and (digest := _remembered(tree)) is not None:
+        return digest
     key = _inputs_key(component_cls, platforms)
     if key is not None and key in _HASHES:
-        return _HASHES[key]
-    digest = _source_hash(component_cls, platforms)
-    if key is not None:
-        _HASHES[key] = digest
+        digest = _HASHES[key]
+    else:
+        digest = _source_hash(component_cls, platforms)
+        if key is not None:
+            _HASHES[key] = digest
+    if tree is not None:
+        _remember(tree, digest)
     return digest
 
 
