@@ -17,6 +17,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from functools import partial
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -252,9 +253,12 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     by default where :func:`fork_is_worth_it`."""
     sc = sim.scenario
     master = sim.master
-    sinks = make_sinks(folder, rerun, mcap, every) if folder is not None else []
-    if sinks and (writer_process if writer_process is not None else fork_is_worth_it()):
-        sinks = [SinkProcess(sinks)]
+    sinks: list = []
+    if folder is not None and (rerun or mcap):
+        if writer_process if writer_process is not None else fork_is_worth_it():
+            sinks = [SinkProcess(partial(make_sinks, folder, rerun, mcap, every))]
+        else:
+            sinks = make_sinks(folder, rerun, mcap, every)
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
                          fmu_sha256=fmu_hashes, package_version=package_version(),

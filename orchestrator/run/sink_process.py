@@ -116,6 +116,8 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
     opened: list = []
     failed: BaseException | None = None
     try:
+        if callable(sinks):  # made here: their libraries load on this core, not the master's
+            sinks = sinks()
         for s in sinks:
             s.open(info)
             opened.append(s)
@@ -176,9 +178,11 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
 
 class SinkProcess:
     """The Sink protocol (``orchestrator.run.recording``) for ``sinks`` run in a forked
-    child. ``open`` returns at once; an error opening a sink is raised at the next call."""
+    child: a list, or a function that makes it in the child (so the master's process never
+    imports the sinks' libraries). ``open`` returns at once; an error opening (or making)
+    a sink is raised at the next call."""
 
-    def __init__(self, sinks: list):
+    def __init__(self, sinks):
         self.sinks = sinks
         self._pid: int | None = None
 
