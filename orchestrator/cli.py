@@ -77,7 +77,8 @@ def cmd_run(args) -> int:
                 if pending:  # during setup: nothing to keep
                     raise Interrupted(pending[0])
                 started = True
-                result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
+                result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet,
+                                 made_in_child=True)
             except Interrupted as exc:
                 terminated = exc.signum == signal.SIGTERM
                 word = "terminated" if terminated else "interrupted"

@@ -246,17 +246,21 @@ def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
 
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
             every: int = 1, progress: bool = False,
-            writer_process: bool | None = None) -> RunResult:
+            writer_process: bool | None = None, made_in_child: bool = False) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
     (the result carries the error), re-raises KeyboardInterrupt after closing everything.
     ``writer_process``: the sinks run in a forked child (``orchestrator.run.sink_process``);
-    by default where :func:`fork_is_worth_it`."""
+    by default where :func:`fork_is_worth_it`. ``made_in_child``: the child makes them, so
+    this process never imports their libraries (for a process of one run: each child
+    imports them anew, where a child forked from a process that has them starts with
+    them)."""
     sc = sim.scenario
     master = sim.master
     sinks: list = []
     if folder is not None and (rerun or mcap):
         if writer_process if writer_process is not None else fork_is_worth_it():
-            sinks = [SinkProcess(partial(make_sinks, folder, rerun, mcap, every))]
+            make = partial(make_sinks, folder, rerun, mcap, every)
+            sinks = [SinkProcess(make if made_in_child else make())]
         else:
             sinks = make_sinks(folder, rerun, mcap, every)
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
