@@ -22,6 +22,7 @@ only sampled ticks are timed (``Unit.timing_weight``).
 from __future__ import annotations
 
 import ctypes
+import os
 import shutil
 import time
 import weakref
@@ -31,10 +32,10 @@ from ctypes import c_void_p
 from pathlib import Path
 from typing import Any
 
+import fmpy
 import numpy as np
 from fmpy import read_model_description
 from fmpy.fmi2 import (
-    FMU2Slave,
     fmi2CallbackFunctions,
     fmi2FMUstate,
 )
@@ -72,6 +73,22 @@ _perf_ns = time.perf_counter_ns
 _INT_CALLS = {"Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 
 
+def _load_library(folder: Path, model_identifier: str) -> ctypes.CDLL:
+    """The FMU's shared library, loaded as fmpy loads it (from its own folder, as some
+    libraries expect to find their dependencies), without fmpy's wrappers of every
+    function: the unit binds the ones it calls (``_bind``)."""
+    library_dir = folder / "binaries" / fmpy.platform
+    path = library_dir / f"{model_identifier}{fmpy.sharedLibraryExtension}"
+    if not path.is_file():
+        raise FileNotFoundError(f"Cannot find shared library {path}.")
+    cwd = os.getcwd()
+    os.chdir(library_dir)
+    try:
+        return ctypes.CDLL(str(path))
+    finally:
+        os.chdir(cwd)
+
+
 _DESCRIPTIONS: dict[Path, Any] = {}  # by verified cache folder: its content is its name
 
 
@@ -96,7 +113,7 @@ class FmuUnit(FmuValues, FmuStates, Unit):
         self._cached = False   # the shared, verified cache folder (unpacked.py)
         self.unzip_dir = self.fmu_path
         self._c = None
-        self._fmu = None
+        self._dll = None
         self._failed: str | None = None
         self._closed = False
         self._initialized = False
@@ -127,9 +144,8 @@ class FmuUnit(FmuValues, FmuStates, Unit):
             self.can_serialize_state = bool(cs.canSerializeFMUstate)
             self.variables = variables_from(md)
             self.dependencies = dependencies_from(md)
-            self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip_dir),
-                                  modelIdentifier=cs.modelIdentifier, instanceName=name)
-            self._fn = self._bind(self._fmu.dll)
+            self._dll = _load_library(self.unzip_dir, cs.modelIdentifier)
+            self._fn = self._bind(self._dll)
             self._fast = {k: f for k, f in self._fn.items() if k not in LIFECYCLE}
         except BaseException:
             self._cleanup_dir()
@@ -322,12 +338,12 @@ class FmuUnit(FmuValues, FmuStates, Unit):
         finally:
             self._closed = True
             self._c = None
-            if self._fmu is not None:
+            if self._dll is not None:
                 try:
-                    self._fmu.freeLibrary()
+                    fmpy.freeLibrary(self._dll._handle)
                 except Exception:
                     pass
-                self._fmu = None
+                self._dll = None
             self._bound.clear()
             self._fast = {}
             UNITS.pop(getattr(self, "_log_key", 0), None)
