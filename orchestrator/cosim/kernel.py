@@ -177,6 +177,7 @@ class KernelExecutor:
         self.cur, self.strings = python.cur, python.strings
         self.string_changes = python.string_changes  # none: the kernel runs no String calls
         self._out = _Outcome()
+        self._timed: tuple | None = None  # the timed ticks of the run, as arrays
         self._lib = library()
         plan = self.plan
         self.units = list(units)
@@ -243,8 +244,13 @@ class KernelExecutor:
     def run(self, first: int, rows: np.ndarray, prev: np.ndarray | None, start: float,
             h: float, timed: Mapping[int, int]) -> None:
         n = len(rows)
-        ticks = np.array([k for k in timed if first <= k < first + n], dtype=np.int64)
-        weights = np.array([timed[k] for k in ticks.tolist()], dtype=np.int64)
+        if self._timed is None or self._timed[0] is not timed:  # once per Master.run
+            keys = np.array(sorted(timed), dtype=np.int64)
+            self._timed = (timed, keys, np.array([timed[k] for k in keys.tolist()],
+                                                 dtype=np.int64))
+        _, keys, values = self._timed
+        lo, hi = np.searchsorted(keys, [first, first + n])
+        ticks, weights = keys[lo:hi], values[lo:hi]
         out = self._out
         assert rows.flags.c_contiguous and rows.dtype == np.float64
         for u in self.units:
