@@ -2,7 +2,7 @@
 
 ``$XDG_CACHE_HOME/znn-cosim/unpacked/<sha256 of the .fmu>/`` holds the archive's files,
 read-only. A folder is used only when it verifies against the archive itself: the same
-member names and sizes, and each file's CRC-32 equal to the one in the archive's directory
+member names and sizes, and each file's SHA-256 equal to that of the member it came from
 (the archive is trusted: its SHA-256 is the key). Anything else (a partial copy, an edited
 file, a stray one, a folder not owned by this user or writable by others) is replaced by a
 fresh extraction, written into a temporary folder beside it and renamed into place, so
@@ -19,7 +19,6 @@ import shutil
 import stat
 import tempfile
 import zipfile
-import zlib
 from pathlib import Path
 
 _IN_USE: dict[Path, int] = {}  # cache folder -> live units using it in this process
@@ -40,16 +39,17 @@ def _private(path: Path) -> bool:
             and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH))
 
 
-def _crc(path: Path) -> int:
-    crc = 0
+def _sha256(path: Path) -> bytes:
+    h = hashlib.sha256()
     with open(path, "rb") as f:
         while chunk := f.read(1 << 20):
-            crc = zlib.crc32(chunk, crc)
-    return crc
+            h.update(chunk)
+    return h.digest()
 
 
 def verifies(folder: Path, archive: zipfile.ZipFile) -> bool:
-    """``folder`` holds exactly the archive's files, each with its size and CRC-32."""
+    """``folder`` holds exactly the archive's files, each with the SHA-256 of the member
+    it was extracted from."""
     if not _private(folder):
         return False
     want = {i.filename.rstrip("/"): i for i in archive.infolist() if not i.is_dir()}
@@ -63,7 +63,7 @@ def verifies(folder: Path, archive: zipfile.ZipFile) -> bool:
             rel = p.relative_to(folder).as_posix()
             info = want.get(rel)
             if info is None or p.is_symlink() or p.stat().st_size != info.file_size \
-                    or _crc(p) != info.CRC:
+                    or _sha256(p) != hashlib.sha256(archive.read(info)).digest():
                 return False
             found.add(rel)
     return found == set(want)
