@@ -11,6 +11,7 @@ import json
 import os
 import signal
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -34,8 +35,10 @@ def cmd_run(args) -> int:
     )
     from orchestrator.run.session import Simulation
 
+    t0 = time.perf_counter()
     scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time,
                              inprocess=args.inprocess)
+    scenario_s = time.perf_counter() - t0
     logging = scenario.logging
     rerun = logging["rerun"] and not args.no_rerun
     mcap = logging["mcap"] and not args.no_mcap
@@ -64,7 +67,7 @@ def cmd_run(args) -> int:
         # would fail it
         with deferred_signals() as pending:
             try:
-                sim = Simulation(scenario, log_sink=fmu_log)
+                sim = Simulation(scenario, log_sink=fmu_log, scenario_s=scenario_s)
             except UnitError as exc:
                 started = True  # keep fmu.log: it holds the FMU's messages
                 print(f"error: setting up the run failed: {exc} (FMU messages: "
@@ -74,7 +77,8 @@ def cmd_run(args) -> int:
                 if pending:  # during setup: nothing to keep
                     raise Interrupted(pending[0])
                 started = True
-                result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet)
+                result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet,
+                                 made_in_child=True)
             except Interrupted as exc:
                 terminated = exc.signum == signal.SIGTERM
                 word = "terminated" if terminated else "interrupted"
@@ -168,7 +172,18 @@ def cmd_recover(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+CORE = ("run", "validate", "info", "build", "replay", "recover")  # defined in this module
+
+
+def _command(argv: list[str] | None) -> str | None:
+    """The command word of ``argv`` (the first word that is not an option), or None."""
+    words = sys.argv[1:] if argv is None else argv
+    return next((w for w in words if not w.startswith("-")), None)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; for one of the ``CORE`` commands, without the studies' commands, so a
+    run imports none of their modules."""
     parser = argparse.ArgumentParser(
         prog="znn-cosim",
         description="FMI 2.0 co-simulation of the ZNN model-free tracking controller for a "
@@ -242,8 +257,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir")
     p.set_defaults(func=cmd_recover)
 
+    if command in CORE:
+        return parser
     # the studies register their own subcommands; imported directly so a broken module
-    # fails loudly instead of its command vanishing
+    # fails loudly instead of its command vanishing (help and every other command)
     from orchestrator.run import export
     from orchestrator.studies import compare, paper, sweep
 
@@ -291,7 +308,7 @@ def _main(argv: list[str] | None) -> int:
         from orchestrator.cosim.model_info import ModelInfoError
         from orchestrator.cosim.scenario import ScenarioError
 
-        parser = build_parser()
+        parser = build_parser(_command(argv))
         args = parser.parse_args(argv)
     except KeyboardInterrupt as exc:
         return _interrupted(exc)

@@ -17,6 +17,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from functools import partial
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -35,8 +36,9 @@ LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
 
 
 class Interrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM, raised between steps (never inside an FMU: pythonfmu slaves run
-    in this interpreter, and an exception raised inside one turns into fmi2Fatal)."""
+    """Ctrl-C or SIGTERM, raised between blocks of steps (never inside an FMU: pythonfmu
+    slaves run in this interpreter, and an exception raised inside one turns into
+    fmi2Fatal)."""
 
     def __init__(self, signum: int):
         self.signum = signum
@@ -48,7 +50,7 @@ _DEFERRED: list[list[int]] = []  # the pending list of the outermost deferred_si
 
 @contextmanager
 def deferred_signals():
-    """Turn SIGINT/SIGTERM into a flag that the run loop checks after each step. Nested
+    """Turn SIGINT/SIGTERM into a flag that the run loop checks after each block. Nested
     uses share the outer flag, so a signal between setup and the run loop is not lost."""
     if _DEFERRED:
         yield _DEFERRED[0]
@@ -244,16 +246,23 @@ def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
 
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
             every: int = 1, progress: bool = False,
-            writer_process: bool | None = None) -> RunResult:
+            writer_process: bool | None = None, made_in_child: bool = False) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
     (the result carries the error), re-raises KeyboardInterrupt after closing everything.
     ``writer_process``: the sinks run in a forked child (``orchestrator.run.sink_process``);
-    by default where :func:`fork_is_worth_it`."""
+    by default where :func:`fork_is_worth_it`. ``made_in_child``: the child makes them, so
+    this process never imports their libraries (for a process of one run: each child
+    imports them anew, where a child forked from a process that has them starts with
+    them)."""
     sc = sim.scenario
     master = sim.master
-    sinks = make_sinks(folder, rerun, mcap, every) if folder is not None else []
-    if sinks and (writer_process if writer_process is not None else fork_is_worth_it()):
-        sinks = [SinkProcess(sinks)]
+    sinks: list = []
+    if folder is not None and (rerun or mcap):
+        if writer_process if writer_process is not None else fork_is_worth_it():
+            make = partial(make_sinks, folder, rerun, mcap, every)
+            sinks = [SinkProcess(make if made_in_child else make())]
+        else:
+            sinks = make_sinks(folder, rerun, mcap, every)
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
                          fmu_sha256=fmu_hashes, package_version=package_version(),
@@ -269,14 +278,15 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
         for sink in sinks:
             sink.open(info)
             opened.append(sink)
-        master.sinks = opened
+            master.observe(sink)
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=master.n_steps, unit="step", delay=1.0, mininterval=0.25,
+            bar = tqdm(total=master.n_steps + 1, unit="tick", delay=1.0, mininterval=0.25,
                        desc=sc.path.stem if sc.path else "run", leave=False)
+            master.observe(_Progress(bar))
         with deferred_signals() as pending:
-            sim.run(on_tick=_on_tick(pending, bar))
+            sim.run(on_block=_on_block(pending))
     except UnitError as exc:
         error = str(exc)
     except KeyboardInterrupt:  # Interrupted, or a Ctrl-C outside the run loop
@@ -320,7 +330,9 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
                        parameters=sim.parameters,
                        calibrated_J0=(sim.calibrated_J0.reshape(-1).tolist()
                                       if sim.calibrated_J0 is not None else None),
-                       unit_timing=unit_timing(sim.units, before, wall))
+                       unit_timing=unit_timing(sim.units, before, wall),
+                       setup_s=dict(sim.setup_times), executor=master.executor.name,
+                       executor_reason=master.executor_reason)
         if folder is not None:
             (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     if late is not None:
@@ -356,13 +368,21 @@ def unit_timing(units, before: dict[str, dict[str, float]], wall: float) -> dict
     return out
 
 
-def _on_tick(pending: list[int], bar):
-    """Per-step hook: act on deferred signals; advance the progress bar every 100 steps."""
+class _Progress:
+    """An observer: the progress bar advances by each recorded block."""
 
-    def on_tick(tick: int) -> None:
+    def __init__(self, bar):
+        self.bar = bar
+
+    def write(self, first_tick: int, block) -> None:
+        self.bar.update(len(block))
+
+
+def _on_block(pending: list[int]):
+    """After each block of ticks: act on deferred signals."""
+
+    def on_block(tick: int) -> None:
         if pending:
             raise Interrupted(pending[0])
-        if bar is not None and tick % 100 == 0:
-            bar.update(100)
 
-    return on_tick
+    return on_block

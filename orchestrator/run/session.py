@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import functools
+import time
 from pathlib import Path
 from typing import Any
 
@@ -59,28 +60,38 @@ class Simulation:
 
     ``keep_results``: keep every tick for :meth:`results` (memory grows with the run:
     8 bytes per signal and tick); without it the master holds a bounded window and the
-    summary is accumulated as the run goes.
+    summary is accumulated as the run goes. ``executor``: "auto" (the C kernel where it
+    can drive every unit), "kernel" or "python" (see ``Master``).
 
     After :meth:`close` (the end of its ``with`` block) every method raises RuntimeError.
     """
 
-    def __init__(self, scenario: Scenario, log_sink=None, keep_results: bool = False):
+    def __init__(self, scenario: Scenario, log_sink=None, keep_results: bool = False,
+                 scenario_s: float | None = None, executor: str = "auto"):
         self._closed = False
         self.scenario = scenario
         self._log_sink = log_sink
         self.units: list[Unit] = []
         self.calibrated_J0: np.ndarray | None = None
+        # s per setup step, for summary.json (the caller may add the scenario's load)
+        self.setup_times: dict[str, float] = dict.fromkeys(
+            ("unpack_s", "load_s", "instantiate_s", "calibration_s", "plan_s"), 0.0)
+        if scenario_s is not None:  # reading, checking and building what it names
+            self.setup_times = {"scenario_s": scenario_s, **self.setup_times}
         try:
             self._setup()
+            t0 = time.perf_counter()
             self.master = Master(self.units, scenario.connections, scenario.start,
-                                 scenario.stop, scenario.step, keep=keep_results)
+                                 scenario.stop, scenario.step, keep=keep_results,
+                                 executor=executor)
+            self.setup_times["plan_s"] = time.perf_counter() - t0
             self._columns = self._port_columns()
             # the summary's "after the transient" window: 2 s, or half of a shorter run
             self._summary = RunningSummary(min(SUMMARY_TRANSIENT_S,
                                                (scenario.stop - scenario.start) / 2),
                                            roles=scenario.tracking, columns=self._columns)
             self._tap = _SummaryTap(self)
-            self.master.taps.append(self._tap)
+            self.master.observe(self._tap)
         except BaseException:
             self.close()
             raise
@@ -88,10 +99,15 @@ class Simulation:
     @classmethod
     def load(cls, source: str | Path | None = None, overrides: dict[str, Any] | None = None,
              stop_time: float | None = None, inprocess: bool = False,
-             step: float | None = None, keep_results: bool = False) -> Simulation:
-        """``stop_time`` and ``step`` (s) replace the scenario file's values."""
-        return cls(load_scenario(source, overrides, stop_time, inprocess, step=step),
-                   keep_results=keep_results)
+             step: float | None = None, keep_results: bool = False,
+             executor: str = "auto", build: bool = True) -> Simulation:
+        """``stop_time`` and ``step`` (s) replace the scenario file's values; ``build``:
+        (re)build our FMUs it names first, when missing or stale."""
+        t0 = time.perf_counter()
+        scenario = load_scenario(source, overrides, stop_time, inprocess, step=step,
+                                 build=build)
+        return cls(scenario, keep_results=keep_results,
+                   scenario_s=time.perf_counter() - t0, executor=executor)
 
     def _setup(self) -> None:
         sc = self.scenario
@@ -100,16 +116,25 @@ class Simulation:
         if cal:  # the plant first: the controller's J0 comes from driving it
             specs.sort(key=lambda s: s.name != cal["plant"])
         params = {s.name: dict(s.parameters) for s in specs}
+        times, clock = self.setup_times, time.perf_counter
         for spec in specs:
+            t0 = clock()
             unit = make_unit(spec, self._log_sink)
             self.units.append(unit)
+            unpack = getattr(unit, "unpack_s", 0.0)
+            times["unpack_s"] += unpack
+            times["load_s"] += clock() - t0 - unpack
             if cal and spec.name == cal["controller"]:
                 for i, v in enumerate(self.calibrated_J0.reshape(-1), start=1):
                     params[spec.name][f"J0[{i}]"] = float(v)
+            t0 = clock()
             unit.setup(sc.start, {**params[spec.name], **spec.inputs})  # inputs: start values
+            times["instantiate_s"] += clock() - t0
             if cal and spec.name == cal["plant"]:
+                t0 = clock()
                 self.calibrated_J0 = calibrate_jacobian(unit, sc.start, sc.step, cal["delta"],
                                                        cal.get("settle", 0.0))
+                times["calibration_s"] += clock() - t0
         order = {name: i for i, name in enumerate(sc.components)}
         self.units.sort(key=lambda u: order[u.name])
         self.parameters = params
@@ -132,8 +157,9 @@ class Simulation:
         self.master.run(until_tick=tick)
 
     @_open
-    def run(self, on_tick=None) -> None:
-        self.master.run(on_tick=on_tick)
+    def run(self, on_block=None) -> None:
+        """To the stop time; ``on_block(tick)`` after each block of ticks."""
+        self.master.run(on_block=on_block)
 
     # --- variables --------------------------------------------------------------------------
     def _unit(self, comp: str) -> Unit:
@@ -264,7 +290,7 @@ class _SummaryTap:
     def catch_up(self) -> None:
         m = self.sim.master
         if m.ticks_done > self.done:
-            self.write(self.done, m._buf[self.done - m._base:m.ticks_done - m._base])
+            self.write(self.done, m.rows(self.done, m.ticks_done))
 
 
 __all__ = ["HistoryNotKept", "Simulation", "UnitError", "summarize", "make_unit"]
