@@ -22,6 +22,9 @@ import zipfile
 from pathlib import Path
 
 _IN_USE: dict[Path, int] = {}  # cache folder -> live units using it in this process
+# folders this process verified or wrote, with the inode, change time and size of every
+# entry then: a folder whose entries are all unchanged is not hashed again
+_VERIFIED: dict[Path, tuple] = {}
 
 
 def cache_root() -> Path:
@@ -109,7 +112,8 @@ def unpacked(fmu: Path) -> tuple[Path, bool]:
         if _IN_USE.get(folder):
             return _private_copy(archive), False
         try:
-            if not verifies(folder, archive):
+            known = _still_verified(folder)
+            if not known and not verifies(folder, archive):
                 root = folder.parent
                 root.mkdir(parents=True, exist_ok=True, mode=0o700)
                 tmp = Path(tempfile.mkdtemp(prefix=f".{digest[:16]}.", dir=root))
@@ -126,8 +130,31 @@ def unpacked(fmu: Path) -> tuple[Path, bool]:
                     remove(tmp)
         except OSError:
             return _private_copy(archive), False
+    if not known:
+        try:
+            _VERIFIED[folder] = _identity(folder)
+        except OSError:
+            _VERIFIED.pop(folder, None)
     _IN_USE[folder] = _IN_USE.get(folder, 0) + 1
     return folder, True
+
+
+def _identity(folder: Path) -> tuple:
+    """Every entry's path, inode, change time and size: any write, chmod, rename, removal
+    or addition changes it."""
+    entries = []
+    for dirpath, dirnames, filenames in os.walk(folder):
+        for name in (".", *dirnames, *filenames):
+            st = os.lstat(os.path.join(dirpath, name))
+            entries.append((dirpath, name, st.st_ino, st.st_ctime_ns, st.st_size))
+    return tuple(entries)
+
+
+def _still_verified(folder: Path) -> bool:
+    try:
+        return _VERIFIED.get(folder) == _identity(folder) and _private(folder)
+    except OSError:
+        return False
 
 
 def _private_copy(archive: zipfile.ZipFile) -> Path:
