@@ -543,7 +543,7 @@ def test_scenario_names_native_or_pythonfmu():
 
 # --- cross-builds through zig ---------------------------------------------------------------
 @pytest.mark.skipif(importlib.util.find_spec("ziglang") is None,
-                    reason="cross-builds need the ziglang package (pip install '.[zig]')")
+                    reason="cross-builds need the ziglang package (a dependency)")
 def test_cross_build_win64_and_darwin64(tmp_path):
     """One FMU with Windows and macOS binaries beside the Linux one (the first zig build of
     a target fills zig's cache and takes minutes; later ones seconds)."""

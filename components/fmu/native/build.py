@@ -16,8 +16,9 @@ file the binary is compiled from, so any tool can rebuild it:
 Rebuild from ``sources/``: ``cc -O2 -fPIC -shared -fvisibility=hidden -ffp-contract=off
 -I. <fmu_name>.c fmi2_slave.c -o <fmu_name>.so -lm`` (see :func:`compile_command`).
 
-The compiler is the system ``cc`` for the host platform, else ``python -m ziglang cc``
-(the ``ziglang`` package from PyPI); cross-builds (win64, darwin64) always use zig.
+The compiler is the system ``cc`` (or ``$CC``) for the host platform, else ``python -m
+ziglang cc`` (the ``ziglang`` package, a dependency, so a machine without a C compiler
+builds them too); cross-builds (win64, darwin64) always use zig.
 A build is skipped when the content hash of the staged sources, the flags and the
 platforms equals the one stored in the FMU (``resources/znn_source.sha256``).
 """
@@ -152,8 +153,15 @@ def compiler(platform: str) -> list[str]:
     zig = _zig()
     if zig is None:
         raise BuildError(f"no C compiler for {platform}: install a system cc (for the host) "
-                         "or the ziglang package (pip install ziglang)")
+                         "or the ziglang package (pip install ziglang, a dependency of "
+                         "znn-cosim)")
     return [*zig, "-target", PLATFORMS[platform][0]]
+
+
+def compiler_label(platform: str) -> str:
+    """How ``platform`` is compiled here, for the build line: ``cc`` (or $CC) or ``zig cc``."""
+    cmd, zig = compiler(platform), _zig()
+    return "zig cc" if zig is not None and cmd[:len(zig)] == zig else Path(cmd[0]).name
 
 
 def compile_command(cc: Sequence[str], name: str, platform: str, out: Path,
@@ -338,5 +346,6 @@ def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus
         os.replace(partial, target)
     (out_dir / f"{name}.sha256").write_text(f"{digest}  {name}.fmu\n")
     if log:
-        log(f"{target}: built (native, {', '.join(platforms)})")
+        built = ", ".join(f"{p} by {compiler_label(p)}" for p in platforms)
+        log(f"{target}: built (native, {built})")
     return target

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -61,8 +62,9 @@ def read_text(path: Path, what: str = "file") -> str:
 
 def build_fmus(text: str, base: Path | None = None) -> None:
     """The step before the checks: build our FMUs under ``fmus/`` that scenario ``text``
-    names (paths relative to ``base``, default the working folder) when missing or stale.
-    Anything malformed is left to :func:`check_scenario` to report."""
+    names (paths relative to ``base``, default the working folder) when missing or stale,
+    with one line on stderr per FMU built (a first run compiles them). Anything malformed
+    is left to :func:`check_scenario` to report."""
     try:
         comps = tomllib.loads(text).get("components")
     except tomllib.TOMLDecodeError:
@@ -76,5 +78,11 @@ def build_fmus(text: str, base: Path | None = None) -> None:
 
         for folder in dict.fromkeys(f.parent for f in fmus):
             names = [f.stem for f in fmus if f.parent == folder]
-            ensure_built(list(dict.fromkeys(names)), folder,
+            ensure_built(list(dict.fromkeys(names)), folder, log=_built_line,
                          flavour="auto" if folder == FMU_DIR.resolve() else "python")
+
+
+def _built_line(message: str) -> None:
+    """Report an FMU built, not one kept (stderr: stdout carries a command's result)."""
+    if ": built" in message:
+        print(message, file=sys.stderr, flush=True)
