@@ -19,7 +19,8 @@ from tests.native_equivalence import assert_equivalent, quantity_scale
 # the causal update takes the second difference of the sampled q: a 1-ulp difference of q
 # (3e-17 m) enters it as 3e-11 m/s^2 at h = 1 ms (see tests/unit/test_native_models.py)
 SCENARIOS = {"paper_circle": 1e-9, "paper_clover": 1e-9,
-             "paper_circle_causal": 1e-7, "paper_clover_causal": 1e-7}
+             "paper_circle_causal": 1e-7, "paper_clover_causal": 1e-7,
+             "circle_noisy": 1e-9}  # KalmanZnnController: no differences of samples
 
 
 def record(name: str, inprocess: bool):

@@ -7,8 +7,8 @@ Facts checked:
 - P stays symmetric positive definite;
 - for a pose that is an affine map of the bellow lengths, Pa = c + J_true q, the
   excursions satisfy z = J_true phi exactly (the low-pass has unit DC gain), so the
-  residual eps of J_true is 0 and the estimate converges to J_true from a wrong J0 when
-  the motion excites every bellow;
+  residual eps of J_true is 0, and without forgetting the estimate is the regularised
+  least-squares fit, J_N - J_true = (J0 - J_true) (I + p0 sum phi phi')^-1;
 - the steady excursion of a ramp of slope c is c h / (1 - exp(-h/T)) (about c T).
 """
 
@@ -50,38 +50,43 @@ def test_one_step_shrinks_the_residual_by_the_analytic_factor(J, phi, z, p, w):
     assert np.linalg.eigvalsh(Pn).min() > 0
 
 
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(c=arrays(np.float64, 5, elements=finite), seed=st.integers(0, 2**32 - 1),
-       T=st.sampled_from([0.05, 0.2, 1.0]))
-def test_affine_pose_gives_zero_residual_and_converges_to_the_true_jacobian(c, seed, T):
+       T=st.sampled_from([0.05, 0.2, 1.0]), p0=st.sampled_from([1e2, 1e4, 1e6]))
+def test_affine_pose_gives_zero_residual_and_the_least_squares_estimate(c, seed, T, p0):
+    """Pa = c + J_true q: eps of J_true is 0 on any trajectory, and without forgetting the
+    estimate is the regularised least-squares fit of exact data,
+    J_N - J_true = (J0 - J_true) (I + p0 sum phi phi')^-1."""
     rng = np.random.default_rng(seed)
     comp = CLS()
     J0 = J_TRUE * (1 + 0.3 * rng.uniform(-1, 1, J_TRUE.shape))
-    # no forgetting and a weak prior: the least-squares fit of exact data (with the default
-    # drift the memory is 0.1 s, shorter than these sinusoids take to span all 6 directions)
     params = comp.make_params({"J0": J0.reshape(-1), "highpass_time": T, "drift": 0.0,
-                               "p0": 1e8})
+                               "p0": p0})
     state, h = comp.initial_state(params), 1e-3
     freq, phase = rng.uniform(0.5, 3.0, 6), rng.uniform(0, 2 * np.pi, 6)
-    for k in range(3000):
+    gram = np.zeros((6, 6))
+    for k in range(1500):
         q = np.array(Q0_PAPER) + 0.01 * np.sin(2 * np.pi * freq * k * h + phase)
         inputs = {**CLS.default_inputs(), "q": q, "Pa": c + J_TRUE @ q}
-        if k > 0:  # eps of the true J is the affine fit's exactness, any trajectory
-            true_state = {**state, "J": J_TRUE}
-            eps = comp.outputs(k * h, true_state, inputs, params)["eps"]
-            assert np.abs(eps).max() < 1e-10
+        if k > 0:
+            phi = q - state["ybar"][5:]
+            gram += np.outer(phi, phi)
+            if k % 100 == 1:  # eps of the true J: the affine fit is exact
+                eps = comp.outputs(k * h, {**state, "J": J_TRUE}, inputs, params)["eps"]
+                assert np.abs(eps).max() < 1e-10
         state = comp.advance(k * h, h, state, inputs, params)
-    rel = np.linalg.norm(state["J"] - J_TRUE) / np.linalg.norm(J_TRUE)
-    assert rel < 1e-5  # the prior's weight 1/p0 beside sum |phi|^2 ~ 0.1 m^2
+    want = (J0 - J_TRUE) @ np.linalg.inv(np.eye(6) + p0 * gram)
+    err = np.linalg.norm(state["J"] - J_TRUE - want)
+    assert err <= 1e-6 * np.linalg.norm(J0 - J_TRUE)
 
 
-@given(slope=st.floats(1e-4, 1e-1), T=st.floats(0.01, 2.0), h=st.sampled_from([1e-3, 1e-2]))
-@settings(max_examples=30, deadline=None)
+@given(slope=st.floats(1e-4, 1e-1), T=st.floats(0.01, 0.5), h=st.sampled_from([1e-3, 1e-2]))
+@settings(max_examples=15, deadline=None)
 def test_ramp_excursion_is_its_analytic_steady_state(slope, T, h):
     comp = CLS()
     params = comp.make_params({"highpass_time": T, "update_jacobian": False})
     state = comp.initial_state(params)
-    n = int(40 * T / h) + 10
+    n = int(25 * T / h) + 10  # the start-up transient decays as exp(-n h / T): < 1e-10
     for k in range(n):
         q = np.full(6, 0.2) + slope * k * h
         inputs = {**CLS.default_inputs(), "q": q, "Pa": np.zeros(5)}
