@@ -263,3 +263,60 @@ fmu = "{fmu_dir / 'ZnnController.fmu'}"
     for port in ("Pa_dot", "Pa_ddot"):
         assert f"MujocoCabinRobot has no port plant.{port}: a dynamic arm" in text
     assert "use CausalZnnController" in text
+
+
+# --- without the optional extra -----------------------------------------------------------------
+HIDE_MUJOCO = "import sys; sys.modules['mujoco'] = None; from orchestrator.cli import main; "
+
+
+@pytest.mark.parametrize(("args", "rc", "text"), [
+    (["run", "mujoco_circle_damped_causal", "--stop-time", "0.01"], 2,
+     "error: MujocoCabinRobot needs MuJoCo: pip install 'znn-cosim[mujoco]'"),
+    (["build", "--no-python"], 0,
+     "MujocoCabinRobot: skipped: MujocoCabinRobot needs MuJoCo: pip install 'znn-cosim[mujoco]'"),
+])
+def test_without_mujoco_build_and_run_say_what_to_install(tmp_path, args, rc, text):
+    import subprocess
+    import sys
+
+    if args[0] == "run":
+        args = [*args, "--out", str(tmp_path / "run")]
+    else:
+        args = [*args, "--out", str(tmp_path / "fmus")]
+    code = HIDE_MUJOCO + f"raise SystemExit(main({args!r}))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == rc, proc.stdout + proc.stderr
+    assert text in proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    if args[0] == "run":
+        assert not (tmp_path / "run").exists()  # nothing ran
+    else:
+        built = {p.name for p in (tmp_path / "fmus").glob("*.fmu")}
+        assert "CabinRobot.fmu" in built and "MujocoCabinRobot.fmu" not in built
+
+
+def test_rebuild_from_the_fmus_own_sources(fmu, tmp_path):
+    """The README's rebuild: the FMU's sources/ and the wheel's headers, linked against the
+    library the FMU ships; the rebuilt binary steps exactly as the original."""
+    import shutil
+    import subprocess
+
+    from components.fmu.native.build import Extras, compile_command, compiler, host_platform
+    from components.mujoco_robot import library
+    from tests.native_equivalence import unzipped
+
+    original = unzipped(fmu, tmp_path / "original")
+    folder = tmp_path / "rebuilt"
+    shutil.copytree(original, folder)
+    plat = host_platform()
+    so = folder / "binaries" / plat / f"{NAME}.so"
+    shipped = next((folder / "binaries" / plat).glob("libmujoco.so.*"))
+    so.unlink()
+    extra = Extras(include_dirs=(library.include_dir(),), libraries=(shipped,))
+    subprocess.run(compile_command(compiler(plat), NAME, plat, so, extra),
+                   cwd=folder / "sources", check=True, capture_output=True)
+    rebuilt = step_alone(FmuUnit("r", folder), {}, bellow_wave, 200, H)
+    first = step_alone(FmuUnit("o", original), {}, bellow_wave, 200, H)
+    np.testing.assert_array_equal(rebuilt[1], first[1])
+    assert np.ptp(rebuilt[1]) > 0

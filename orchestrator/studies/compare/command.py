@@ -34,7 +34,7 @@ def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
     wall = time.perf_counter()
     cases = [] if only == "damping" else make_cases(out, quick, inprocess)
     if damping.available():
-        cases += damping.make_cases(write_scenarios(out / "scenarios"), quick, inprocess,
+        cases += damping.make_cases(write_scenarios(out / "scenarios", quick)[0], quick, inprocess,
                                     QUICK_STOP_S if quick else None)
     elif only == "damping":
         raise ValueError("the damping study needs MuJoCo: pip install '.[mujoco]'")
