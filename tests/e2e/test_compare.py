@@ -74,7 +74,7 @@ def test_swapped_scenarios_are_written_and_valid(quick):
     files = sorted((quick / "scenarios").glob("*.toml"))
     fmus = {(p[1], c[1]) for p in compare.PLANTS.values() for c in compare.CONTROLLERS.values()}
     fmus -= {("MujocoCabinRobot", "ZnnController")}
-    assert len(files) == len(compare.PATHS) * len(fmus) == 22
+    assert len(files) == len(compare.PATHS) * len(fmus) == 28
     mj = load_scenario(quick / "scenarios" / "circle-MujocoCabinRobot-BroydenController.toml")
     assert mj.calibration["settle"] == compare.grid.MUJOCO_SETTLE_QUICK_S > 0
     assert not any(c.output.startswith("Pa_d") for c in mj.connections)

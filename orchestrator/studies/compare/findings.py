@@ -13,7 +13,7 @@ from orchestrator.studies.compare.grid import CONTROLLERS, LOST_MM, PATHS, PLANT
 from orchestrator.studies.compare.table import label, names, num, where
 
 TIE = 1.01                # RMSEs within 1 % count as a tie in the discussion
-PSAF = ("znn_psaf", "causal_psaf")   # the controllers with the PSAF activation
+PSAF = ("znn_psaf", "causal_psaf", "kalman_psaf")  # the controllers with the PSAF activation
 
 
 def one_step_move_ratio(tau: float = TAU_S, h: float = 1e-3, delta: float = 1e-4) -> float:
@@ -246,7 +246,8 @@ def _noise_finding(rows) -> list[str]:
     noise-free Pa_dot/Pa_ddot, the model-based law uses q)."""
     noisy = [r for r in rows if r["plant"] == "noisy"]
     differencing = [r for r in noisy if r["controller"].startswith(("broyden", "causal"))]
-    others = [r for r in noisy if r not in differencing]
+    kalman = [r for r in noisy if r["controller"] == "kalman_psaf"]
+    others = [r for r in noisy if r not in differencing and r not in kalman]
     if not differencing or not others:
         return []
     broke = sorted({label(r) for r in differencing if r["status"] != "tracks"})
@@ -266,4 +267,12 @@ def _noise_finding(rows) -> list[str]:
             + " BroydenController's README suggests `dq_min` (e.g. 1e-4 m) for noisy poses "
             "and the causal ZNN has a low-pass (the filter study below); both were left "
             "off in the grid.")
+    if kalman:
+        ok = len(where(kalman, status="tracks"))
+        text += (" `KalmanZnnController` reads the noisy Pa too, but regresses its excursions "
+                 "from a 0.2 s low-pass on those of q, forming no rate (its README, "
+                 f"`docs/noise.md`): it tracks in {ok}/{len(kalman)} noisy runs"
+                 + (f", position RMSE {num(min(r['position_rmse_mm'] for r in kalman))}.."
+                    f"{num(max(r['position_rmse_mm'] for r in kalman))} mm."
+                    if ok == len(kalman) else "."))
     return [text]

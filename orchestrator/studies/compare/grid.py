@@ -33,6 +33,7 @@ CONTROLLERS = {
     "broyden_measured": ("Broyden (dq measured)", "BroydenController",
                          {"controller.dq_source": "measured"}),
     "model_based": ("model-based", "ModelBasedController", {}),
+    "kalman_psaf": ("Kalman ZNN PSAF", "KalmanZnnController", {"controller.activation": "psaf"}),
 }
 PLANTS = {
     "ideal": ("ideal", "CabinRobot", {}),
