@@ -24,7 +24,8 @@ SCENARIOS = {"paper_circle": 1e-9, "paper_clover": 1e-9,
              "circle_model_based": 1e-9,
              # the secant update divides by |dq|^2 of a micrometre step: in-process against
              # itself with gamma 1 ulp off, Pa_ddot moves by as much as native does (§3.1)
-             "circle_broyden": 1e-6}
+             "circle_broyden": 1e-6,
+             "circle_noisy": 1e-9}  # KalmanZnnController: no differences of samples
 
 
 def record(name: str, inprocess: bool):
