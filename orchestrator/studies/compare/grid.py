@@ -49,7 +49,7 @@ LAG_SWEEP_S = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 NOISE_LEVELS = {1e-4: (0, 1, 2), 1e-5: (0, 1)}   # sigma_Pa (m, rad) -> seeds
 FILTERS = ((0.0, 2), (5.0, 2), (20.0, 2))        # (filter_cutoff Hz, filter_order); 0: off
 # what the scenario files name the components
-METRICS = "orchestrator.studies.compare.runs:metrics"
+METRICS = "compare"  # orchestrator.studies.sweep.metrics.REGISTRY
 
 
 def write_scenarios(folder: Path, quick: bool = False

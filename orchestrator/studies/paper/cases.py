@@ -49,7 +49,7 @@ NOISE_OVERRIDES = {
     "abrupt": {"noise.kind": "abrupt", "noise.amplitude": 0.04},
 }
 FIGURE_SERIES = ("path.Pd", "plant.Pa", "plant.q", "plant.r0")
-METRICS = "orchestrator.studies.paper.cases:transient_metrics"
+METRICS = "paper_transient"  # orchestrator.studies.sweep.metrics.REGISTRY
 
 
 def case_name(variant: str, path: str, activation: str, gamma: float, noise: str) -> str:

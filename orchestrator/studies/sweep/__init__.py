@@ -9,7 +9,7 @@ A sweep spec (TOML)::
     series = ["plant.Pa", "path.Pd"]   # time series to keep per run (optional)
     every = 10                     # keep every Nth sample of those series
     run_folders = false            # true: each run writes run.rrd/run.mcap under runs/
-    metrics = "pkg.module:function"    # optional: extra summary fields from full results
+    metrics = "compare"            # optional: extra summary fields, a name in sweep.metrics
 
     [set]                          # overrides applied to every run
     "controller.p" = 3

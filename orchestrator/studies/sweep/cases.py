@@ -4,7 +4,6 @@ a Dask cluster) into rows of one table."""
 from __future__ import annotations
 
 import csv
-import importlib
 import json
 import os
 import shutil
@@ -42,7 +41,7 @@ class Case:
     inprocess: bool = False
     series: tuple[str, ...] = ()
     every: int = 10
-    metrics: str | None = None                            # "module:function"
+    metrics: str | None = None                            # a name in sweep.metrics
     folder: str | None = None                             # run folder (with sinks) or None
     bundle: Bundle | None = None  # the scenario and its FMUs, for workers on other machines
 
@@ -175,10 +174,12 @@ def _failed(case: Case, exc: BaseException, wall: float) -> CaseResult:
     return CaseResult(case, "error", message.strip(), {}, {}, time.perf_counter() - wall)
 
 
-def resolve(ref: str) -> Callable[[dict[str, np.ndarray]], dict[str, Any]]:
-    """``"package.module:function"`` -> the function (names travel to workers as text)."""
-    module, _, name = ref.partition(":")
-    return getattr(importlib.import_module(module), name)
+def resolve(name: str) -> Callable[[dict[str, np.ndarray]], dict[str, Any]]:
+    """A registered metrics name -> its function (names travel to workers as text; nothing
+    is imported by name: see :mod:`orchestrator.studies.sweep.metrics`)."""
+    from orchestrator.studies.sweep import metrics
+
+    return metrics.get(name)
 
 
 # --- many runs ------------------------------------------------------------------------------
@@ -277,9 +278,8 @@ def check_cases(cases: Sequence[Case]) -> None:
         if case.metrics:
             try:
                 resolve(case.metrics)
-            except Exception as exc:
-                problems[f"metrics = {case.metrics!r}: cannot be loaded "
-                         f"({type(exc).__name__}: {exc})"] = None
+            except KeyError as exc:
+                problems[str(exc)] = None
     if problems:
         raise ScenarioError(list(problems), "sweep")
 

@@ -83,6 +83,13 @@ def load_spec(path: str | Path) -> SweepSpec:
     for key, values in axes.items():
         if not isinstance(values, list) or not values:
             problems.append(f"[axes] {key!r}: expected a non-empty list of values")
+    if "metrics" in doc:  # a registered name: a spec imports nothing by name
+        from orchestrator.studies.sweep import metrics
+
+        try:
+            metrics.get(doc["metrics"])
+        except KeyError as exc:
+            problems.append(str(exc))
     for i, case in enumerate(doc.get("cases", [])):
         problems += [f"[[cases]] #{i + 1}: unknown key {k!r}" for k in case if k not in _CASE_KEYS]
     if problems:
