@@ -73,3 +73,77 @@ def test_registered_metrics_run_in_a_sweep(tmp_path):
     assert result.summary["position_rmse_measured_mm"] >= 0.0  # a field only "compare" adds
     with pytest.raises(KeyError, match="known: compare, paper_transient"):
         resolve("orchestrator.studies.compare.runs:metrics")
+
+
+# --- 2. workers and sweep size are bounded ------------------------------------------------
+def small_spec(tmp_path: Path, axes: str = '"controller.gamma" = [1.0]') -> Path:
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "paper_circle"\nstop_time = 0.01\ninprocess = true\n'
+                    f"[axes]\n{axes}\n")
+    return spec
+
+
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_sweep_workers_below_one_is_an_input_error(workers, tmp_path):
+    out = tmp_path / "out"
+    proc = cli("sweep", str(small_spec(tmp_path)), "--out", str(out), "-q",
+               "--workers", workers)
+    assert_input_error(proc, f"--workers {workers}: must be an integer >= 1")
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["paper", "compare"])
+def test_study_workers_zero_is_an_input_error(command, tmp_path):
+    out = tmp_path / "out"
+    proc = cli(command, "--quick", "--inprocess", "--out", str(out), "--workers", "0")
+    assert_input_error(proc, "--workers 0: must be an integer >= 1")
+    assert not out.exists()
+
+
+def test_workers_are_capped_at_the_number_of_cases(monkeypatch):
+    from orchestrator.studies.sweep import SweepSpec, cases
+
+    made = []
+
+    class Recording(cases.ProcessPoolExecutor):
+        def __init__(self, max_workers=None, **kw):
+            made.append(max_workers)
+            super().__init__(max_workers=max_workers, **kw)
+
+    monkeypatch.setattr(cases, "ProcessPoolExecutor", Recording)
+    spec = SweepSpec(scenario="paper_circle", stop_time=0.01, inprocess=True,
+                     axes={"controller.gamma": [1.0, 5.0]})
+    results = cases.run_cases(spec.expand(), workers=48, progress=False)
+    assert all(r.ok for r in results), [r.message for r in results]
+    assert made == [2]
+    with pytest.raises(ValueError, match="workers 0: must be an integer >= 1"):
+        cases.run_cases(spec.expand(), workers=0, progress=False)
+
+
+def test_a_huge_sweep_is_refused_with_its_count_before_anything(tmp_path):
+    # 101 x 100 = 10 100 runs; the misspelled name is reached only past the size check
+    values = ", ".join(str(float(i)) for i in range(100))
+    spec = small_spec(tmp_path, f'"controller.gamma" = [{values}, 100.0]\n'
+                                f'"controller.gamam" = [{values}]')
+    out = tmp_path / "out"
+    proc = cli("sweep", str(spec), "--out", str(out), "-q", timeout=60)
+    assert_input_error(proc, "10100 runs is more than the 10000 a sweep may have",
+                       "--max-cases")
+    assert not out.exists()
+    proc = cli("sweep", str(spec), "--out", str(out), "-q", "--max-cases", "20000",
+               timeout=120)
+    assert_input_error(proc, "controller.gamam: unknown parameter")  # past the size check
+    assert not out.exists()
+
+
+def test_a_million_case_axis_is_refused_quickly(tmp_path):
+    import time
+
+    values = ", ".join(str(i) for i in range(1000))
+    spec = small_spec(tmp_path, f'"controller.gamma" = [{values}]\n"controller.p" = [{values}]')
+    t0 = time.perf_counter()
+    proc = cli("sweep", str(spec), "--out", str(tmp_path / "out"), "-q", timeout=60)
+    assert_input_error(proc, "1000000 runs is more than the 10000")
+    assert time.perf_counter() - t0 < 30  # s: nothing expanded
+    assert_input_error(cli("sweep", str(spec), "--max-cases", "0"), "--max-cases 0")

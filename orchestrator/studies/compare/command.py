@@ -76,7 +76,9 @@ def compare(out: Path, quick: bool = False, workers: int = DEFAULT_WORKERS,
 
 def cmd_compare(args) -> int:
     from orchestrator.run.runner import LOG_DIR, check_out_folder
+    from orchestrator.studies.sweep.cases import check_workers
 
+    check_workers(args.workers)
     out = Path(args.out) if args.out else LOG_DIR / "compare"
     command = "znn-cosim compare" + (f" --out {args.out}" if args.out else "") \
         + (" --quick" if args.quick else "") + (" --inprocess" if args.inprocess else "") \

@@ -50,12 +50,14 @@ def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
 
 def cmd_paper(args) -> int:
     from orchestrator.run.runner import LOG_DIR, check_out_folder
+    from orchestrator.studies.sweep.cases import check_workers
 
     out = Path(args.out) if args.out else (
         LOG_DIR / f"paper-{datetime.now(UTC).strftime('%Y%m%d-%H%M%S')}")
     command = " ".join(["znn-cosim paper", *(["--out", args.out] if args.out else []),
                         *(["--quick"] if args.quick else []),
                         *(["--inprocess"] if args.inprocess else [])])
+    check_workers(args.workers)
     check_out_folder(out)  # before any run
     done = reproduce(out, args.quick, args.inprocess, args.workers, not args.quiet, command)
     print(f"wrote {out}/REPORT.md ({done['wall_time_s']:.1f} s)")

@@ -22,6 +22,13 @@ from orchestrator.cosim.scenario import ScenarioError, load_scenario
 from orchestrator.run.recording import json_safe
 
 DEFAULT_WORKERS = 2  # the target machine has 2 cores (docs/design.md §9)
+MAX_CASES = 10_000  # a sweep larger than this is refused unless --max-cases raises it
+
+
+def check_workers(workers: int, option: str = "--workers") -> None:
+    """Refuse a worker count below 1 (ScenarioError), before anything is built."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError([f"{option} {workers}: must be an integer >= 1"], option)
 
 
 def is_scalar(value) -> bool:
@@ -190,10 +197,13 @@ def run_cases(cases: Sequence[Case], executor: Executor | None = None,
     Results come back in the order of ``cases``, whatever order they finish in. The longest
     runs are submitted first so that the workers finish close together.
     """
-    build_fmus_once(cases)
     own = executor is None
     if own:
-        executor = ProcessPoolExecutor(max_workers=workers)
+        check_workers(workers, "workers")
+    build_fmus_once(cases)
+    if own:
+        # no more processes than cases: each extra one is a forked interpreter doing nothing
+        executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(cases))))
     results: list[CaseResult | None] = [None] * len(cases)
     try:
         order = sorted(range(len(cases)), key=lambda i: -_cost(cases[i]))

@@ -11,11 +11,13 @@ from pathlib import Path
 from orchestrator.cosim.scenario import ScenarioError
 from orchestrator.studies.sweep.cases import (
     DEFAULT_WORKERS,
+    MAX_CASES,
     Case,
     CaseResult,
     build_fmus_once,
     bundle_cases,
     check_cases,
+    check_workers,
     run_cases,
     table,
     write_series,
@@ -27,7 +29,13 @@ from orchestrator.studies.sweep.spec import load_spec
 def cmd_sweep(args) -> int:
     from orchestrator.run.runner import check_out_folder
 
+    if not args.scheduler:
+        check_workers(args.workers)
+    if args.max_cases < 1:
+        raise ScenarioError([f"--max-cases {args.max_cases}: must be an integer >= 1"],
+                            "--max-cases")
     spec = load_spec(args.spec)
+    spec.check_size(args.max_cases)  # before a case is built, a folder made or a worker forked
     if args.inprocess:
         spec = replace(spec, inprocess=True)
     out = Path(args.out) if args.out else _default_out(Path(args.spec).stem)
@@ -80,6 +88,8 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default: logs/sweep-<time>)")
     p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, metavar="N",
                    help=f"worker processes (default: {DEFAULT_WORKERS})")
+    p.add_argument("--max-cases", type=int, default=MAX_CASES, metavar="N",
+                   help=f"refuse a sweep of more than N runs (default: {MAX_CASES})")
     p.add_argument("--inprocess", action="store_true",
                    help="step our models in-process instead of through their FMUs")
     p.add_argument("--scheduler", metavar="ADDRESS",

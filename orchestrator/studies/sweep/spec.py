@@ -34,6 +34,20 @@ class SweepSpec:
     run_folders: bool = False
     metrics: str | None = None
 
+    def count(self) -> int:
+        """The number of runs :meth:`expand` gives, without building them."""
+        n = max(1, len(self.cases))
+        for values in self.axes.values():
+            n *= len(values)
+        return n
+
+    def check_size(self, limit: int) -> None:
+        """Refuse (ScenarioError, with the count) a sweep of more than ``limit`` runs."""
+        n = self.count()
+        if n > limit:
+            raise ScenarioError([f"{n} runs is more than the {limit} a sweep may have "
+                                 f"(--max-cases N raises the limit)"], "sweep")
+
     def expand(self, out: Path | None = None) -> list[Case]:
         """Every run: each named case (or the spec itself) crossed with every axis point."""
         named = self.cases or [{"name": ""}]
