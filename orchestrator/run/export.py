@@ -7,23 +7,61 @@ calibrated on the plant exactly as a run does it (an SSP tool does no calibratio
 from __future__ import annotations
 
 import argparse
+import os
+import stat
+import tempfile
 from pathlib import Path
 
-from orchestrator.cosim.scenario import Scenario, load_scenario, parse_overrides
+from orchestrator.cosim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
 from orchestrator.cosim.scenario.ssp import write_ssp
 from orchestrator.run.session import Simulation
 
 
+def check_target(out: Path) -> None:
+    """Refuse (ScenarioError) an archive target that is not a regular file or a new name:
+    a folder, a device such as /dev/null, a FIFO, or a path under a file."""
+    try:
+        st = os.stat(out)
+    except FileNotFoundError:
+        parent = out.parent
+        if parent.exists() and not parent.is_dir():
+            raise ScenarioError([f"{parent} is not a folder"], "-o") from None
+        return
+    except OSError as exc:
+        raise ScenarioError([f"{out}: {exc.strerror}"], "-o") from exc
+    if stat.S_ISDIR(st.st_mode):
+        raise ScenarioError([f"{out} is a folder: give the archive's file name "
+                             "(NAME.ssp)"], "-o")
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError([f"{out} is not a regular file: the archive is written "
+                             "only to a new or regular file"], "-o")
+
+
 def export_ssp(scenario: Scenario, out: Path) -> Path:
-    """Calibrate as the session does, then write ``out`` (.ssp); returns its path."""
+    """Calibrate as the session does, then write ``out`` (.ssp); returns its path. The
+    archive is written beside ``out`` under a temporary name and renamed into place, so a
+    failure leaves ``out`` as it was."""
+    out = Path(out)
+    check_target(out)
     with Simulation(scenario) as sim:
         parameters = {name: dict(p) for name, p in sim.parameters.items()}
-    return write_ssp(scenario, parameters, Path(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        write_ssp(scenario, parameters, tmp)
+        check_target(out)  # again: it may have changed while the archive was written
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
 
 
 def cmd_export(args) -> int:
     scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time)
     out = Path(args.out) if args.out else Path(f"{Path(scenario.path).stem}.ssp")
+    check_target(out)  # before the calibration runs
     print(export_ssp(scenario, out))
     return 0
 

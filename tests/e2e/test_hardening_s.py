@@ -147,3 +147,99 @@ def test_a_million_case_axis_is_refused_quickly(tmp_path):
     assert_input_error(proc, "1000000 runs is more than the 10000")
     assert time.perf_counter() - t0 < 30  # s: nothing expanded
     assert_input_error(cli("sweep", str(spec), "--max-cases", "0"), "--max-cases 0")
+
+# --- 3. names that reach file paths; export's target --------------------------------------
+def scenario_with_extra(tmp_path: Path, name_key: str) -> Path:
+    """The causal circle with one more Disturbance FMU, named by the TOML key ``name_key``
+    (quoted, with escapes), wired to nothing; FMU paths absolute."""
+    text = (ROOT / "scenarios" / "paper_circle_causal.toml").read_text()
+    text = text.replace('"../fmus/', f'"{ROOT}/fmus/').replace("stop = 20.0", "stop = 0.02")
+    text = text.replace("[connections]",
+                        f'[components.{name_key}]\nfmu = "{ROOT}/fmus/Disturbance.fmu"\n\n'
+                        "[connections]", 1)
+    path = tmp_path / "extra.toml"
+    path.write_text(text)
+    return path
+
+
+BAD_NAMES = [  # (TOML key, the name as the message shows it)
+    ('"../evil"', "'../evil'"),
+    ('"a/b"', "'a/b'"),
+    ('"a\\\\b"', "'a\\\\b'"),
+    ('"n\\u0000ul"', "'n\\x00ul'"),
+    ('"plänt"', "'plänt'"),
+    ('"tab\\tname"', "'tab\\tname'"),
+]
+
+
+@pytest.mark.parametrize("key, shown", BAD_NAMES)
+def test_a_component_name_that_reaches_a_path_is_refused(key, shown, tmp_path, project_fmus):
+    scenario = scenario_with_extra(tmp_path, key)
+    out = tmp_path / "out.ssp"
+    for command in (["validate"], ["info"], ["run", "-q", "--out", str(tmp_path / "run")],
+                    ["export", "-o", str(out)]):
+        proc = cli(*command[:1], str(scenario), *command[1:])
+        assert_input_error(proc, f"component {shown}", "the name")
+    assert not out.exists() and not (tmp_path / "run").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["extra.toml"]  # nothing outside
+
+
+def test_a_plain_extra_component_still_validates(tmp_path, project_fmus):
+    # the fixture itself is sound: only the name makes the scenarios above invalid
+    proc = cli("validate", str(scenario_with_extra(tmp_path, '"noise_2"')))
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_export_onto_a_folder_is_refused_and_the_folder_kept(tmp_path, project_fmus):
+    target = tmp_path / "folder.ssp"
+    target.mkdir()
+    (target / "keep.txt").write_text("mine")
+    proc = cli("export", "paper_circle_causal", "-o", str(target))
+    assert_input_error(proc, str(target), "is a folder")
+    assert (target / "keep.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink to /dev/null"])
+def test_export_onto_a_non_regular_file_is_refused_and_kept(kind, tmp_path, project_fmus):
+    import stat
+
+    target = tmp_path / "special.ssp"
+    if kind == "fifo":
+        os.mkfifo(target)
+    else:
+        target.symlink_to(os.devnull)  # never /dev/null itself: an old build would delete it
+    proc = cli("export", "paper_circle_causal", "-o", str(target))
+    assert_input_error(proc, str(target), "not a regular file")
+    mode = os.lstat(target).st_mode
+    assert stat.S_ISFIFO(mode) if kind == "fifo" else stat.S_ISLNK(mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["special.ssp"]
+
+
+def test_export_failing_midway_keeps_the_old_archive(tmp_path, project_fmus, monkeypatch):
+    from orchestrator.cosim.scenario import load_scenario
+    from orchestrator.run import export
+
+    target = tmp_path / "old.ssp"
+    target.write_bytes(b"the archive of yesterday")
+
+    def half_written(scenario, parameters, out):
+        Path(out).write_bytes(b"PK\x03\x04 half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(export, "write_ssp", half_written)
+    scenario = load_scenario("paper_circle_causal", stop_time=0.02)
+    with pytest.raises(OSError, match="No space left"):
+        export.export_ssp(scenario, target)
+    assert target.read_bytes() == b"the archive of yesterday"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.ssp"]  # no temp file left
+
+
+def test_export_replaces_a_regular_file_by_a_valid_archive(tmp_path, project_fmus):
+    import zipfile
+
+    target = tmp_path / "old.ssp"
+    target.write_bytes(b"the archive of yesterday")
+    proc = cli("export", "paper_circle_causal", "-o", str(target), "--stop-time", "0.02")
+    assert proc.returncode == 0, proc.stderr
+    assert "SystemStructure.ssd" in zipfile.ZipFile(target).namelist()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.ssp"]

@@ -152,6 +152,20 @@ def _model_info(name, spec, base, inprocess, problems):
         return None, None
 
 
+def name_problem(name: str) -> str | None:
+    """Why a component name cannot be used, or None. Names become file names (the SSP's
+    .ssv files, run folders) and MCAP topics, so they stay printable ASCII without path
+    separators or parent references."""
+    if not name:
+        return "the name is empty"
+    if "/" in name or "\\" in name or ".." in name:
+        return "the name may not hold '/', '\\' or '..' (it becomes a file name)"
+    if not name.isascii() or not name.isprintable():
+        return ("the name must be printable ASCII (no NUL, control or non-ASCII "
+                "characters: it becomes a file name and an MCAP topic)")
+    return None
+
+
 def _check_components(comps, base, overrides, inprocess, problems):
     result: dict[str, ComponentSpec] = {}
     if not isinstance(comps, dict) or not comps:
@@ -169,6 +183,10 @@ def _check_components(comps, base, overrides, inprocess, problems):
             continue
         by_comp.setdefault(comp, {})[pname] = value
     for name, spec in comps.items():
+        bad = name_problem(name)
+        if bad:
+            problems.append(f"component {name!r}: {bad}")
+            continue
         if not isinstance(spec, dict):
             problems.append(f"component {name!r}: expected a table")
             continue
