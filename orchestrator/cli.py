@@ -7,7 +7,6 @@ input (scenario, FMU or option), 130 interrupted (Ctrl-C), 143 terminated (SIGTE
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
@@ -117,15 +116,20 @@ def cmd_validate(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from orchestrator.cosim.scenario import load_scenario
+    from orchestrator.cosim.scenario import ScenarioError, load_scenario
     from orchestrator.run import info
 
     target = Path(args.target)
     if target.suffix == ".fmu":
         print(info.describe_fmu(target))
     elif (target / "summary.json").is_file():  # a run folder
-        print(info.describe_run(target))
-        print_timing(json.loads((target / "summary.json").read_text()).get("unit_timing"))
+        summary = info.read_summary(target)
+        print(info.describe_run(target, summary))
+        try:
+            print_timing(summary.get("unit_timing"))
+        except (TypeError, ValueError, AttributeError, KeyError) as exc:
+            raise ScenarioError([f"unit_timing has an unexpected value ({exc})"],
+                                str(target / "summary.json")) from None
     else:
         print(info.describe_scenario(load_scenario(target)))
     return 0

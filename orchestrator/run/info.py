@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 from orchestrator.cosim.model_info import ModelInfo, from_fmu
-from orchestrator.cosim.scenario import Scenario
+from orchestrator.cosim.scenario import Scenario, ScenarioError
 
 
 def _distinct(values: list[str], sep: str = "/") -> str:
@@ -122,12 +122,40 @@ def spec_port(sc: Scenario, comp: str, flat: str) -> str:
     return sc.components[comp].info.variables[flat].port or flat
 
 
-def describe_run(folder: Path) -> str:
-    """A run folder's status and figures from its ``summary.json`` (the per-unit timing
-    table is printed by the CLI beside it)."""
+def read_summary(folder: Path) -> dict:
+    """A run folder's ``summary.json`` as a dict; ScenarioError naming the file when it is
+    unreadable, not JSON, nested too deeply or not an object."""
     import json
 
-    s = json.loads((folder / "summary.json").read_text())
+    path = folder / "summary.json"
+    try:
+        s = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(["not a UTF-8 text file: a summary.json is JSON text"],
+                            str(path)) from None
+    except OSError as exc:
+        raise ScenarioError([f"cannot read: {exc.strerror or exc}"], str(path)) from None
+    except json.JSONDecodeError as exc:
+        raise ScenarioError([f"not valid JSON: {exc}"], str(path)) from None
+    except RecursionError:
+        raise ScenarioError(["nested too deeply to read"], str(path)) from None
+    if not isinstance(s, dict):
+        raise ScenarioError([f"expected a JSON object, got {type(s).__name__}"], str(path))
+    return s
+
+
+def describe_run(folder: Path, s: dict | None = None) -> str:
+    """A run folder's status and figures from its ``summary.json`` (``s``: already read;
+    the per-unit timing table is printed by the CLI beside it)."""
+    s = read_summary(folder) if s is None else s
+    try:
+        return _run_lines(folder, s)
+    except (TypeError, ValueError, AttributeError) as exc:  # a field of the wrong type
+        raise ScenarioError([f"a field has an unexpected value ({exc})"],
+                            str(folder / "summary.json")) from None
+
+
+def _run_lines(folder: Path, s: dict) -> str:
     lines = [f"run {folder}", f"  scenario: {s.get('scenario')}",
              f"  status: {s.get('status')}" + (f" ({s['error']})" if s.get("error") else ""),
              f"  steps: {s.get('steps')} of {s.get('step_s')} s, wall time "

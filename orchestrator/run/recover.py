@@ -175,7 +175,7 @@ def _tracking(scenario: Path) -> dict[str, str] | None:
 
     try:
         table = tomllib.loads(scenario.read_text()).get("tracking", {})
-    except (OSError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return None
     return {k: v for k, v in table.items() if isinstance(v, str)} \
         if isinstance(table, dict) else {}

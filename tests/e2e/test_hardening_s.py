@@ -243,3 +243,61 @@ def test_export_replaces_a_regular_file_by_a_valid_archive(tmp_path, project_fmu
     assert proc.returncode == 0, proc.stderr
     assert "SystemStructure.ssd" in zipfile.ZipFile(target).namelist()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["old.ssp"]
+
+
+# --- 4. malformed run folders and files nested too deeply ---------------------------------
+DEEP = 50_000  # levels: far past Python's recursion limit
+
+
+@pytest.mark.parametrize("text, words", [
+    ("{not json", "not valid JSON"),
+    ("[1, 2]", "expected a JSON object, got list"),
+    ("[" * DEEP + "]" * DEEP, "nested too deeply"),
+    ('{"status": "ok", "wall_time_s": "fast"}', "a field has an unexpected value"),
+    ('{"status": "ok", "unit_timing": 3}', "unit_timing has an unexpected value"),
+    (b"\xff\xfe{}", "not a UTF-8 text file"),
+])
+def test_info_on_a_malformed_summary_names_the_file(text, words, tmp_path):
+    folder = tmp_path / "run"
+    folder.mkdir()
+    path = folder / "summary.json"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    proc = cli("info", str(folder))
+    assert_input_error(proc, str(path), words)
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_info_on_a_sound_summary_still_works(tmp_path):
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "summary.json").write_text('{"status": "ok", "steps": 10, "step_s": 0.001, '
+                                         '"wall_time_s": 0.5, "position_rmse_mm": 1.25}')
+    proc = cli("info", str(folder))
+    assert proc.returncode == 0, proc.stderr
+    assert "position_rmse_mm: 1.25" in proc.stdout
+
+
+@pytest.mark.parametrize("value", ["[" * DEEP + "]" * DEEP, "{a = " * DEEP + "1" + "}" * DEEP])
+@pytest.mark.parametrize("command", ["run", "validate", "info", "export"])
+def test_a_scenario_nested_too_deeply_names_the_file(value, command, tmp_path):
+    scenario = tmp_path / "deep.toml"
+    scenario.write_text(f"x = {value}\n")
+    extra = {"run": ["-q", "--out", str(tmp_path / "o")],
+             "export": ["-o", str(tmp_path / "o.ssp")]}.get(command, [])
+    proc = cli(command, str(scenario), *extra)
+    assert_input_error(proc, str(scenario), "nested too deeply")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["deep.toml"]
+
+
+def test_a_sweep_spec_nested_too_deeply_names_the_file(tmp_path):
+    spec = tmp_path / "deep.toml"
+    spec.write_text("x = " + "[" * DEEP + "]" * DEEP + "\n")
+    assert_input_error(cli("sweep", str(spec), "--out", str(tmp_path / "o")), str(spec),
+                       "nested too deeply")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_set_value_nested_too_deeply_is_an_input_error(tmp_path):
+    proc = cli("validate", "paper_circle_causal", "--set",
+               "controller.gamma=" + "[" * DEEP + "]" * DEEP)
+    assert_input_error(proc, "--set", "nested too deeply")

@@ -12,6 +12,7 @@ from components import REGISTRY
 from orchestrator.cosim.model_info import ModelInfoError, from_component, from_fmu
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.scenario.model import (
+    TOO_DEEP,
     ComponentSpec,
     Scenario,
     ScenarioError,
@@ -50,6 +51,8 @@ def check_scenario(text: str, path: Path | None = None,
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"not valid TOML: {exc}"], src) from exc
+    except RecursionError:
+        raise ScenarioError([TOO_DEEP], src) from None
     base = path.parent if path else Path.cwd()
     for key in doc:
         if key not in _TOP:

@@ -65,7 +65,7 @@ def build_fmus(text: str, base: Path | None = None) -> None:
     Anything malformed is left to :func:`check_scenario` to report."""
     try:
         comps = tomllib.loads(text).get("components")
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # check_scenario reports it
         return
     if not isinstance(comps, dict):
         return

@@ -41,6 +41,9 @@ DEFAULT_SCENARIO = SCENARIO_DIR / "paper_circle_causal.toml"
 _BUNDLED_FMU_REF = SCENARIO_DIR.parent / "fmus"
 
 
+TOO_DEEP = "nested too deeply to read (arrays or inline tables within each other)"
+
+
 class ScenarioError(ValueError):
     """Every problem of a scenario, one per line."""
 
@@ -89,6 +92,8 @@ def parse_value(text: str) -> Any:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ScenarioError([f"value {text[:20]!r}... is nested too deeply"], "--set") from None
 
 
 def parse_overrides(items: list[str] | None) -> dict[str, Any]:

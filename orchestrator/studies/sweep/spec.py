@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.cosim.scenario import ScenarioError
+from orchestrator.cosim.scenario.model import TOO_DEEP
 from orchestrator.studies.sweep.cases import Case
 
 _SPEC_KEYS = {"scenario", "stop_time", "step", "inprocess", "series", "every", "run_folders",
@@ -89,6 +90,8 @@ def load_spec(path: str | Path) -> SweepSpec:
         doc = tomllib.loads(read_text(path, "sweep spec"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"cannot read sweep spec: {exc}"], str(path)) from exc
+    except RecursionError:
+        raise ScenarioError([f"cannot read sweep spec: {TOO_DEEP}"], str(path)) from None
     problems = [f"unknown key {k!r} (known: {', '.join(sorted(_SPEC_KEYS))})"
                 for k in doc if k not in _SPEC_KEYS]
     if not isinstance(doc.get("scenario"), str):
