@@ -161,7 +161,7 @@ def cmd_replay(args) -> int:
 
 
 def cmd_recover(args) -> int:
-    from orchestrator.run.recover import recover
+    from orchestrator.run.recover import RecoverRefused, recover
 
     folder = Path(args.run_dir)
     if not (folder / "run.mcap").exists() and not (folder / "run.rrd").exists():
@@ -169,6 +169,9 @@ def cmd_recover(args) -> int:
         return EXIT_INVALID
     try:
         lines = recover(folder)
+    except RecoverRefused as exc:
+        print(f"error: recover: {exc}", file=sys.stderr)
+        return EXIT_INVALID
     except (OSError, RuntimeError) as exc:
         print(f"recover: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -9,12 +9,15 @@ footer, and no ``summary.json``. Every block the sinks flushed is in those files
 - ``summary.json`` gets the tracking figures of the ticks logged in ``run.mcap`` (else in
   ``run.rrd``; status ``"killed"``; with ``every`` > 1 or a signal subset the figures cover
   what was logged).
-Each file is written beside the old one and renamed over it, so a second recover (or one
-that fails half way) never loses data.
+Each file is written beside the old one, verified, and only then renamed over it, so a
+second recover (or one that fails half way) never loses data. Refused (RecoverRefused):
+a file we did not write or cannot improve, a folder a live run holds (its lock file
+names a running process), and a folder another recover is working on.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -23,6 +26,15 @@ from pathlib import Path
 import numpy as np
 
 UNFINISHED = ("run.mcap", "run.rrd")
+RRD_MAGIC = b"RRF"  # every Rerun .rrd begins with "RRF" and a format digit
+
+
+class RecoverRefused(ValueError):
+    """recover will not touch this folder or file (an input problem: exit 2)."""
+
+    def __init__(self, path: Path, reason: str):
+        super().__init__(f"{path}: {reason}")
+        self.path = path
 
 
 def is_unfinished(folder: Path) -> bool:
@@ -37,13 +49,61 @@ def unfinished_note(folder: Path) -> str:
             f"`znn-cosim recover {folder}` completes its files")
 
 
+def _mcap_header(path: Path):
+    """The Header record of ``path``; RecoverRefused unless it is an MCAP file our writer
+    began (a file of another tool is not ours to rewrite)."""
+    from mcap.records import Header
+    from mcap.stream_reader import StreamReader
+
+    from orchestrator.run.sinks.mcap_writer import LIBRARY, MAGIC
+
+    with open(path, "rb") as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise RecoverRefused(path, "not an MCAP file (no MCAP magic): left as it is")
+        f.seek(0)
+        try:
+            header = next(StreamReader(f, skip_magic=False).records)
+        except Exception:  # noqa: BLE001 - a torn header: nothing to recover from
+            header = None
+    if not isinstance(header, Header):
+        raise RecoverRefused(path, "no readable MCAP header: left as it is")
+    if header.library != LIBRARY:
+        raise RecoverRefused(path, f"written by {header.library or 'another tool'!r}, not "
+                             "by znn-cosim: left as it is")
+    return header
+
+
+def mcap_complete(path: Path) -> int | None:
+    """The message count of ``path`` when the mcap package's default reader opens it with
+    its summary and reads every message, else None."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                return None
+            n = sum(1 for _ in reader.iter_messages())
+    except Exception:  # noqa: BLE001 - any reader error: not complete
+        return None
+    return n if n == summary.statistics.message_count else None
+
+
 def recover_mcap(path: Path) -> dict:
-    """Rewrite ``path`` from its readable chunks; returns what was kept."""
+    """Rewrite ``path`` from its readable chunks; returns what was kept. A file we did not
+    write is refused, one already complete is left as it is, and the new file replaces the
+    old only once the default reader reads every message kept."""
     from mcap.records import Channel, Chunk, Metadata, Schema
     from mcap.stream_reader import StreamReader, breakup_chunk
 
     from orchestrator.run.sinks.mcap_writer import ChunkedMcapWriter
 
+    _mcap_header(path)
+    complete = mcap_complete(path)
+    if complete is not None:
+        return {"chunks": None, "messages": complete, "ticks": None, "last_tick": None,
+                "complete": True}
     tmp = path.with_suffix(".mcap.recovering")
     ticks = set()
     kept = {"chunks": 0, "messages": 0}
@@ -102,7 +162,16 @@ def recover_mcap(path: Path) -> dict:
             w.add_metadata("status", {"status": "killed", "error": "the run was killed; "
                                       "recovered by znn-cosim recover"})
         w.finish()
+    if kept["messages"] == 0:  # an empty "recovered" file would be no better
+        tmp.unlink(missing_ok=True)
+        raise RecoverRefused(path, "no complete chunk to recover (the run was killed before "
+                             "its first block was written): left as it is")
+    if mcap_complete(tmp) != kept["messages"]:
+        tmp.unlink(missing_ok=True)
+        raise RuntimeError(f"{path}: the recovered file does not verify; the original is "
+                           "left as it is")
     os.replace(tmp, path)
+    kept["complete"] = False
     kept["ticks"] = len(ticks)
     kept["last_tick"] = max(ticks) if ticks else None
     return kept
@@ -112,6 +181,9 @@ def recover_rrd(path: Path) -> None:
     """Re-encode ``path`` through ``rerun rrd merge`` (it adds the footer and manifests)."""
     from orchestrator.run.replay import rerun_command
 
+    with open(path, "rb") as f:
+        if f.read(len(RRD_MAGIC)) != RRD_MAGIC:
+            raise RecoverRefused(path, "not a Rerun recording (no RRF magic): left as it is")
     tmp = path.with_suffix(".rrd.recovering")
     proc = subprocess.run([*rerun_command(), "rrd", "merge", "--continue-on-error", "-o",
                            str(tmp), str(path)], capture_output=True, text=True,
@@ -181,14 +253,66 @@ def _tracking(scenario: Path) -> dict[str, str] | None:
         if isinstance(table, dict) else {}
 
 
+def _check_not_live(folder: Path) -> None:
+    """RecoverRefused when a live run holds ``folder`` (its lock names a running process);
+    a stale lock (the process is gone) does not block."""
+    from orchestrator.run.runner import LOCK_NAME, _pid_alive
+
+    lock = folder / LOCK_NAME
+    try:
+        text = lock.read_text().strip()
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise RecoverRefused(lock, f"cannot read the run's lock: {exc.strerror}") from None
+    pid = int(text) if text.isdigit() else 0
+    if pid == 0 or (pid != os.getpid() and _pid_alive(pid)):  # 0: being written now
+        raise RecoverRefused(folder, f"a live run holds it (process {pid or '?'}, "
+                             f"{LOCK_NAME}): recover it after that run ends")
+
+
+@contextlib.contextmanager
+def _exclusive(folder: Path):
+    """Hold an exclusive lock on ``folder`` itself (flock on its descriptor: no file left
+    behind); RecoverRefused if another recover holds it."""
+    import fcntl
+
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RecoverRefused(folder, "another recover is working on it") from None
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
 def recover(folder: Path) -> list[str]:
-    """Complete the files of ``folder``; returns one line per file done."""
+    """Complete the files of ``folder``; returns one line per file done. RecoverRefused
+    (nothing changed) for a live run's folder, one another recover holds, or a file we did
+    not write."""
     folder = Path(folder)
+    with _exclusive(folder):
+        _check_not_live(folder)
+        return _recover(folder)
+
+
+def _recover(folder: Path) -> list[str]:
     done = []
     mcap, rrd = folder / "run.mcap", folder / "run.rrd"
+    if mcap.exists():  # refuse before any file changes
+        _mcap_header(mcap)
+    if rrd.exists():
+        with open(rrd, "rb") as f:
+            if f.read(len(RRD_MAGIC)) != RRD_MAGIC:
+                raise RecoverRefused(rrd, "not a Rerun recording (no RRF magic): left as "
+                                     "it is")
     if mcap.exists():
         kept = recover_mcap(mcap)
-        done.append(f"{mcap}: {kept['ticks']} ticks in {kept['chunks']} chunks, "
+        done.append(f"{mcap}: already complete ({kept['messages']} messages), left as it is"
+                    if kept["complete"] else
+                    f"{mcap}: {kept['ticks']} ticks in {kept['chunks']} chunks, "
                     f"{kept['messages']} messages, summary and footer written")
     if rrd.exists():
         recover_rrd(rrd)
@@ -203,6 +327,8 @@ def recover(folder: Path) -> list[str]:
                        recovered=True)
         from orchestrator.run.recording import json_safe
 
-        summary_path.write_text(json.dumps(json_safe(summary), indent=2))
+        tmp = summary_path.with_suffix(".json.recovering")
+        tmp.write_text(json.dumps(json_safe(summary), indent=2))
+        os.replace(tmp, summary_path)  # never a half-written summary.json
         done.append(f"{summary_path}: written from the logged ticks")
     return done

@@ -301,3 +301,180 @@ def test_a_set_value_nested_too_deeply_is_an_input_error(tmp_path):
     proc = cli("validate", "paper_circle_causal", "--set",
                "controller.gamma=" + "[" * DEEP + "]" * DEEP)
     assert_input_error(proc, "--set", "nested too deeply")
+
+
+# --- 5. recover never makes a file worse --------------------------------------------------
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory, project_fmus):
+    """A real run folder of 2 s of the causal circle (run.mcap in 4 chunks of 500 ticks,
+    run.rrd, summary.json)."""
+    folder = tmp_path_factory.mktemp("s-run") / "run"
+    proc = cli("run", "paper_circle_causal", "--stop-time", "2", "--out", str(folder), "-q")
+    assert proc.returncode == 0, proc.stderr
+    return folder
+
+
+def killed_copy(finished: Path, dest: Path, rrd: bool = False) -> Path:
+    """``finished`` as a SIGKILL leaves it: run.mcap cut at 70 % (no summary, no footer),
+    no summary.json; run.rrd only with ``rrd``."""
+    import shutil
+
+    dest.mkdir()
+    shutil.copy(finished / "scenario.toml", dest)
+    data = (finished / "run.mcap").read_bytes()
+    (dest / "run.mcap").write_bytes(data[: int(len(data) * 0.7)])
+    if rrd:
+        shutil.copy(finished / "run.rrd", dest)
+    return dest
+
+
+def mcap_messages(path: Path) -> int:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_summary() is not None
+        return sum(1 for _ in reader.iter_messages())
+
+
+def test_recover_completes_a_killed_run(finished_run, tmp_path):
+    folder = killed_copy(finished_run, tmp_path / "k")
+    proc = cli("recover", str(folder))
+    assert proc.returncode == 0, proc.stderr
+    assert 0 < mcap_messages(folder / "run.mcap") < mcap_messages(finished_run / "run.mcap")
+    assert (folder / "summary.json").is_file()
+    assert not list(folder.glob("*.recovering"))
+
+
+def test_recover_leaves_a_complete_file_as_it_is(finished_run, tmp_path):
+    folder = killed_copy(finished_run, tmp_path / "k")
+    whole = (finished_run / "run.mcap").read_bytes()
+    (folder / "run.mcap").write_bytes(whole)
+    proc = cli("recover", str(folder))
+    assert proc.returncode == 0, proc.stderr
+    assert "already complete" in proc.stdout
+    assert (folder / "run.mcap").read_bytes() == whole
+
+
+@pytest.mark.parametrize("name", ["run.mcap", "run.rrd"])
+def test_recover_refuses_garbage_and_keeps_it(name, tmp_path):
+    folder = tmp_path / "g"
+    folder.mkdir()
+    (folder / "scenario.toml").write_text("# a scenario\n")
+    garbage = os.urandom(100_000)
+    (folder / name).write_bytes(garbage)
+    proc = cli("recover", str(folder))
+    assert_input_error(proc, str(folder / name), "left as it is")
+    assert (folder / name).read_bytes() == garbage
+    assert sorted(p.name for p in folder.iterdir()) == [name, "scenario.toml"]
+
+
+def test_recover_refuses_an_unchunked_mcap_of_another_tool(tmp_path):
+    from mcap.writer import Writer
+
+    folder = tmp_path / "f"
+    folder.mkdir()
+    path = folder / "run.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, use_chunking=False)
+        w.start(profile="", library="another-tool 1.0")
+        sid = w.register_schema("s", "jsonschema", b"{}")
+        cid = w.register_channel("/x", "json", sid)
+        for i in range(2000):
+            w.add_message(cid, log_time=i, publish_time=i, data=b'{"v": %d}' % i)
+        w.finish()
+    before = path.read_bytes()
+    assert len(before) > 50_000
+    proc = cli("recover", str(folder))
+    assert_input_error(proc, str(path), "'another-tool 1.0'", "not by znn-cosim")
+    assert path.read_bytes() == before
+    assert not (folder / "summary.json").exists()
+
+
+def test_recover_keeps_the_original_when_the_new_file_does_not_verify(finished_run, tmp_path,
+                                                                      monkeypatch):
+    from orchestrator.run import recover
+
+    folder = killed_copy(finished_run, tmp_path / "k")
+    before = (folder / "run.mcap").read_bytes()
+    monkeypatch.setattr(recover, "mcap_complete", lambda path: None)  # nothing verifies
+    with pytest.raises(RuntimeError, match="does not verify"):
+        recover.recover(folder)
+    assert (folder / "run.mcap").read_bytes() == before
+    assert sorted(p.name for p in folder.iterdir()) == ["run.mcap", "scenario.toml"]
+
+
+def test_recover_refuses_a_folder_whose_lock_names_a_live_process(finished_run, tmp_path):
+    from orchestrator.run.runner import LOCK_NAME
+
+    folder = killed_copy(finished_run, tmp_path / "k")
+    before = (folder / "run.mcap").read_bytes()
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (folder / LOCK_NAME).write_text(f"{live.pid}\n")
+        proc = cli("recover", str(folder))
+        assert_input_error(proc, str(folder), f"a live run holds it (process {live.pid}")
+        assert (folder / "run.mcap").read_bytes() == before
+    finally:
+        live.kill()
+        live.wait()
+    # the same lock, its process gone: stale, does not block
+    proc = cli("recover", str(folder))
+    assert proc.returncode == 0, proc.stderr
+    assert mcap_messages(folder / "run.mcap") > 0
+
+
+def test_recover_refuses_while_a_real_run_writes(tmp_path, project_fmus):
+    import signal
+    import time
+
+    from orchestrator.run.runner import LOCK_NAME
+
+    folder = tmp_path / "live"
+    run = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run",
+                            "paper_circle_causal", "--stop-time", "60", "--no-rerun",
+                            "--out", str(folder), "-q"], cwd=ROOT,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        mcap = folder / "run.mcap"
+        while not (mcap.exists() and mcap.stat().st_size > 100_000):
+            assert run.poll() is None, run.stderr.read()
+            assert time.monotonic() - t0 < 120, "the run wrote nothing"
+            time.sleep(0.2)
+        assert (folder / LOCK_NAME).read_text().strip() == str(run.pid)
+        proc = cli("recover", str(folder))
+        assert_input_error(proc, "a live run holds it", str(run.pid))
+        assert not (folder / "summary.json").exists()
+    finally:
+        run.send_signal(signal.SIGTERM)
+        _, err = run.communicate(timeout=60)
+    assert run.returncode == 143, err
+    assert not (folder / LOCK_NAME).exists()  # removed at the end of the run
+
+
+def test_two_recovers_at_once_the_second_is_refused(finished_run, tmp_path):
+    import fcntl
+
+    folder = killed_copy(finished_run, tmp_path / "k")
+    before = (folder / "run.mcap").read_bytes()
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # what a first recover holds
+        proc = cli("recover", str(folder))
+        assert_input_error(proc, str(folder), "another recover is working on it")
+        assert (folder / "run.mcap").read_bytes() == before
+    finally:
+        os.close(fd)
+    assert cli("recover", str(folder)).returncode == 0
+
+
+def test_recover_refuses_a_file_with_no_complete_chunk(finished_run, tmp_path):
+    folder = tmp_path / "k"
+    folder.mkdir()
+    data = (finished_run / "run.mcap").read_bytes()
+    (folder / "run.mcap").write_bytes(data[:4000])  # the header and part of the first chunk
+    proc = cli("recover", str(folder))
+    assert_input_error(proc, str(folder / "run.mcap"), "no complete chunk")
+    assert (folder / "run.mcap").read_bytes() == data[:4000]
+    assert sorted(p.name for p in folder.iterdir()) == ["run.mcap"]
