@@ -183,9 +183,20 @@ class Simulation:
 
     @_open
     def set(self, ref: str, value) -> None:
-        """Set an input or a tunable variable. Unconnected inputs keep the value; connected
-        ones are overwritten by the master at the next evaluation."""
+        """Set an input or a tunable parameter. Unconnected inputs keep the value; connected
+        ones are overwritten by the master at the next evaluation. Anything else (an output,
+        a fixed parameter) raises ValueError before the unit is touched: FMI forbids it, and
+        a unit refusing a set call cannot step again."""
         unit, names, _ = self._resolve(ref)
+        var = unit.variables[names[0]]
+        if not (var.causality == "input"
+                or (var.causality == "parameter" and var.variability == "tunable")):
+            what = f"{var.variability} {var.causality}" if var.causality == "parameter" \
+                else var.causality
+            what = ("an " if what[:1] in "aeiou" else "a ") + what
+            raise ValueError(f"cannot set {ref!r}: it is {what}; only inputs and tunable "
+                             "parameters can be set while the simulation runs (parameters: "
+                             "Simulation.load(..., overrides={...}))")
         if unit.variables[names[0]].type == "Real":
             unit.set_real(unit.vrs(names), np.broadcast_to(np.asarray(value, float), len(names)))
         else:

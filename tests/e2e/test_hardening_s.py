@@ -478,3 +478,55 @@ def test_recover_refuses_a_file_with_no_complete_chunk(finished_run, tmp_path):
     assert_input_error(proc, str(folder / "run.mcap"), "no complete chunk")
     assert (folder / "run.mcap").read_bytes() == data[:4000]
     assert sorted(p.name for p in folder.iterdir()) == ["run.mcap"]
+
+
+# --- 6. the Python API --------------------------------------------------------------------
+def run_py(code: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """In a child process: a unit left broken must not take pytest with it."""
+    import textwrap
+
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                          text=True, timeout=timeout, cwd=ROOT)
+
+
+@pytest.mark.parametrize("overrides", ["'x'", "['controller.gamma', 3]", "{3: 1.0}"])
+def test_load_with_overrides_not_a_mapping_names_the_argument(overrides, project_fmus):
+    proc = run_py(f"""
+        from orchestrator.run.session import Simulation
+        try:
+            Simulation.load("paper_circle_causal", overrides={overrides})
+        except TypeError as exc:
+            print("TypeError:", exc)
+    """)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("TypeError: overrides"), proc.stdout
+    assert "component.parameter" in proc.stdout
+
+
+@pytest.mark.parametrize("inprocess", [False, True])
+def test_set_on_an_output_raises_and_the_simulation_goes_on(inprocess, project_fmus):
+    proc = run_py(f"""
+        import numpy as np
+        from orchestrator.run.session import Simulation
+
+        with Simulation.load("paper_circle_causal", stop_time=0.1,
+                             inprocess={inprocess}) as sim:
+            sim.run_until(0.02)
+            before = sim.get("plant.Pa").copy()
+            for ref in ("plant.Pa", "plant.Pa[1]", "controller.gamma"):
+                try:
+                    sim.set(ref, 1.0)
+                except ValueError as exc:
+                    print("refused", ref, "|", exc)
+                else:
+                    raise AssertionError(ref + " was set")
+            assert np.array_equal(sim.get("plant.Pa"), before)
+            sim.set("plant.attitude", [0.0, 0.0, 0.01])  # an input: still settable
+            sim.run()
+            print("ran to", round(sim.time, 6), np.isfinite(sim.summary()["position_rmse_mm"]))
+    """)
+    assert proc.returncode == 0, proc.stderr
+    assert "refused plant.Pa | cannot set 'plant.Pa': it is an output" in proc.stdout
+    assert "refused controller.gamma | cannot set 'controller.gamma': it is a fixed " \
+           "parameter" in proc.stdout
+    assert "ran to 0.1 True" in proc.stdout, proc.stdout

@@ -40,12 +40,30 @@ _COMPONENT_KEYS = {"fmu", "component", "parameters", "inputs", "description"}
 MAX_STEPS = 10**12
 
 
+def check_overrides_type(overrides: Any) -> None:
+    """TypeError unless ``overrides`` is None or a mapping of "component.parameter" text to
+    values (a programming error, not a scenario problem)."""
+    from collections.abc import Mapping
+
+    if overrides is None:
+        return
+    if not isinstance(overrides, Mapping):
+        raise TypeError(f"overrides must be a mapping of 'component.parameter' to a value "
+                        f"(e.g. {{'controller.gamma': 3.0}}), not {type(overrides).__name__} "
+                        f"{overrides!r:.40}")
+    bad = [k for k in overrides if not isinstance(k, str)]
+    if bad:
+        raise TypeError(f"overrides: every key must be a 'component.parameter' string, not "
+                        f"{bad[0]!r}")
+
+
 def check_scenario(text: str, path: Path | None = None,
                    overrides: dict[str, Any] | None = None, stop_time: float | None = None,
                    inprocess: bool = False, step: float | None = None) -> Scenario:
     """Check scenario ``text`` (read from ``path``, for relative FMU paths) without
     building or loading anything; raises ScenarioError with every problem."""
     src = str(path) if path else "scenario"
+    check_overrides_type(overrides)
     problems: list[str] = []
     try:
         doc = tomllib.loads(text)
