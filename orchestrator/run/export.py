@@ -51,6 +51,11 @@ def export_ssp(scenario: Scenario, out: Path) -> Path:
     tmp = Path(name)
     try:
         write_ssp(scenario, parameters, tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        # mkstemp makes 0600; write_ssp recreates the file today, but were it to write in
+        # place the archive would be private
+        os.chmod(tmp, 0o666 & ~umask)
         check_target(out)  # again: it may have changed while the archive was written
         os.replace(tmp, out)
     finally:

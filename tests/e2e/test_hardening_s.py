@@ -243,6 +243,9 @@ def test_export_replaces_a_regular_file_by_a_valid_archive(tmp_path, project_fmu
     assert proc.returncode == 0, proc.stderr
     assert "SystemStructure.ssd" in zipfile.ZipFile(target).namelist()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["old.ssp"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask  # as any new file, not private
 
 
 # --- 4. malformed run folders and files nested too deeply ---------------------------------
