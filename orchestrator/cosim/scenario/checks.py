@@ -12,6 +12,7 @@ from components import REGISTRY
 from orchestrator.cosim.model_info import ModelInfoError, from_component, from_fmu
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.scenario.model import (
+    TOO_DEEP,
     ComponentSpec,
     Scenario,
     ScenarioError,
@@ -39,17 +40,37 @@ _COMPONENT_KEYS = {"fmu", "component", "parameters", "inputs", "description"}
 MAX_STEPS = 10**12
 
 
+def check_overrides_type(overrides: Any) -> None:
+    """TypeError unless ``overrides`` is None or a mapping of "component.parameter" text to
+    values (a programming error, not a scenario problem)."""
+    from collections.abc import Mapping
+
+    if overrides is None:
+        return
+    if not isinstance(overrides, Mapping):
+        raise TypeError(f"overrides must be a mapping of 'component.parameter' to a value "
+                        f"(e.g. {{'controller.gamma': 3.0}}), not {type(overrides).__name__} "
+                        f"{overrides!r:.40}")
+    bad = [k for k in overrides if not isinstance(k, str)]
+    if bad:
+        raise TypeError(f"overrides: every key must be a 'component.parameter' string, not "
+                        f"{bad[0]!r}")
+
+
 def check_scenario(text: str, path: Path | None = None,
                    overrides: dict[str, Any] | None = None, stop_time: float | None = None,
                    inprocess: bool = False, step: float | None = None) -> Scenario:
     """Check scenario ``text`` (read from ``path``, for relative FMU paths) without
     building or loading anything; raises ScenarioError with every problem."""
     src = str(path) if path else "scenario"
+    check_overrides_type(overrides)
     problems: list[str] = []
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"not valid TOML: {exc}"], src) from exc
+    except RecursionError:
+        raise ScenarioError([TOO_DEEP], src) from None
     base = path.parent if path else Path.cwd()
     for key in doc:
         if key not in _TOP:
@@ -152,6 +173,20 @@ def _model_info(name, spec, base, inprocess, problems):
         return None, None
 
 
+def name_problem(name: str) -> str | None:
+    """Why a component name cannot be used, or None. Names become file names (the SSP's
+    .ssv files, run folders) and MCAP topics, so they stay printable ASCII without path
+    separators or parent references."""
+    if not name:
+        return "the name is empty"
+    if "/" in name or "\\" in name or ".." in name:
+        return "the name may not hold '/', '\\' or '..' (it becomes a file name)"
+    if not name.isascii() or not name.isprintable():
+        return ("the name must be printable ASCII (no NUL, control or non-ASCII "
+                "characters: it becomes a file name and an MCAP topic)")
+    return None
+
+
 def _check_components(comps, base, overrides, inprocess, problems):
     result: dict[str, ComponentSpec] = {}
     if not isinstance(comps, dict) or not comps:
@@ -169,6 +204,10 @@ def _check_components(comps, base, overrides, inprocess, problems):
             continue
         by_comp.setdefault(comp, {})[pname] = value
     for name, spec in comps.items():
+        bad = name_problem(name)
+        if bad:
+            problems.append(f"component {name!r}: {bad}")
+            continue
         if not isinstance(spec, dict):
             problems.append(f"component {name!r}: expected a table")
             continue

@@ -4,7 +4,6 @@ a Dask cluster) into rows of one table."""
 from __future__ import annotations
 
 import csv
-import importlib
 import json
 import os
 import shutil
@@ -23,6 +22,13 @@ from orchestrator.cosim.scenario import ScenarioError, load_scenario
 from orchestrator.run.recording import json_safe
 
 DEFAULT_WORKERS = 2  # the target machine has 2 cores (docs/design.md §9)
+MAX_CASES = 10_000  # a sweep larger than this is refused unless --max-cases raises it
+
+
+def check_workers(workers: int, option: str = "--workers") -> None:
+    """Refuse a worker count below 1 (ScenarioError), before anything is built."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError([f"{option} {workers}: must be an integer >= 1"], option)
 
 
 def is_scalar(value) -> bool:
@@ -42,7 +48,7 @@ class Case:
     inprocess: bool = False
     series: tuple[str, ...] = ()
     every: int = 10
-    metrics: str | None = None                            # "module:function"
+    metrics: str | None = None                            # a name in sweep.metrics
     folder: str | None = None                             # run folder (with sinks) or None
     bundle: Bundle | None = None  # the scenario and its FMUs, for workers on other machines
 
@@ -175,10 +181,12 @@ def _failed(case: Case, exc: BaseException, wall: float) -> CaseResult:
     return CaseResult(case, "error", message.strip(), {}, {}, time.perf_counter() - wall)
 
 
-def resolve(ref: str) -> Callable[[dict[str, np.ndarray]], dict[str, Any]]:
-    """``"package.module:function"`` -> the function (names travel to workers as text)."""
-    module, _, name = ref.partition(":")
-    return getattr(importlib.import_module(module), name)
+def resolve(name: str) -> Callable[[dict[str, np.ndarray]], dict[str, Any]]:
+    """A registered metrics name -> its function (names travel to workers as text; nothing
+    is imported by name: see :mod:`orchestrator.studies.sweep.metrics`)."""
+    from orchestrator.studies.sweep import metrics
+
+    return metrics.get(name)
 
 
 # --- many runs ------------------------------------------------------------------------------
@@ -189,10 +197,13 @@ def run_cases(cases: Sequence[Case], executor: Executor | None = None,
     Results come back in the order of ``cases``, whatever order they finish in. The longest
     runs are submitted first so that the workers finish close together.
     """
-    build_fmus_once(cases)
     own = executor is None
     if own:
-        executor = ProcessPoolExecutor(max_workers=workers)
+        check_workers(workers, "workers")
+    build_fmus_once(cases)
+    if own:
+        # no more processes than cases: each extra one is a forked interpreter doing nothing
+        executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(cases))))
     results: list[CaseResult | None] = [None] * len(cases)
     try:
         order = sorted(range(len(cases)), key=lambda i: -_cost(cases[i]))
@@ -277,9 +288,8 @@ def check_cases(cases: Sequence[Case]) -> None:
         if case.metrics:
             try:
                 resolve(case.metrics)
-            except Exception as exc:
-                problems[f"metrics = {case.metrics!r}: cannot be loaded "
-                         f"({type(exc).__name__}: {exc})"] = None
+            except KeyError as exc:
+                problems[str(exc)] = None
     if problems:
         raise ScenarioError(list(problems), "sweep")
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.cosim.scenario import ScenarioError
+from orchestrator.cosim.scenario.model import TOO_DEEP
 from orchestrator.studies.sweep.cases import Case
 
 _SPEC_KEYS = {"scenario", "stop_time", "step", "inprocess", "series", "every", "run_folders",
@@ -33,6 +34,20 @@ class SweepSpec:
     every: int = 10
     run_folders: bool = False
     metrics: str | None = None
+
+    def count(self) -> int:
+        """The number of runs :meth:`expand` gives, without building them."""
+        n = max(1, len(self.cases))
+        for values in self.axes.values():
+            n *= len(values)
+        return n
+
+    def check_size(self, limit: int) -> None:
+        """Refuse (ScenarioError, with the count) a sweep of more than ``limit`` runs."""
+        n = self.count()
+        if n > limit:
+            raise ScenarioError([f"{n} runs is more than the {limit} a sweep may have "
+                                 f"(--max-cases N raises the limit)"], "sweep")
 
     def expand(self, out: Path | None = None) -> list[Case]:
         """Every run: each named case (or the spec itself) crossed with every axis point."""
@@ -75,6 +90,8 @@ def load_spec(path: str | Path) -> SweepSpec:
         doc = tomllib.loads(read_text(path, "sweep spec"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"cannot read sweep spec: {exc}"], str(path)) from exc
+    except RecursionError:
+        raise ScenarioError([f"cannot read sweep spec: {TOO_DEEP}"], str(path)) from None
     problems = [f"unknown key {k!r} (known: {', '.join(sorted(_SPEC_KEYS))})"
                 for k in doc if k not in _SPEC_KEYS]
     if not isinstance(doc.get("scenario"), str):
@@ -83,6 +100,13 @@ def load_spec(path: str | Path) -> SweepSpec:
     for key, values in axes.items():
         if not isinstance(values, list) or not values:
             problems.append(f"[axes] {key!r}: expected a non-empty list of values")
+    if "metrics" in doc:  # a registered name: a spec imports nothing by name
+        from orchestrator.studies.sweep import metrics
+
+        try:
+            metrics.get(doc["metrics"])
+        except KeyError as exc:
+            problems.append(str(exc))
     for i, case in enumerate(doc.get("cases", [])):
         problems += [f"[[cases]] #{i + 1}: unknown key {k!r}" for k in case if k not in _CASE_KEYS]
     if problems:
