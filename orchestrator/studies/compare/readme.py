@@ -69,7 +69,9 @@ def readme(rows: Sequence[dict[str, Any]], *, wall_s: float, workers: int, quick
           "causal ZNN: Eq. 26 fed only the sampled `Pa` and `q`, filter off); "
           "`BroydenController` (defaults, "
           "`dq_source = command`) and with `dq_source = measured`; `ModelBasedController` "
-          "(the exact model Jacobian at the measured q).",
+          "(the exact model Jacobian at the measured q); `KalmanZnnController` PSAF (the law "
+          "of Eq. 28 on a Kalman estimate of J from excursions of the sampled `Pa` and `q`, "
+          "its defaults; `docs/noise.md`).",
           "- Each run is a scenario in `scenarios/` here: `paper_circle.toml` / "
           "`paper_clover.toml` with only the plant's and controller's `fmu = ...` lines "
           "changed (the ZNN-only parameters dropped for the other controllers, and the "
