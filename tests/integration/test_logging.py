@@ -28,6 +28,7 @@ from orchestrator.run.sinks.mcap_read import (  # noqa: E402
     read_signals,
 )
 from orchestrator.run.sinks.rerun_read import rrd_signals  # noqa: E402
+from orchestrator.run.sinks.rerun_sink import time_series_panels  # noqa: E402
 from tests.paper_loop import paper_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -472,7 +473,10 @@ def test_sigkill_of_the_master_the_writer_process_completes_the_files(tmp_path):
 # --- headless render ----------------------------------------------------------------------
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
 def test_headless_screenshot(logged, tmp_path):
-    out, _, _ = logged
+    """The default blueprint renders, and each of its time-series panels holds only its own
+    series, of the unit in its title: a panel shows its entity and everything below it,
+    and its legend lists every series there (hidden ones greyed)."""
+    out, _, info = logged
     shot = tmp_path / "shot.png"
     r = subprocess.run(["xvfb-run", "-a", str(RERUN), "--renderer", "vulkan",
                         "--window-size", "1280x720", "--screenshot-to", str(shot),
@@ -480,6 +484,22 @@ def test_headless_screenshot(logged, tmp_path):
                        timeout=120)
     assert shot.exists(), r.stdout[-2000:] + r.stderr[-2000:]
     assert shot.stat().st_size > 10_000
+    chunks = rr.chunk.RrdReader(out / "run.rrd").stream().to_chunks()
+    names = {c.entity_path: c.to_record_batch().column("SeriesLines:names").to_pylist()[0]
+             for c in chunks if c.is_static
+             and "SeriesLines:names" in c.to_record_batch().column_names}
+    plotted = {c.entity_path for c in chunks if not c.is_static
+               and "Scalars:scalars" in c.to_record_batch().column_names}
+    panels = time_series_panels(info)
+    assert [t for t, _ in panels] == ["Bellow lengths q (m)", "Base displacement r0 (m)",
+                                      "Position error e[1..3] (m)",
+                                      "Orientation error e[4..5] (rad)"]
+    for title, path in panels:
+        unit = title[title.rindex("(") + 1:-1]
+        assert {e for e in plotted if e == path or e.startswith(f"{path}/")} == {path}, title
+        assert names[path] and all(n.endswith(f" [{unit}]") for n in names[path]), title
+    assert names[panels[2][1]] == [f"e[{i}] [m]" for i in (1, 2, 3)]
+    assert names[panels[3][1]] == ["e[4] [rad]", "e[5] [rad]"]
 
 
 # --- replay -------------------------------------------------------------------------------

@@ -2,7 +2,10 @@
 
 Layout (docs/design.md §6):
 - ``/<unit>/<port>``: batched ``Scalars`` (one column per flat name) sent with
-  ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``; a String
+  ``send_columns`` per block, with static ``SeriesLines`` names ``"Pa[1] [m]"``; a port
+  whose elements have several units is one entity per run of one unit,
+  ``/<unit>/<port>/<first>-<last>`` (1-based flat indices: ``/plant/Pa/1-3`` in m,
+  ``/plant/Pa/4-5`` in rad), so a plot holds one unit (:func:`entity_parts`); a String
   output is a ``TextLog`` at ``/<unit>/<name>``, logged where it changes;
 - ``/world``: the 3D scene (see :mod:`orchestrator.run.sinks.scene`): ``/world/base``
   (Transform3D + static Boxes3D), ``/world/arm`` (LineStrips3D backbone), with a plant that
@@ -44,6 +47,42 @@ def series_name(name: str, unit: str) -> str:
 
 def entity_path(group: SignalGroup) -> str:
     return f"/{group.source}/{group.port}"
+
+
+def entity_parts(group: SignalGroup) -> list[tuple[str, list[int]]]:
+    """(entity path, positions in the group) for each run of consecutive elements with one
+    unit: the port's own path when it has one unit, else ``<path>/<first>-<last>`` (1-based
+    flat indices)."""
+    runs: list[list[int]] = []
+    for i, unit in enumerate(group.units):
+        if runs and group.units[runs[-1][-1]] == unit:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    if len(runs) <= 1:
+        return [(entity_path(group), list(range(len(group.units))))]
+    return [(f"{entity_path(group)}/{r[0] + 1}-{r[-1] + 1}", r) for r in runs]
+
+
+def time_series_panels(info: RunInfo) -> list[tuple[str, str]]:
+    """(title, entity) of the default blueprint's time-series panels: the paper's Fig. 8
+    (bellow lengths, base displacement, position and orientation error) for the ports that
+    exist, one panel per entity, so each shows only its own series, of the unit in its
+    title."""
+    labels = {"q": "Bellow lengths", "r0": "Base displacement"}
+    panels = []
+    for port in ("q", "r0", "e"):
+        g = _find_group(info, port)
+        if g is None:
+            continue
+        parts = entity_parts(g)
+        for path, pos in parts:
+            unit = g.units[pos[0]]
+            label = labels.get(port) or {"m": "Position error", "rad": "Orientation error"}.get(
+                unit, "Tracking error")
+            which = port if len(parts) == 1 else f"{port}[{pos[0] + 1}..{pos[-1] + 1}]"
+            panels.append((f"{label} {which} ({unit})", path))
+    return panels
 
 
 def recording_id(info: RunInfo) -> str:
@@ -129,23 +168,10 @@ def _find_group(info: RunInfo, port: str) -> SignalGroup | None:
 
 def default_blueprint(info: RunInfo) -> rrb.Blueprint:
     """The 3D view beside the panels of the paper's Fig. 8 (those whose ports exist)."""
-    panels = []
-    q, r0, e = (_find_group(info, p) for p in ("q", "r0", "e"))
-    if q is not None:
-        panels.append(rrb.TimeSeriesView(origin=entity_path(q), name="Bellow lengths q (m)"))
-    if r0 is not None:
-        panels.append(rrb.TimeSeriesView(origin=entity_path(r0), name="Base displacement r0 (m)"))
-    if e is not None and len(e.columns) >= 5:
-        path = entity_path(e)
-        n = len(e.columns)
-        pos = [i < 3 for i in range(n)]
-        ori = [3 <= i < 5 for i in range(n)]
-        panels.append(rrb.TimeSeriesView(
-            origin=path, name="Position error e[1..3] (m)",
-            overrides={path: rr.SeriesLines.from_fields(visible_series=pos).visualizer()}))
-        panels.append(rrb.TimeSeriesView(
-            origin=path, name="Orientation error e[4..5] (rad)",
-            overrides={path: rr.SeriesLines.from_fields(visible_series=ori).visualizer()}))
+    # one entity per panel: hiding series of a shared entity would leave them, greyed, in
+    # the panel's legend
+    panels = [rrb.TimeSeriesView(origin=path, name=title)
+              for title, path in time_series_panels(info)]
     scene = rrb.Spatial3DView(
         origin="/world", name="Scene",
         eye_controls=rrb.EyeControls3D(position=[0.55, -0.62, 0.48],
@@ -192,10 +218,13 @@ class RerunSink:
                  else None)
         self.rec = rec
         self._log_metadata(info)
+        # (entity, signal-row columns) per logged entity
+        self._entities = [(path, [g.columns[i] for i in pos])
+                          for g in info.log_groups for path, pos in entity_parts(g)]
         for g in info.log_groups:
-            rec.log(entity_path(g), rr.SeriesLines(
-                names=[series_name(n, u) for n, u in zip(g.names, g.units, strict=True)]),
-                static=True)
+            for path, pos in entity_parts(g):
+                rec.log(path, rr.SeriesLines(
+                    names=[series_name(g.names[i], g.units[i]) for i in pos]), static=True)
         self._tail = None  # (tick, row): the last row handed over, if ``every`` skipped it
         self._strings_last: dict[int, str] = {}
         self.layout = scene_layout(info)
@@ -253,10 +282,9 @@ class RerunSink:
 
     def _send_signals(self, ticks: np.ndarray, rows: np.ndarray) -> None:
         idx = _timelines(self.info, ticks)
-        for g in self.info.log_groups:
+        for path, cols in self._entities:
             # rows[:, cols] is a fresh copy (send_columns keeps references)
-            self.rec.send_columns(entity_path(g), indexes=idx,
-                                  columns=[_ScalarColumn(rows[:, g.columns])])
+            self.rec.send_columns(path, indexes=idx, columns=[_ScalarColumn(rows[:, cols])])
 
     def _write_scene(self, first_tick: int, block: np.ndarray) -> None:
         rec, info, lay = self.rec, self.info, self.layout
