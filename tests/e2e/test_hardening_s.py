@@ -434,9 +434,11 @@ def test_recover_refuses_while_a_real_run_writes(tmp_path, project_fmus):
     from orchestrator.run.runner import LOCK_NAME
 
     folder = tmp_path / "live"
+    # 2000 s simulated (every 100th tick logged): it is still running long after the
+    # recover below, however fast this machine is (60 s could end before recover starts)
     run = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run",
-                            "paper_circle_causal", "--stop-time", "60", "--no-rerun",
-                            "--out", str(folder), "-q"], cwd=ROOT,
+                            "paper_circle_causal", "--stop-time", "2000", "--every", "100",
+                            "--no-rerun", "--out", str(folder), "-q"], cwd=ROOT,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         t0 = time.monotonic()
