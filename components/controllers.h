@@ -75,6 +75,12 @@ static void controller_damped_pinv(const double *J, double sigma_min, double dam
         }
 }
 
+/* P = the damped pseudo-inverse of the estimate J, with the model's sigma_min and damping:
+ * what every estimating controller redoes after J changes. */
+static inline void controller_update_pinv(const ModelInstance *m, const double *J, double *P) {
+    controller_damped_pinv(J, m->r[VR_sigma_min], m->r[VR_damping], P);
+}
+
 static void controller_mat_vec(const double *J, const double *v, double out[NP]) {
     for (int i = 0; i < NP; i++) {
         double acc = 0.0;

@@ -38,15 +38,11 @@ int model_check(ModelInstance *m) {
     return n + controller_check_common(m);
 }
 
-static void update_pinv(ModelInstance *m) {
-    controller_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
-}
-
 void model_init(ModelInstance *m) {
     double *x = m->x;
     memset(x, 0, sizeof(double) * X_N);
     for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
-    update_pinv(m);
+    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
 }
 
 /* The law: qdot (m/s) from J^+ (6x5) and the inputs. */
@@ -88,7 +84,7 @@ static void broyden(ModelInstance *m, const double dq[NQ], const double dPa[NP])
         double res = dPa[j] - Jdq[j];
         for (int k = 0; k < NQ; k++) J[NQ * j + k] += g * (res * dq[k]);
     }
-    update_pinv(m);
+    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
 }
 
 int model_advance(ModelInstance *m, double h) {

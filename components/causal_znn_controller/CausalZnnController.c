@@ -39,15 +39,11 @@ int model_check(ModelInstance *m) {
     return n;
 }
 
-static void update_pinv(ModelInstance *m) {
-    controller_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
-}
-
 void model_init(ModelInstance *m) {
     double *x = m->x;
     memset(x, 0, sizeof(double) * X_N);
     for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
-    update_pinv(m);
+    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
 }
 
 /* Butterworth low-pass of filter_order poles, -3 dB at filter_cutoff (Hz), for the
@@ -173,7 +169,7 @@ int model_advance(ModelInstance *m, double h) {
             acc[j] = 2.0 * ((y[j] - y1) / h1 - (y1 - y2) / h2) / (h1 + h2);
         }
         znn_eq26_step(m, x + X_J, h, rate, acc, rate + NP, acc + NP);
-        update_pinv(m);
+        controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
     }
     if (x[X_SAMPLES] < 2) x[X_SAMPLES] += 1;
     memcpy(x + X_Y2, x + X_Y1, sizeof(double) * NY);

@@ -36,16 +36,12 @@ int model_check(ModelInstance *m) {
     return n;
 }
 
-static void update_pinv(ModelInstance *m) {
-    controller_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
-}
-
 void model_init(ModelInstance *m) {
     double *x = m->x;
     memset(x, 0, sizeof(double) * X_N);
     for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
     for (int k = 0; k < NQ; k++) x[X_P + NQ * k + k] = m->r[VR_p0];
-    update_pinv(m);
+    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
 }
 
 /* 1 - exp(-h/T): the weight of the first-order low-pass ybar <- ybar + a (y - ybar) */
@@ -125,7 +121,7 @@ int model_advance(ModelInstance *m, double h) {
             for (int k = 0; k < NQ; k++) norm += phi[k] * phi[k];
             if (sqrt(norm) >= r[VR_dq_min]) {
                 kalman_step(x + X_J, x + X_P, phi, z, w_step);
-                update_pinv(m);
+                controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
             } else {
                 for (int i = 0; i < NQ; i++) x[X_P + NQ * i + i] += w_step;
             }

@@ -52,7 +52,7 @@ void model_outputs(ModelInstance *m) {
     g.mass = r[VR_m0] + r[VR_m1] + r[VR_m2];
     for (int i = 0; i < 3; i++) g.b0[i] = r[VR_b0 + i];
     arm_forward(&g, r + VR_q, r + VR_attitude, 1, &k);
-    controller_damped_pinv(k.J, r[VR_sigma_min], r[VR_damping], P);
+    controller_update_pinv(m, k.J, P);
     for (int j = 0; j < NP; j++)
         v[j] = r[VR_Pd_dot + j] + r[VR_gamma] * (r[VR_Pd + j] - r[VR_Pa + j]) + r[VR_zeta + j];
     for (int c = 0; c < NQ; c++) {

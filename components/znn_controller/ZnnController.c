@@ -16,16 +16,12 @@ const size_t MODEL_N_STATE = X_N;
 
 int model_check(ModelInstance *m) { return znn_check(m); }
 
-static void update_pinv(ModelInstance *m) {
-    controller_damped_pinv(m->x + X_J, m->r[VR_sigma_min], m->r[VR_damping], m->x + X_PINV);
-}
-
 void model_init(ModelInstance *m) {
     double *x = m->x;
     for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
     for (int k = 0; k < NQ; k++) x[X_QDOT_PREV + k] = 0.0;
     x[X_H_PREV] = 0.0;
-    update_pinv(m);
+    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
 }
 
 void model_outputs(ModelInstance *m) {
@@ -50,7 +46,7 @@ int model_advance(ModelInstance *m, double h) {
         for (int k = 0; k < NQ; k++)
             qddot[k] = h_prev > 0 ? (qdot[k] - qdot_prev[k]) / h_prev : 0.0;
         znn_eq26_step(m, x + X_J, h, r + VR_Pa_dot, r + VR_Pa_ddot, qdot, qddot);
-        update_pinv(m);
+        controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
     }
     memcpy(qdot_prev, qdot, sizeof qdot);
     x[X_H_PREV] = h;
