@@ -1,8 +1,9 @@
 """Build the FMUs: ``fmus/<fmu_name>.fmu`` for every component class.
 
 A model with a C file beside its component (``components/<model>/<fmu_name>.c``) gets a
-native FMU (``components.fmu.native.build``); the others, and every model under
-``fmus/python/``, get a pythonfmu FMU, built as described below.
+native FMI 2.0 FMU (``components.fmu.native.build``), and the same model as FMI 3.0 in
+``fmus/fmi3/<fmu_name>.fmu``; the others, and every model under ``fmus/python/``, get a
+pythonfmu FMU (FMI 2.0 only), built as described below.
 
 Each FMU carries a private copy of the ``components`` package (``resources/znn_bundle``)
 and a generated slave script with a unique module name (``<name>_slave_<hash>.py``:
@@ -205,17 +206,26 @@ def build_fmu(component_cls: type[Component], out_dir: str | Path = "fmus",
 
 
 PYTHON_SUBDIR = "python"  # out_dir/python/<name>.fmu: the pythonfmu FMU of every model
+FMI3_SUBDIR = "fmi3"  # out_dir/fmi3/<name>.fmu: the native FMI 3.0 FMU of every C model
+FLAVOURS = ("auto", "python", "fmi3")
 
 
 def build_model(component_cls: type[Component], out_dir: str | Path = "fmus",
                 force: bool = False, log: Callable[[str], None] | None = None,
                 platforms: Sequence[str] | None = None, flavour: str = "auto") -> Path:
     """``out_dir/<fmu_name>.fmu``: native (C) when the model has a C file and ``flavour`` is
-    ``auto``, else pythonfmu (``flavour="python"``)."""
-    from components.fmu.native.build import build_native_fmu, has_native
+    ``auto``, else pythonfmu (``flavour="python"``); ``flavour="fmi3"``: the native FMI 3.0
+    build (a model without a C file has none: :class:`BuildError`)."""
+    from components.fmu.native.build import BuildError, build_native_fmu, has_native
 
-    if flavour not in ("auto", "python"):
-        raise ValueError(f"flavour {flavour!r}: expected 'auto' or 'python'")
+    if flavour not in FLAVOURS:
+        raise ValueError(f"flavour {flavour!r}: expected one of {', '.join(FLAVOURS)}")
+    if flavour == "fmi3":
+        if not has_native(component_cls):
+            raise BuildError(f"{component_cls.fmu_name}: no FMI 3.0 build (it has no C file "
+                             f"{component_cls.fmu_name}.c; pythonfmu FMUs are FMI 2.0)")
+        return build_native_fmu(component_cls, out_dir, platforms, force=force, log=log,
+                                version=3)
     if flavour == "auto" and has_native(component_cls):
         return build_native_fmu(component_cls, out_dir, platforms, force=force, log=log)
     return build_fmu(component_cls, out_dir, force=force, log=log)
@@ -225,15 +235,21 @@ def build_all(out_dir: str | Path = "fmus", force: bool = False,
               log: Callable[[str], None] = print, platforms: Sequence[str] | None = None,
               python: bool = True) -> list[Path]:
     """Build (or keep, when unchanged) every class in ``components.REGISTRY``: the native FMU
-    where the model has a C file (else pythonfmu) in ``out_dir``, and with ``python`` the
-    pythonfmu FMU of every model in ``out_dir/python``. A model whose optional package is
-    missing (MuJoCo) is skipped with a line saying what to install."""
-    from components.fmu.native.build import MissingDependency
+    where the model has a C file (else pythonfmu) in ``out_dir``, the native FMI 3.0 FMU of
+    each C model in ``out_dir/fmi3``, and with ``python`` the pythonfmu FMU of every model
+    in ``out_dir/python``. A model whose optional package is missing (MuJoCo) is skipped
+    with a line saying what to install."""
+    from components.fmu.native.build import MissingDependency, has_native
 
     paths = []
     for cls in components.REGISTRY.values():
+        builds = [(out_dir, "auto")]
+        if has_native(cls):
+            builds.append((Path(out_dir) / FMI3_SUBDIR, "fmi3"))
         try:
-            paths.append(build_model(cls, out_dir, force=force, log=log, platforms=platforms))
+            for folder, flavour in builds:
+                paths.append(build_model(cls, folder, force=force, log=log,
+                                         platforms=platforms, flavour=flavour))
         except MissingDependency as exc:  # an optional extra: the other models still build
             log(f"{cls.fmu_name}: skipped: {exc}")
     if python:

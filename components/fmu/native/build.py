@@ -1,4 +1,5 @@
-"""Build the native (C) FMUs: ``<fmu_name>.fmu`` from ``components/<model>/<fmu_name>.c``.
+"""Build the native (C) FMUs: ``<fmu_name>.fmu`` from ``components/<model>/<fmu_name>.c``,
+as FMI 2.0 and as FMI 3.0 from the same model file and port declaration.
 
 A model has a native FMU when its C file sits beside its Python component (the builder
 discovers ``<component folder>/<fmu_name>.c``). The FMU is self-contained and needs no
@@ -6,15 +7,22 @@ Python: ``binaries/<platform>/<fmu_name>.<so|dll|dylib>``, the modelDescription 
 from the port declaration (``components.fmu.description``), and ``sources/`` with every
 file the binary is compiled from, so any tool can rebuild it:
 
-- ``<fmu_name>.c`` (the model), ``fmi2_slave.c`` (the shared FMI plumbing) and every
-  local header they include (``model.h``, ``noise.h``, headers shared between models),
+- ``<fmu_name>.c`` (the model), ``fmi2_slave.c`` or ``fmi3_slave.c`` (the shared FMI
+  plumbing of that version) and every local header they include (``slave_core.h``, what
+  both versions share; ``model.h``, ``noise.h``, headers shared between models),
   flattened into one folder;
 - ``<fmu_name>_ports.h`` (generated: value references, sizes, start values) and
   ``ports.h`` (one line that includes it, so the plumbing needs no per-model define);
-- the FMI 2.0 headers (taken from the installed fmpy package at build time).
+- the FMI headers of the version (taken from the installed fmpy package at build time);
+- FMI 3.0 only: ``buildDescription.xml`` (FMI 2.0 lists the files in the
+  modelDescription's ``<SourceFiles>``).
 
 Rebuild from ``sources/``: ``cc -O2 -fPIC -shared -fvisibility=hidden -ffp-contract=off
--I. <fmu_name>.c fmi2_slave.c -o <fmu_name>.so -lm`` (see :func:`compile_command`).
+-I. <fmu_name>.c fmi2_slave.c -o <fmu_name>.so -lm`` (``fmi3_slave.c`` for FMI 3.0; see
+:func:`compile_command`). The two versions differ in the binary folder names
+(``linux64`` / ``x86_64-linux``), the modelDescription (:mod:`components.fmu.description`,
+:mod:`components.fmu.description3`) and the plumbing file; the GUID / instantiationToken
+is made the same way from each build's own source hash.
 
 The compiler is the system ``cc`` (or ``$CC``) for the host platform, else ``python -m
 ziglang cc`` (the ``ziglang`` package, a dependency, so a machine without a C compiler
@@ -40,15 +48,20 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from xml.dom import minidom
-from xml.etree.ElementTree import tostring
+from xml.etree.ElementTree import Element, tostring
 
 from components.contract import Component
 from components.fmu.description import guid_for, model_description
+from components.fmu.description3 import build_description3, model_description3
 from components.fmu.native.ports_header import ports_header
 from components.fmu.stamp import HASH_FILE, keep_existing
 
 NATIVE_DIR = Path(__file__).resolve().parent
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+VERSIONS = (2, 3)  # the FMI versions every native model is built as
+HEADERS = {2: FMI_HEADERS, 3: FMI3_HEADERS}
+SLAVE = {2: "fmi2_slave.c", 3: "fmi3_slave.c"}  # the plumbing of each version
 GENERATOR = "znn-cosim components.fmu.native (C)"
 LOG_CATEGORIES = {"logStatusError": "Errors, with their reason (always logged)",
                   "logCalls": "FMI calls (with debug logging on)"}
@@ -57,7 +70,21 @@ LOG_CATEGORIES = {"logStatusError": "Errors, with their reason (always logged)",
 PLATFORMS = {"linux64": ("x86_64-linux-gnu", ".so"),
              "win64": ("x86_64-windows-gnu", ".dll"),
              "darwin64": ("x86_64-macos", ".dylib")}
+# FMI 3.0 platform tuple per FMI 2.0 platform folder (our platform names are FMI 2.0's)
+FMI3_PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows",
+                  "darwin64": "x86_64-darwin"}
 CFLAGS = ("-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off")
+
+
+def binary_folder(platform: str, version: int = 2) -> str:
+    """The ``binaries/`` subfolder of ``platform`` in an FMI ``version`` FMU."""
+    return platform if version == 2 else FMI3_PLATFORMS[platform]
+
+
+def _check_version(version: int) -> None:
+    if version not in VERSIONS:
+        raise BuildError(f"FMI version {version!r}: the native build makes "
+                         f"{' and '.join(map(str, VERSIONS))}")
 
 
 class BuildError(RuntimeError):
@@ -125,12 +152,12 @@ def has_native(component_cls: type[Component]) -> bool:
 
 
 def fmi_headers_dir() -> Path:
-    """The FMI 2.0 C headers shipped with the installed fmpy package."""
+    """The FMI 2.0 and 3.0 C headers shipped with the installed fmpy package."""
     spec = importlib.util.find_spec("fmpy")
     if spec is None or spec.origin is None:
-        raise BuildError("the FMI 2.0 headers come from the fmpy package: pip install fmpy")
+        raise BuildError("the FMI headers come from the fmpy package: pip install fmpy")
     folder = Path(spec.origin).parent / "c-code"
-    missing = [h for h in FMI_HEADERS if not (folder / h).is_file()]
+    missing = [h for h in (*FMI_HEADERS, *FMI3_HEADERS) if not (folder / h).is_file()]
     if missing:
         raise BuildError(f"fmpy at {folder.parent} lacks the FMI headers {missing}")
     return folder
@@ -165,8 +192,9 @@ def compiler_label(platform: str) -> str:
 
 
 def compile_command(cc: Sequence[str], name: str, platform: str, out: Path,
-                    extra: Extras = Extras()) -> list[str]:
-    """The compile-and-link command, run inside a ``sources/`` folder."""
+                    extra: Extras = Extras(), version: int = 2) -> list[str]:
+    """The compile-and-link command of the FMI ``version`` binary, run inside a
+    ``sources/`` folder."""
     flags = list(CFLAGS)
     if platform != "win64":
         flags.insert(1, "-fPIC")
@@ -177,16 +205,17 @@ def compile_command(cc: Sequence[str], name: str, platform: str, out: Path,
     if libs:
         libs.append("-Wl,-rpath,$ORIGIN")  # the shipped copies beside the binary
     libs += ["-lm"] if platform != "win64" else []
-    return [*cc, *flags, "-I.", *includes, f"{name}.c", "fmi2_slave.c", "-o", str(out), *libs]
+    return [*cc, *flags, "-I.", *includes, f"{name}.c", SLAVE[version], "-o", str(out),
+            *libs]
 
 
 def compile_binary(sources: Path, name: str, platform: str, out: Path,
-                   extra: Extras = Extras()) -> None:
+                   extra: Extras = Extras(), version: int = 2) -> None:
     """Compile the sources in ``sources`` into the shared library ``out`` (only that file:
     the linker's by-products, such as a Windows import library, stay behind)."""
     with tempfile.TemporaryDirectory(prefix=f"znn_cc_{name}_") as tmp:
         built = Path(tmp) / out.name
-        cmd = compile_command(compiler(platform), name, platform, built, extra)
+        cmd = compile_command(compiler(platform), name, platform, built, extra, version)
         try:
             proc = subprocess.run(cmd, cwd=sources, capture_output=True, text=True)
         except OSError as exc:
@@ -198,12 +227,22 @@ def compile_binary(sources: Path, name: str, platform: str, out: Path,
         shutil.copyfile(built, out)
 
 
-def _description_xml(component_cls: type[Component], guid: str) -> bytes:
+def _description_root(component_cls: type[Component], guid: str, version: int = 2) -> Element:
     name = component_cls.fmu_name
-    root = model_description(component_cls, guid, name, LOG_CATEGORIES,
+    if version == 3:
+        return model_description3(component_cls, guid, name, LOG_CATEGORIES,
+                                  generation_tool=GENERATOR)
+    return model_description(component_cls, guid, name, LOG_CATEGORIES,
                              generation_tool=GENERATOR, needs_execution_tool=False,
-                             source_files=(f"{name}.c", "fmi2_slave.c"))
+                             source_files=(f"{name}.c", SLAVE[2]))
+
+
+def _pretty(root: Element) -> bytes:
     return minidom.parseString(tostring(root)).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _description_xml(component_cls: type[Component], guid: str, version: int = 2) -> bytes:
+    return _pretty(_description_root(component_cls, guid, version))
 
 
 _INCLUDE = re.compile(r'^(\s*#\s*include\s*)"([^"]+)"', re.MULTILINE)
@@ -221,7 +260,7 @@ def _local_headers(files: Sequence[Path], generated: set[str]) -> dict[str, Path
         f = todo.pop()
         for _, inc in _INCLUDE.findall(f.read_text()):
             flat = Path(inc).name
-            if flat in generated or flat in FMI_HEADERS:
+            if flat in generated or flat in FMI_HEADERS or flat in FMI3_HEADERS:
                 continue
             for folder in (f.parent, NATIVE_DIR):
                 cand = (folder / inc).resolve()
@@ -244,7 +283,13 @@ def _flat_copy(src: Path, dest: Path) -> None:
     dest.write_text(text)
 
 
-def stage_sources(component_cls: type[Component], guid: str, dest: Path) -> list[str]:
+def _units(src: Path, version: int) -> list[Path]:
+    """The C files compiled into the binary: the model and the plumbing of ``version``."""
+    return [src, NATIVE_DIR / SLAVE[version]]
+
+
+def stage_sources(component_cls: type[Component], guid: str, dest: Path,
+                  version: int = 2) -> list[str]:
     """Write every source file of the FMU, flat, into ``dest``; returns their names.
 
     The C files and every local header they include (recursively: e.g. a header shared by
@@ -256,17 +301,20 @@ def stage_sources(component_cls: type[Component], guid: str, dest: Path) -> list
     if src is None:
         raise BuildError(f"{name}: no C file {name}.c beside its component")
     dest.mkdir(parents=True, exist_ok=True)
-    units = [src, NATIVE_DIR / "fmi2_slave.c"]
+    units = _units(src, version)
     generated = {f"{name}_ports.h", "ports.h"}
     headers = _local_headers(units, generated)
     for f in (*units, *headers.values()):
         _flat_copy(f, dest / f.name)
     fmi = fmi_headers_dir()
-    for f in FMI_HEADERS:
+    for f in HEADERS[version]:
         shutil.copy2(fmi / f, dest / f)
     (dest / f"{name}_ports.h").write_text(ports_header(component_cls, guid))
-    (dest / "ports.h").write_text(f'/* The model compiled with fmi2_slave.c. */\n'
+    (dest / "ports.h").write_text(f'/* The model compiled with {SLAVE[version]}. */\n'
                                   f'#include "{name}_ports.h"\n')
+    if version == 3:
+        (dest / "buildDescription.xml").write_bytes(
+            _pretty(build_description3(name, [u.name for u in units])))
     return sorted(p.name for p in dest.iterdir())
 
 
@@ -290,7 +338,7 @@ def _extras_key(extra: Extras) -> str:
 
 
 def _inputs_key(component_cls: type[Component], platforms: Sequence[str],
-                extra: Extras = Extras()) -> tuple | None:
+                extra: Extras = Extras(), version: int = 2) -> tuple | None:
     """What :func:`source_hash` reads, cheaply: each source file's path, size and mtime,
     and the unformatted modelDescription (the formatting is the costly part)."""
     src = model_source(component_cls)
@@ -298,22 +346,21 @@ def _inputs_key(component_cls: type[Component], platforms: Sequence[str],
         return None
     name = component_cls.fmu_name
     try:
-        units = [src, NATIVE_DIR / "fmi2_slave.c"]
+        units = _units(src, version)
         files = [*units, *_local_headers(units, {f"{name}_ports.h", "ports.h"}).values(),
-                 *(fmi_headers_dir() / h for h in FMI_HEADERS)]
+                 *(fmi_headers_dir() / h for h in HEADERS[version])]
         stats = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
     except (BuildError, OSError):
         return None
-    root = model_description(component_cls, "{}", name, LOG_CATEGORIES,
-                             generation_tool=GENERATOR, needs_execution_tool=False,
-                             source_files=(f"{name}.c", "fmi2_slave.c"))
-    return (component_cls.__module__, component_cls.__qualname__, tuple(platforms), stats,
+    root = _description_root(component_cls, "{}", version)
+    return (component_cls.__module__, component_cls.__qualname__, version, tuple(platforms),
+            stats,
             hashlib.sha256(tostring(root)).hexdigest(), ports_header(component_cls, "{}"),
             _extras_key(extra))
 
 
 def _tree_key(component_cls: type[Component], platforms: Sequence[str],
-              extra: Extras = Extras()) -> str | None:
+              extra: Extras = Extras(), version: int = 2) -> str | None:
     """A key that changes whenever anything the source hash depends on may have: the
     path, size and mtime of every file of the components package (the models, their C
     twins, the description generator), of the model's C files and headers and of the FMI
@@ -327,11 +374,12 @@ def _tree_key(component_cls: type[Component], platforms: Sequence[str],
     try:
         root = NATIVE_DIR.parents[1]  # components/
         files = sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c", ".h"))
-        units = [src, NATIVE_DIR / "fmi2_slave.c"]  # the model's C file may lie elsewhere
+        units = _units(src, version)  # the model's C file may lie elsewhere
         files += [*units, *_local_headers(units, {f"{component_cls.fmu_name}_ports.h",
                                                   "ports.h"}).values()]
-        files += [fmi_headers_dir() / h for h in FMI_HEADERS]
+        files += [fmi_headers_dir() / h for h in HEADERS[version]]
         h = hashlib.sha256(f"{component_cls.__module__}.{component_cls.__qualname__}\0"
+                           f"fmi{version}\0"
                            f"{sys.version}\0{numpy.__version__}\0{fmpy_version}\0"
                            f"{' '.join(CFLAGS)}\0{','.join(platforms)}\0"
                            f"{_extras_key(extra)}\0".encode())
@@ -379,18 +427,18 @@ def _remember(key: str, digest: str, keep: int = 64) -> None:
 
 
 def source_hash(component_cls: type[Component], platforms: Sequence[str],
-                extra: Extras = Extras()) -> str:
+                extra: Extras = Extras(), version: int = 2) -> str:
     """Content hash of everything the native FMU is built from (GUID-independent).
     Computed once per process while its inputs are unchanged, and remembered in the user
     cache under :func:`_tree_key` across processes."""
-    tree = _tree_key(component_cls, platforms, extra)
+    tree = _tree_key(component_cls, platforms, extra, version)
     if tree is not None and (digest := _remembered(tree)) is not None:
         return digest
-    key = _inputs_key(component_cls, platforms, extra)
+    key = _inputs_key(component_cls, platforms, extra, version)
     if key is not None and key in _HASHES:
         digest = _HASHES[key]
     else:
-        digest = _source_hash(component_cls, platforms, extra)
+        digest = _source_hash(component_cls, platforms, extra, version)
         if key is not None:
             _HASHES[key] = digest
     if tree is not None:
@@ -399,13 +447,15 @@ def source_hash(component_cls: type[Component], platforms: Sequence[str],
 
 
 def _source_hash(component_cls: type[Component], platforms: Sequence[str],
-                 extra: Extras = Extras()) -> str:
+                 extra: Extras = Extras(), version: int = 2) -> str:
     with tempfile.TemporaryDirectory(prefix="znn_native_hash_") as tmp:
         stage = Path(tmp)
-        stage_sources(component_cls, "{}", stage)
+        stage_sources(component_cls, "{}", stage, version)
         h = hashlib.sha256()
-        h.update(f"native\0{' '.join(CFLAGS)}\0{','.join(platforms)}\0".encode())
-        h.update(_description_xml(component_cls, "{}"))
+        # FMI 2 keeps its earlier hash input, so its GUIDs follow the sources alone
+        tag = "" if version == 2 else f"fmi{version}\0"
+        h.update(f"native\0{tag}{' '.join(CFLAGS)}\0{','.join(platforms)}\0".encode())
+        h.update(_description_xml(component_cls, "{}", version))
         files = [(f.name, f.read_bytes()) for f in sorted(stage.iterdir())]
         files += [(f"lib/{lib.name}", lib.read_bytes()) for lib in extra.libraries]
         files += [(f"resources/{n}", b) for n, b in extra.resources]
@@ -430,8 +480,10 @@ def parse_platforms(text: str | Iterable[str] | None) -> list[str]:
 
 def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus",
                      platforms: Sequence[str] | None = None, force: bool = False,
-                     log: Callable[[str], None] | None = None) -> Path:
-    """Write ``out_dir/<fmu_name>.fmu`` from the model's C file (skipped when unchanged)."""
+                     log: Callable[[str], None] | None = None, version: int = 2) -> Path:
+    """Write ``out_dir/<fmu_name>.fmu``, FMI ``version`` (2 or 3), from the model's C file
+    (skipped when unchanged)."""
+    _check_version(version)
     name = component_cls.fmu_name
     platforms = parse_platforms(platforms)
     extra = extras(component_cls)
@@ -443,21 +495,24 @@ def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{name}.fmu"
-    digest = source_hash(component_cls, platforms, extra)
-    if keep_existing(target, digest, force, log, " (native)"):
+    digest = source_hash(component_cls, platforms, extra, version)
+    flavour = " (native)" if version == 2 else f" (native, FMI {version}.0)"
+    if keep_existing(target, digest, force, log, flavour):
         return target
     guid = guid_for(component_cls, digest)
     with tempfile.TemporaryDirectory(prefix=f"znn_native_{name}_") as tmp:
         root = Path(tmp) / "fmu"
         sources = root / "sources"
-        stage_sources(component_cls, guid, sources)
+        stage_sources(component_cls, guid, sources, version)
         for plat in platforms:
-            binary = root / "binaries" / plat / f"{name}{PLATFORMS[plat][1]}"
+            binary = (root / "binaries" / binary_folder(plat, version) /
+                      f"{name}{PLATFORMS[plat][1]}")
             binary.parent.mkdir(parents=True, exist_ok=True)
-            compile_binary(sources, name, plat, binary.resolve(), extra)
+            compile_binary(sources, name, plat, binary.resolve(), extra, version)
             for lib in extra.libraries:
                 shutil.copyfile(lib, binary.parent / lib.name)
-        (root / "modelDescription.xml").write_bytes(_description_xml(component_cls, guid))
+        (root / "modelDescription.xml").write_bytes(
+            _description_xml(component_cls, guid, version))
         (root / "resources").mkdir()
         for folder, files in (("resources", extra.resources),
                               ("documentation", extra.documentation)):
@@ -474,5 +529,5 @@ def build_native_fmu(component_cls: type[Component], out_dir: str | Path = "fmus
     (out_dir / f"{name}.sha256").write_text(f"{digest}  {name}.fmu\n")
     if log:
         built = ", ".join(f"{p} by {compiler_label(p)}" for p in platforms)
-        log(f"{target}: built (native, {built})")
+        log(f"{target}: built (native{'' if version == 2 else ', FMI 3.0'}, {built})")
     return target

@@ -1,4 +1,5 @@
-/* The contract between the shared FMI 2.0 plumbing (fmi2_slave.c) and one model's C file.
+/* The contract between the shared FMI plumbing (fmi2_slave.c and fmi3_slave.c, both on
+ * slave_core.h) and one model's C file: the same model file builds as FMI 2.0 and 3.0.
  *
  * A model file (components/<model>/<FmuName>.c) includes this header and its generated
  * ports header (<FmuName>_ports.h: value references, sizes, start values, all from the
@@ -7,11 +8,11 @@
  * flat element, declaration order, vectors flattened, as components.contract.Component.layout).
  * Units are those of the port declaration (SI: m, rad, s).
  *
- * What the plumbing (fmi2_slave.c) guarantees a model file:
+ * What the plumbing guarantees a model file (in both FMI versions):
  * - model_check runs at exitInitializationMode, and before outputs are read in
  *   initialization mode (then model_init too); model_init and model_outputs only run
  *   after a successful model_check.
- * - m->step is 0 after initialization and counts fmi2DoStep calls (restored with the FMU
+ * - m->step is 0 after initialization and counts DoStep calls (restored with the FMU
  *   state); use it with noise.h: noise_gauss(seed, m->step, index).
  * - m->t is the communication point; after a step it is currentCommunicationPoint + h.
  * - Local headers a model includes ("x.h" or "../other_model/x.h") are found beside the
@@ -33,9 +34,12 @@ struct ModelInstance {
     unsigned long long step;  /* communication steps taken so far (the noise counter) */
     /* log an error with its reason (always reaches the FMI logger, debug logging or not) */
     void (*error)(ModelInstance *m, const char *fmt, ...);
-    void *plumbing;      /* private to fmi2_slave.c */
+    void *plumbing;      /* private to the plumbing */
+    /* a model sets it in model_advance to end the simulation after that (completed) step:
+     * FMI 3 reports terminateSimulation, FMI 2 fmi2Discard and fmi2Terminated */
+    int terminate;
     /* A model that owns more than its state (e.g. a physics engine's objects) keeps it here,
-     * and sets `release` to free it; the plumbing calls release at fmi2FreeInstance. Both
+     * and sets `release` to free it; the plumbing calls release at FreeInstance. Both
      * start NULL, and the FMU state never holds them (it holds x). */
     void *data;
     void (*release)(ModelInstance *m);

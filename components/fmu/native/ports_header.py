@@ -43,8 +43,9 @@ def ports_header(component: type[Component], guid: str) -> str:
         lines.append(f"#define VR_{port.name} {vr}  /* {port.kind.value} "
                      f"{port.type.value} [{', '.join(dict.fromkeys(port.units()))}] */")
         lines.append(f"#define N_{port.name} {port.width}")
-    reals, ints, strings, kinds, types = [], [], [], [], []
+    reals, ints, strings, kinds, types, widths = [], [], [], [], [], []
     for port, _ in layout:
+        widths += [str(port.width)] + ["0"] * (port.width - 1)
         for value in port.start_values():
             is_real = port.type is Type.REAL
             reals.append(repr(float(value)) if is_real else "0.0")
@@ -58,6 +59,9 @@ def ports_header(component: type[Component], guid: str) -> str:
         f"static const int VAR_KIND[N_VARS] = {{{', '.join(kinds)}}};",
         "/* per value reference: 0 Real, 1 Integer, 2 Boolean, 3 String */",
         f"static const int VAR_TYPE[N_VARS] = {{{', '.join(types)}}};",
+        "/* per value reference: the port's width at its first element, else 0 (an FMI 3",
+        "   variable is a whole port: its value reference is that of its first element) */",
+        f"static const int VAR_WIDTH[N_VARS] = {{{', '.join(widths)}}};",
         f"static const double START_REAL[N_VARS] = {{{', '.join(reals)}}};",
         f"static const int START_INT[N_VARS] = {{{', '.join(ints)}}};",
         f"static const char *const START_STRING[N_VARS] = {{{', '.join(strings)}}};",
