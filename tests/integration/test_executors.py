@@ -23,6 +23,7 @@ from orchestrator.cosim.scenario import (
 )
 from orchestrator.cosim.units import UnitError
 from orchestrator.run.session import Simulation
+from tests.fmi3_support import build_and_skip_unless_master_runs, fmi3_models
 from tests.foreign.build_c_fmu import build_c_fmu, build_c_path_fmu
 
 STOP = 1.2  # s: two blocks of 500 ticks and part of a third
@@ -56,6 +57,8 @@ def assert_same(kernel: dict, python: dict) -> None:
 
 @pytest.mark.parametrize("path", sorted(SCENARIO_DIR.glob("*.toml")), ids=lambda p: p.stem)
 def test_every_bundled_scenario_gives_the_same_bits_under_both_executors(path, project_fmus):
+    if names := fmi3_models(path):  # built here; skipped while the master refuses FMI 3
+        build_and_skip_unless_master_runs(names, project_fmus)
     sc = load_scenario(path, stop_time=STOP)
     auto, python = run(sc, "auto"), run(sc, "python")
     if auto["executor"] == "python":  # only where a unit needs the interpreter

@@ -93,7 +93,10 @@ def test_every_bundled_scenario_names_native_fmus_only():
         for comp in tomllib.loads(f.read_text()).get("components", {}).values():
             if "fmu" in comp:
                 named.setdefault(FsPath(comp["fmu"]).stem, []).append(f.name)
-                assert FsPath(comp["fmu"]).parent.name == "fmus", (f.name, comp["fmu"])
+                # fmus/<Name>.fmu, or the FMI 3.0 build fmus/fmi3/<Name>.fmu
+                folder = FsPath(comp["fmu"]).parent
+                assert folder.name == "fmus" or folder.as_posix().endswith("fmus/fmi3"), (
+                    f.name, comp["fmu"])
     assert {"BroydenController", "ModelBasedController", "CausalZnnController"} <= set(named)
     assert set(named) <= set(NATIVE), {n: named[n] for n in set(named) - set(NATIVE)}
 
