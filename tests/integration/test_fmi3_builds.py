@@ -375,6 +375,43 @@ def test_event_mode_is_refused_at_instantiation_naming_the_fmu(unzip):
     u.fmu.freeInstance()
 
 
+def test_a_model_that_ends_the_run_sets_terminate_simulation(tmp_path):
+    """A model asking to end (tests/stop_model: at stop_time = 5 ms) gives FMI 3
+    terminateSimulation on that step and FMI 2 fmi2Discard with fmi2Terminated; a further
+    step is refused in both."""
+    from fmpy.fmi2 import FMU2Slave, fmi2Terminated
+
+    from tests.stop_model import Stopper
+
+    f3 = unzipped(build_model(Stopper, tmp_path / "3", flavour="fmi3"), tmp_path / "u3")
+    f2 = unzipped(build_model(Stopper, tmp_path / "2"), tmp_path / "u2")
+    u = Logged(f3, "Stopper")
+    u.fmu.enterInitializationMode()
+    u.fmu.exitInitializationMode()
+    flags = [u.fmu.doStep(k * H, H) for k in range(5)]
+    assert [f[1] for f in flags] == [False] * 4 + [True]  # terminateSimulation
+    assert not any(f[0] or f[2] for f in flags)  # no event, no early return
+    assert [f[3] for f in flags] == [k * H + H for k in range(5)]  # lastSuccessfulTime
+    event, stop, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
+    assert u.fmu.dll.fmi3DoStep(u.fmu.component, 5 * H, H, True, ctypes.byref(event),
+                                ctypes.byref(stop), ctypes.byref(early),
+                                ctypes.byref(last)) == 3
+    assert "the model ended the simulation" in u.messages[-1]
+    u.fmu.terminate()
+    u.fmu.freeInstance()
+    md2 = read_model_description(str(f2 / "modelDescription.xml"))
+    fmu2 = FMU2Slave(guid=md2.guid, unzipDirectory=str(f2), modelIdentifier="Stopper",
+                     instanceName="t")
+    fmu2.instantiate()
+    fmu2.enterInitializationMode()
+    fmu2.exitInitializationMode()
+    status = [fmu2.dll.fmi2DoStep(fmu2.component, k * H, H, True) for k in range(6)]
+    assert status == [0] * 4 + [2, 3]  # fmi2OK, fmi2Discard at the end, then fmi2Error
+    assert fmu2.getBooleanStatus(fmi2Terminated)
+    fmu2.terminate()
+    fmu2.freeInstance()
+
+
 # --- through our master (after the FMI 3 unit lands) ---------------------------------------
 @pytest.fixture(scope="module")
 def project_fmi3(project_fmus):
