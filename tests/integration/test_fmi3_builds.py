@@ -143,6 +143,43 @@ def test_a_mixed_unit_vector_declares_no_unit_and_lists_them():
     assert root.find("ModelVariables/Float64[@name='backbone']/Dimension").get("start") == "66"
 
 
+def test_a_declared_valid_range_becomes_min_and_max():
+    """A port carrying ``fmi_min``/``fmi_max`` (the valid range declared on the port) gets
+    them as the variable's min/max; one without declares neither."""
+    from dataclasses import dataclass
+
+    from components.contract import Component, Kind, Port
+    from components.fmu.description3 import model_description3
+
+    @dataclass(frozen=True)
+    class Ranged(Port):
+        fmi_min: float | None = None
+        fmi_max: float | None = None
+
+    class Model(Component):
+        fmu_name = "Ranged"
+        ports = (Ranged("gain", Kind.PARAMETER, "1", 1.0, fmi_min=0.0, fmi_max=10.0),
+                 Ranged("count", Kind.PARAMETER, "1", 2, type=Type.INTEGER, fmi_min=1),
+                 Port("y", Kind.OUTPUT))
+
+    root = model_description3(Model, "{x}", "Ranged", {}, generation_tool="test")
+    gain, count, y = (root.find(f"ModelVariables/*[@name='{n}']")
+                      for n in ("gain", "count", "y"))
+    assert (gain.get("min"), gain.get("max")) == ("0.0", "10.0")
+    assert (count.tag, count.get("min"), count.get("max")) == ("Int32", "1", None)
+    assert y.get("min") is None and y.get("max") is None
+
+
+def test_compile_command_uses_the_plumbing_of_the_version(tmp_path):
+    from components.fmu.native.build import compile_command
+
+    for version, slave in ((2, "fmi2_slave.c"), (3, "fmi3_slave.c")):
+        cmd = compile_command(["cc"], "Path", "linux64", tmp_path / "Path.so", version=version)
+        assert cmd[cmd.index("Path.c") + 1] == slave
+    assert (binary_folder("linux64", 3), binary_folder("win64", 3),
+            binary_folder("darwin64", 3)) == ("x86_64-linux", "x86_64-windows", "x86_64-darwin")
+
+
 def test_build_description_lists_the_compiled_files(unzip):
     _, folder = unzip("Path")
     root = ET.parse(folder / "sources" / "buildDescription.xml").getroot()
