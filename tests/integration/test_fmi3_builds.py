@@ -17,6 +17,7 @@ from pathlib import Path as FsPath
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
 
@@ -362,6 +363,33 @@ def test_state_get_set_serialize_round_trip(unzip):
     assert first.shape == (20, 5) and np.ptp(first) > 0
     np.testing.assert_array_equal(first, again)
     np.testing.assert_array_equal(first, third)
+
+
+def test_reset_restarts_from_the_start_values_and_log_categories_are_checked(unzip):
+    _, folder = unzip("Disturbance")
+    u = Logged(folder, "Disturbance")
+    f, zeta = u.fmu, u.vr("zeta")
+
+    def run() -> np.ndarray:
+        f.setString([u.vr("kind")], ["gaussian"])
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        rows = []
+        for k in range(10):
+            rows.append(f.getFloat64([zeta], 5))
+            f.doStep(k * H, H)
+        return np.array(rows)
+    first = run()
+    f.reset()
+    assert f.getString([u.vr("kind")]) == ["none"]  # the start value again
+    np.testing.assert_array_equal(run(), first)
+    assert np.ptp(first) > 0
+    f.setDebugLogging(True, ["logCalls", "logStatusError"])  # the declared categories
+    assert u.messages == []
+    with pytest.raises(FMICallException):
+        f.setDebugLogging(True, ["logEverything"])
+    assert "unknown log category 'logEverything'" in u.messages[-1]
+    f.freeInstance()
 
 
 def test_array_access_checks_nvalues_and_element_references(unzip):
