@@ -3,7 +3,9 @@
 A component is a class with a tuple of :class:`Port` and four methods:
 
 - ``check(params) -> list[str]``: every out-of-range parameter, as messages that name the
-  parameter and its allowed range (empty when all are valid);
+  parameter and its allowed range (empty when all are valid). The ranges are data on the
+  ports (``valid=Range(...)``, ``choices``); the native FMUs' C check and the
+  modelDescription's min/max are generated from the same data;
 - ``initial_state(params) -> State``: the explicit state record (components that draw
   random numbers declare an integer ``seed`` parameter; there is no global RNG);
 - ``outputs(t, state, inputs, params) -> dict``: output values at time ``t`` (s), reading
@@ -20,7 +22,8 @@ from __future__ import annotations
 
 import copy
 import enum
-from collections.abc import Mapping, Sequence
+import operator
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -40,13 +43,106 @@ class Type(enum.Enum):
     STRING = "String"
 
 
+Bound = float | int | str | None
+"""A bound of a :class:`Range`: a number, or the name of another (scalar) parameter."""
+
+
+@dataclass(frozen=True)
+class Range:
+    """The valid values of a parameter, checked on every element of a vector.
+
+    ``gt``/``ge`` (lower) and ``lt``/``le`` (upper) are exclusive/inclusive bounds, each a
+    number or the name of another scalar parameter (its value at check time, e.g.
+    ``Range(gt="q_min")``). nan fails every bound. ``finite`` refuses inf and nan too;
+    ``odd`` (integers) refuses even values; ``nonzero`` (vectors) refuses all elements 0.
+    ``note`` is shown after the range in the message. Only inclusive numeric bounds can
+    be an FMI ``min``/``max``; the rest lives in the generated checks alone.
+    """
+
+    gt: Bound = None
+    ge: Bound = None
+    lt: Bound = None
+    le: Bound = None
+    finite: bool = False
+    odd: bool = False
+    nonzero: bool = False
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        if self.gt is not None and self.ge is not None:
+            raise ValueError("Range: give gt or ge, not both")
+        if self.lt is not None and self.le is not None:
+            raise ValueError("Range: give lt or le, not both")
+
+    def lower(self) -> tuple[str, Bound] | None:
+        """(">" or ">=", bound) or None."""
+        return (">", self.gt) if self.gt is not None else \
+            ((">=", self.ge) if self.ge is not None else None)
+
+    def upper(self) -> tuple[str, Bound] | None:
+        """("<" or "<=", bound) or None."""
+        return ("<", self.lt) if self.lt is not None else \
+            (("<=", self.le) if self.le is not None else None)
+
+    def holds(self, value: Any, params: Mapping[str, Any]) -> bool:
+        """True when ``value`` (a scalar or every element of a vector) is in the range;
+        a name bound reads ``params``."""
+        v = np.asarray(value, dtype=float).reshape(-1)
+        good = np.ones(v.shape, dtype=bool)
+        with np.errstate(invalid="ignore"):
+            for bound in (self.lower(), self.upper()):
+                if bound is not None:
+                    op, b = bound
+                    good &= _OPS[op](v, float(params[b]) if isinstance(b, str) else b)
+        if self.finite:
+            good &= np.isfinite(v)
+        if self.odd:
+            good &= np.asarray(value).reshape(-1) % 2 != 0
+        ok = bool(np.all(good))
+        return ok and bool(np.any(v != 0)) if self.nonzero else ok
+
+    def text(self, port: Port, show: Callable[[str], str]) -> str:
+        """The allowed range as the message words it: e.g. ``d > 0 m``,
+        ``0 <= update_gain <= 1``, ``q_min (0.12) < q0[i] < q_max (0.28) m``;
+        ``show(name)`` gives a name bound's value."""
+        def bound(b: Bound) -> str:
+            return f"{b} ({show(b)})" if isinstance(b, str) else repr(b)
+        x = f"{port.name}[i]" if port.is_vector else port.name
+        lo, hi = self.lower(), self.upper()
+        lo_s = None if lo is None else (bound(lo[1]), "<" if lo[0] == ">" else "<=")
+        hi_s = None if hi is None else (hi[0], bound(hi[1]))
+        if self.finite and port.type is Type.REAL:
+            lo_s = lo_s or ("-inf", "<")
+            hi_s = hi_s or ("<", "inf")
+        if lo_s and hi_s:
+            core = f"{lo_s[0]} {lo_s[1]} {x} {hi_s[0]} {hi_s[1]}"
+        elif lo_s:
+            core = f"{x} {lo[0]} {lo_s[0]}"
+        elif hi_s:
+            core = f"{x} {hi_s[0]} {hi_s[1]}"
+        else:
+            core = x
+        if port.type is Type.INTEGER:
+            core = ("odd integer " if self.odd else "integer ") + core
+        units = list(dict.fromkeys(port.units()))
+        if port.type is Type.REAL and units != ["1"]:
+            core += f" {units[0]}" if len(units) == 1 else f" ({', '.join(units)})"
+        if self.nonzero:
+            core += ", not all zero"
+        return f"{core} ({self.note})" if self.note else core
+
+
+_OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+
+
 @dataclass(frozen=True)
 class Port:
     """One port. ``size=None`` is a scalar; an int is a vector flattened to ``name[1..size]``.
 
     ``depends_on`` lists, for outputs, the inputs with direct feedthrough (FMI
-    ModelStructure dependencies). ``choices`` restricts string parameters. ``unit`` is one
-    unit string or a tuple with one per element.
+    ModelStructure dependencies). ``choices`` restricts string parameters, ``valid`` (a
+    :class:`Range`) numeric ones. ``unit`` is one unit string or a tuple with one per
+    element.
     """
 
     name: str
@@ -58,6 +154,36 @@ class Port:
     type: Type = Type.REAL
     depends_on: tuple[str, ...] = ()
     choices: tuple[str, ...] = ()
+    valid: Range | None = None
+
+    @property
+    def fmi_min(self) -> float | int | None:
+        """The FMI ``min`` attribute: the inclusive numeric lower bound of ``valid``."""
+        return self._fmi_bound(None if self.valid is None else self.valid.ge)
+
+    @property
+    def fmi_max(self) -> float | int | None:
+        """The FMI ``max`` attribute: the inclusive numeric upper bound of ``valid``."""
+        return self._fmi_bound(None if self.valid is None else self.valid.le)
+
+    def _fmi_bound(self, b: Bound) -> float | int | None:
+        if b is None or isinstance(b, str):
+            return None
+        return int(b) if self.type is Type.INTEGER else float(b)
+
+    def problem(self, value: Any, params: Mapping[str, Any]) -> str | None:
+        """The message for ``value`` of this parameter when it is not allowed, else None:
+        ``<name> = <value> is out of range: allowed <range>`` or ``... must be one of``."""
+        if self.choices and value not in self.choices:
+            return f"{self.name} = {value!r} must be one of {list(self.choices)}"
+        if self.valid is None or self.valid.holds(value, params):
+            return None
+        if self.is_vector:
+            shown = repr(np.asarray(value, dtype=float).tolist())
+        else:
+            shown = repr(int(value) if self.type is Type.INTEGER else float(value))
+        allowed = self.valid.text(self, lambda b: repr(float(params[b])))
+        return f"{self.name} = {shown} is out of range: allowed {allowed}"
 
     @property
     def width(self) -> int:
@@ -201,16 +327,24 @@ class Component:
         return params
 
     @classmethod
-    def check_choices(cls, params: Mapping[str, Any]) -> list[str]:
+    def check_ports(cls, params: Mapping[str, Any]) -> list[str]:
+        """The declared ranges and choices of every parameter, in declaration order (the
+        generated C ``ports_check`` gives the same messages)."""
         errs = []
         for p in cls.ports_of(Kind.PARAMETER):
-            if p.choices and params[p.name] not in p.choices:
-                errs.append(f"{p.name} = {params[p.name]!r} must be one of {list(p.choices)}")
+            msg = p.problem(params[p.name], params)
+            if msg is not None:
+                errs.append(msg)
         return errs
 
-    # --- behaviour (override) --------------------------------------------------------------
     def check(self, params: Mapping[str, Any]) -> list[str]:
-        return self.check_choices(params)
+        """The declared ranges, then (only when they hold) :meth:`check_model`."""
+        return self.check_ports(params) or self.check_model(params)
+
+    # --- behaviour (override) --------------------------------------------------------------
+    def check_model(self, params: Mapping[str, Any]) -> list[str]:
+        """Checks that cannot be declared as a range (none of our models has one yet)."""
+        return []
 
     def initial_state(self, params: Mapping[str, Any]) -> State:
         return {}
@@ -222,12 +356,6 @@ class Component:
     def advance(self, t: float, h: float, state: State, inputs: Mapping[str, Any],
                 params: Mapping[str, Any]) -> State:
         return state
-
-
-def check_range(errs: list[str], name: str, value: float, ok: bool, allowed: str) -> None:
-    """Append a message naming the parameter, its value and allowed range when not ``ok``."""
-    if not ok:
-        errs.append(f"{name} = {value!r} is out of range: allowed {allowed}")
 
 
 def as_vector(values: Sequence[float]) -> np.ndarray:

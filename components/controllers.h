@@ -89,20 +89,5 @@ static void controller_mat_vec(const double *J, const double *v, double out[NP])
     }
 }
 
-/* check_controller_common: sigma_min, damping and J0; returns the number of problems. */
-static int controller_check_common(ModelInstance *m) {
-    const double *r = m->r;
-    int n = 0;
-    n += real_range(m, r[VR_sigma_min] > 0, "sigma_min", r[VR_sigma_min], "> 0");
-    n += real_range(m, r[VR_damping] >= 0, "damping", r[VR_damping], ">= 0");
-    int any = 0, finite = 1;
-    for (int k = 0; k < N_J0; k++) {
-        any |= r[VR_J0 + k] != 0;
-        finite &= isfinite(r[VR_J0 + k]) != 0;
-    }
-    n += range_error(m, any && finite, "J0", "'all zero'",
-                     "finite and not all zero (give it or calibrate it from the plant)");
-    return n;
-}
 
 #endif

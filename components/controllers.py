@@ -5,12 +5,9 @@ Kept outside any one model's folder so the controllers do not import each other.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
-
 import numpy as np
 
-from components.contract import check_range, inp, out, param
+from components.contract import Range, inp, out, param
 from components.pose import PA_DDOT_UNITS, PA_DOT_UNITS, PA_UNITS
 
 # J(0) of CabinRobot at its default q0, from the model-free calibration
@@ -46,10 +43,13 @@ def controller_ports(extra: tuple = ()) -> tuple:
             depends_on=("Pd", "Pd_dot", "Pa", "zeta", "Pa_dot")),
         out("J", J_UNITS, "Jacobian estimate, row-major 5x6 (m/m rows 1-3, rad/m rows 4-5)",
             size=30),
-        param("gamma", "1/s", 5.0, "ZNN gain (> 0)"),
-        param("J0", J_UNITS, J0_DEFAULT, "Initial Jacobian estimate, row-major 5x6", size=30),
-        param("sigma_min", "1", 1e-3, "Singular value below which J^+ is damped (> 0)"),
-        param("damping", "1", 1e-3, "Largest damping lambda of J^+ (>= 0)"),
+        param("gamma", "1/s", 5.0, "ZNN gain (> 0)", valid=Range(gt=0)),
+        param("J0", J_UNITS, J0_DEFAULT, "Initial Jacobian estimate, row-major 5x6", size=30,
+              valid=Range(finite=True, nonzero=True,
+                          note="give it or calibrate it from the plant")),
+        param("sigma_min", "1", 1e-3, "Singular value below which J^+ is damped (> 0)",
+              valid=Range(gt=0)),
+        param("damping", "1", 1e-3, "Largest damping lambda of J^+ (>= 0)", valid=Range(ge=0)),
         *extra,
     )
 
@@ -60,12 +60,3 @@ def damped_pinv(J: np.ndarray, sigma_min: float, damping: float) -> np.ndarray:
     smin = s[-1]
     lam2 = damping**2 * (1.0 - (smin / sigma_min) ** 2) if smin < sigma_min else 0.0
     return (Vt.T * (s / (s * s + lam2))) @ U.T
-
-
-def check_controller_common(errs: list[str], params: Mapping[str, Any]) -> None:
-    """Range checks shared by every controller with the common port set."""
-    check_range(errs, "sigma_min", params["sigma_min"], params["sigma_min"] > 0, "> 0")
-    check_range(errs, "damping", params["damping"], params["damping"] >= 0, ">= 0")
-    J0 = np.asarray(params["J0"])
-    check_range(errs, "J0", "all zero", bool(np.any(J0 != 0)) and bool(np.all(np.isfinite(J0))),
-                "finite and not all zero (give it or calibrate it from the plant)")

@@ -21,21 +21,8 @@ static int command_source(const ModelInstance *m) {
 }
 
 int model_check(ModelInstance *m) {
-    const double *r = m->r;
-    const char *src = m->s[VR_dq_source];
-    char buf[128];
-    int n = 0;
-    if (!src || (strcmp(src, "command") != 0 && strcmp(src, "measured") != 0)) {
-        m->error(m, "dq_source = %s must be one of ['command', 'measured']",
-                 src ? py_str_repr(src, buf, sizeof buf) : "None");
-        n++;
-    }
-    double g = r[VR_update_gain];
-    n += real_range(m, r[VR_gamma] > 0, "gamma", r[VR_gamma], "gamma > 0 1/s");
-    n += real_range(m, 0 <= g && g <= 1, "update_gain", g, "0 <= update_gain <= 1");
-    n += real_range(m, r[VR_dq_eps] >= 0, "dq_eps", r[VR_dq_eps], "dq_eps >= 0 m");
-    n += real_range(m, r[VR_dq_min] >= 0, "dq_min", r[VR_dq_min], "dq_min >= 0 m");
-    return n + controller_check_common(m);
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
 }
 
 void model_init(ModelInstance *m) {

@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from components.contract import Component, State, Type, check_range, param
-from components.controllers import check_controller_common, controller_ports, damped_pinv
+from components.contract import Component, Range, State, Type, param
+from components.controllers import controller_ports, damped_pinv
 
 
 class BroydenController(Component):
@@ -42,23 +42,15 @@ class BroydenController(Component):
     fmu_description = ("Model-less resolved-rate tracking controller with a Broyden rank-one "
                        "secant Jacobian update (baseline for the ZNN controller)")
     ports = controller_ports((
-        param("update_gain", "1", 1.0, "Broyden relaxation factor (0: J stays J0; 1: classic)"),
-        param("dq_eps", "m", 1e-7, "Regulariser of dq^T dq + dq_eps^2 (>= 0)"),
-        param("dq_min", "m", 0.0, "Smallest |dq| that triggers an update (>= 0; 0: every step)"),
+        param("update_gain", "1", 1.0, "Broyden relaxation factor (0: J stays J0; 1: classic)",
+              valid=Range(ge=0, le=1)),
+        param("dq_eps", "m", 1e-7, "Regulariser of dq^T dq + dq_eps^2 (>= 0)", valid=Range(ge=0)),
+        param("dq_min", "m", 0.0, "Smallest |dq| that triggers an update (>= 0; 0: every step)",
+              valid=Range(ge=0)),
         param("dq_source", "1", "command",
               "Bellow change in the secant: command (sum h qdot) or measured (q input)",
               type=Type.STRING, choices=("command", "measured")),
     ))
-
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = self.check_choices(params)
-        check_range(errs, "gamma", params["gamma"], params["gamma"] > 0, "gamma > 0 1/s")
-        g = params["update_gain"]
-        check_range(errs, "update_gain", g, 0 <= g <= 1, "0 <= update_gain <= 1")
-        check_range(errs, "dq_eps", params["dq_eps"], params["dq_eps"] >= 0, "dq_eps >= 0 m")
-        check_range(errs, "dq_min", params["dq_min"], params["dq_min"] >= 0, "dq_min >= 0 m")
-        check_controller_common(errs, params)
-        return errs
 
     def initial_state(self, params: Mapping[str, Any]) -> State:
         return {"J": np.array(params["J0"], dtype=float).reshape(5, 6),

@@ -11,7 +11,10 @@ enum { X_Q = 0, X_PA_DOT_PREV = X_Q + N_q, X_H_PREV = X_PA_DOT_PREV + N_Pa_dot,
        X_SATURATED = X_H_PREV + 1, X_N = X_SATURATED + 1 };
 const size_t MODEL_N_STATE = X_N;
 
-int model_check(ModelInstance *m) { return cabin_check(m); }
+int model_check(ModelInstance *m) {
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
+}
 
 void model_init(ModelInstance *m) {
     double *x = m->x;

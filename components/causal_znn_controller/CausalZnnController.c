@@ -28,15 +28,8 @@ const size_t MODEL_N_STATE = X_N;
 static int n_sections(const ModelInstance *m) { return (m->i[VR_filter_order] + 1) / 2; }
 
 int model_check(ModelInstance *m) {
-    char buf[32];
-    int n = znn_check(m);
-    double fc = m->r[VR_filter_cutoff];
-    n += real_range(m, isfinite(fc) && fc >= 0, "filter_cutoff", fc,
-                    ">= 0 Hz (0: off) and below 1/(2h)");
-    int order = m->i[VR_filter_order];
-    snprintf(buf, sizeof buf, "%d", order);
-    n += range_error(m, order >= 1 && order <= 8, "filter_order", buf, "integer 1..8");
-    return n;
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
 }
 
 void model_init(ModelInstance *m) {

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from components.contract import State, Type, check_range, param
+from components.contract import Range, State, Type, param
 from components.znn.law import ZNN_PORTS, ZnnLaw
 
 from .estimator import (
@@ -55,8 +55,10 @@ def _ports() -> tuple:
     return tuple(ports) + (
         param("filter_cutoff", "Hz", 0.0,
               "Butterworth low-pass on the sampled Pa and q before differencing "
-              "(-3 dB frequency, < 1/(2h); 0: off)"),
-        param("filter_order", "1", 2, "Order of that low-pass (1..8)", type=Type.INTEGER),
+              "(-3 dB frequency, < 1/(2h); 0: off)",
+              valid=Range(ge=0, finite=True, note="0: off; below 1/(2h)")),
+        param("filter_order", "1", 2, "Order of that low-pass (1..8)", type=Type.INTEGER,
+              valid=Range(ge=1, le=8)),
     )
 
 
@@ -69,15 +71,6 @@ class CausalZnnController(ZnnLaw):
     def __init__(self) -> None:
         super().__init__()
         self._sample_memo: tuple | None = None  # (key, (y, zi))
-
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = super().check(params)
-        fc = params["filter_cutoff"]
-        check_range(errs, "filter_cutoff", fc, bool(np.isfinite(fc)) and fc >= 0,
-                    ">= 0 Hz (0: off) and below 1/(2h)")
-        order = params["filter_order"]
-        check_range(errs, "filter_order", order, 1 <= order <= 8, "integer 1..8")
-        return errs
 
     def initial_state(self, params):
         return {"J": np.array(params["J0"], dtype=float).reshape(5, 6),

@@ -25,28 +25,9 @@ static int kind_of(ModelInstance *m)
     return -1;
 }
 
-int model_check(ModelInstance *m)
-{
-    int n = 0;
-    if (kind_of(m) < 0) {
-        m->error(m, "kind = '%s' must be one of ['none', 'sinusoidal', 'abrupt', 'gaussian']",
-                 m->s[VR_kind]);
-        n++;
-    }
-    static const int vrs[] = {VR_frequency, VR_duration, VR_sigma};
-    static const char *const names[] = {"frequency", "duration", "sigma"};
-    for (int j = 0; j < 3; j++) {
-        double v = m->r[vrs[j]];
-        if (!(v >= 0)) {
-            m->error(m, "%s = %.17g is out of range: allowed >= 0", names[j], v);
-            n++;
-        }
-    }
-    if (m->i[VR_seed] < 0) {
-        m->error(m, "seed = %d is out of range: allowed >= 0", m->i[VR_seed]);
-        n++;
-    }
-    return n;
+int model_check(ModelInstance *m) {
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
 }
 
 void model_init(ModelInstance *m) { (void)m; }

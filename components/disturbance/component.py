@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from components import noise
-from components.contract import Component, Type, check_range, out, param
+from components.contract import Component, Range, Type, out, param
 from components.pose import PA_DOT_UNITS
 
 
@@ -29,20 +29,14 @@ class Disturbance(Component):
         param("kind", "1", "none", "none, sinusoidal, abrupt or gaussian", type=Type.STRING,
               choices=("none", "sinusoidal", "abrupt", "gaussian")),
         param("amplitude", "1", 0.005, "Sinusoid or step amplitude (m/s or rad/s per row)"),
-        param("frequency", "Hz", 0.125, "Sinusoid frequency"),
+        param("frequency", "Hz", 0.125, "Sinusoid frequency", valid=Range(ge=0)),
         param("onset", "s", 10.0, "Abrupt noise start time"),
-        param("duration", "s", 1.0, "Abrupt noise length"),
-        param("sigma", "1", 0.001, "Gaussian standard deviation (m/s or rad/s per row)"),
+        param("duration", "s", 1.0, "Abrupt noise length", valid=Range(ge=0)),
+        param("sigma", "1", 0.001, "Gaussian standard deviation (m/s or rad/s per row)",
+              valid=Range(ge=0)),
         param("mask", "1", (1.0, 1.0, 1.0, 0.0, 0.0), "Gain per component of zeta", size=5),
-        param("seed", "1", 0, "Gaussian generator seed", type=Type.INTEGER),
+        param("seed", "1", 0, "Gaussian generator seed", type=Type.INTEGER, valid=Range(ge=0)),
     )
-
-    def check(self, params):
-        errs = self.check_choices(params)
-        for name in ("frequency", "duration", "sigma"):
-            check_range(errs, name, params[name], params[name] >= 0, ">= 0")
-        check_range(errs, "seed", params["seed"], params["seed"] >= 0, ">= 0")
-        return errs
 
     def initial_state(self, params):
         return {"step": 0, "sample": self._draw(params, 0)}

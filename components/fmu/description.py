@@ -139,6 +139,10 @@ def model_description(component: type[Component], guid: str, model_identifier: s
                 type_attrs["start"] = _fmt(starts[i], port.type)
             if port.type is Type.REAL:
                 type_attrs["unit"] = units_[i]
+            # the inclusive numeric bounds of the declared range (components.contract.Range)
+            for attr, bound in (("min", port.fmi_min), ("max", port.fmi_max)):
+                if bound is not None:
+                    type_attrs[attr] = _fmt(bound, port.type)
             SubElement(sv, port.type.value, type_attrs)
     structure = SubElement(root, "ModelStructure")
     feedthrough = component.feedthrough()

@@ -23,17 +23,8 @@ enum {
 const size_t MODEL_N_STATE = X_N;
 
 int model_check(ModelInstance *m) {
-    const double *r = m->r;
-    int n = znn_check(m);
-    double T = r[VR_highpass_time], p0 = r[VR_p0], w = r[VR_drift], dq = r[VR_dq_min],
-           fc = r[VR_command_cutoff];
-    n += real_range(m, isfinite(T) && T > 0, "highpass_time", T, "> 0 s");
-    n += real_range(m, isfinite(p0) && p0 > 0, "p0", p0, "> 0 1/m2");
-    n += real_range(m, isfinite(w) && w >= 0, "drift", w, ">= 0 1/(m2 s)");
-    n += real_range(m, isfinite(dq) && dq >= 0, "dq_min", dq, ">= 0 m");
-    n += real_range(m, isfinite(fc) && fc >= 0, "command_cutoff", fc,
-                    ">= 0 Hz (0: off) and below 1/(2h)");
-    return n;
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
 }
 
 void model_init(ModelInstance *m) {

@@ -18,14 +18,11 @@ the regression pairs excursions of a few mm with the noise of one sample. See RE
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
-from components.contract import check_range, param
-from components.controllers import check_controller_common
+from components.contract import Range, param
 from components.znn.law import ZNN_PORTS, ZnnLaw
 
 NPA, NQ = 5, 6
@@ -51,15 +48,19 @@ def _ports() -> tuple:
     return tuple(ports) + (
         param("highpass_time", "s", 0.2,
               "Time constant T of the first-order low-pass whose residual y - ybar forms "
-              "the regression pair (> 0)"),
+              "the regression pair (> 0)", valid=Range(gt=0, finite=True)),
         param("p0", "1/m2", 1e4,
-              "Initial normalised covariance of each row of J (P = p0 I; > 0)"),
+              "Initial normalised covariance of each row of J (P = p0 I; > 0)",
+              valid=Range(gt=0, finite=True)),
         param("drift", "1/m2*s", 2e4,
-              "Growth rate of P per second, the random walk of J (>= 0; 0: no forgetting)"),
+              "Growth rate of P per second, the random walk of J (>= 0; 0: no forgetting)",
+              valid=Range(ge=0, finite=True)),
         param("dq_min", "m", 0.0,
-              "Excitation gate: no data update while |q - qbar| < dq_min (>= 0)"),
+              "Excitation gate: no data update while |q - qbar| < dq_min (>= 0)",
+              valid=Range(ge=0, finite=True)),
         param("command_cutoff", "Hz", 0.0,
-              "First-order low-pass on the commanded rate (-3 dB, < 1/(2h); 0: off)"),
+              "First-order low-pass on the commanded rate (-3 dB, < 1/(2h); 0: off)",
+              valid=Range(ge=0, finite=True, note="0: off; below 1/(2h)")),
     )
 
 
@@ -86,24 +87,6 @@ class KalmanZnnController(ZnnLaw):
     fmu_description = ("ZNN law (Wang et al. 2023, Eq. 28) on a Kalman estimate of the "
                        "Jacobian from high-passed samples of the pose and bellow lengths")
     ports = _ports()
-
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = self.check_choices(params)
-        check_range(errs, "gamma", params["gamma"], params["gamma"] > 0, "gamma > 0")
-        p = params["p"]
-        check_range(errs, "p", p, p >= 3 and p % 2 == 1, "odd integer p >= 3")
-        check_range(errs, "xi", params["xi"], params["xi"] >= 2, "xi >= 2")
-        check_controller_common(errs, params)
-        for name, ok, allowed in (
-                ("highpass_time", params["highpass_time"] > 0, "> 0 s"),
-                ("p0", params["p0"] > 0, "> 0 1/m2"),
-                ("drift", params["drift"] >= 0, ">= 0 1/(m2 s)"),
-                ("dq_min", params["dq_min"] >= 0, ">= 0 m"),
-                ("command_cutoff", params["command_cutoff"] >= 0,
-                 ">= 0 Hz (0: off) and below 1/(2h)")):
-            value = params[name]
-            check_range(errs, name, value, bool(np.isfinite(value)) and ok, allowed)
-        return errs
 
     def initial_state(self, params):
         return {"J": np.array(params["J0"], dtype=float).reshape(5, 6),

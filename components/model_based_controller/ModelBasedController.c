@@ -19,25 +19,8 @@
 const size_t MODEL_N_STATE = 0;
 
 int model_check(ModelInstance *m) {
-    const double *r = m->r;
-    char list[8 * PY_REPR_LEN];
-    int n = 0;
-    n += real_range(m, r[VR_gamma] > 0, "gamma", r[VR_gamma], "gamma > 0 1/s");
-    n += real_range(m, r[VR_sigma_min] > 0, "sigma_min", r[VR_sigma_min], "> 0");
-    n += real_range(m, r[VR_damping] >= 0, "damping", r[VR_damping], ">= 0");
-    n += real_range(m, r[VR_d] > 0, "d", r[VR_d], "d > 0 m");
-    n += real_range(m, r[VR_m0] > 0, "m0", r[VR_m0], "m0 > 0 kg");
-    n += real_range(m, r[VR_m1] > 0, "m1", r[VR_m1], "m1 > 0 kg");
-    n += real_range(m, r[VR_m2] > 0, "m2", r[VR_m2], "m2 > 0 kg");
-    int finite = 1, within = 1;
-    for (int i = 0; i < N_b0; i++) finite &= isfinite(r[VR_b0 + i]) != 0;
-    for (int i = 0; i < N_attitude; i++) within &= fabs(r[VR_attitude + i]) <= M_PI;
-    n += range_error(m, finite, "b0", py_list(r + VR_b0, N_b0, list, sizeof list),
-                     "finite (m)");
-    n += range_error(m, within, "attitude",
-                     py_list(r + VR_attitude, N_attitude, list, sizeof list),
-                     "-pi <= attitude[i] <= pi rad");
-    return n;
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
 }
 
 void model_init(ModelInstance *m) { (void)m; }

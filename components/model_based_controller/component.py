@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from components.contract import Component, Kind, State, check_range, param
+from components.contract import Component, Kind, Range, State, param
 from components.controllers import controller_ports, damped_pinv
 from components.robot.kinematics import ArmGeometry, forward
 
@@ -45,13 +45,14 @@ class ModelBasedController(Component):
     fmu_description = ("Known-model resolved-rate tracking controller: constant-curvature "
                        "Jacobian of the measured bellow lengths (reference for the ZNN)")
     ports = _with_q_feedthrough(controller_ports((
-        param("d", "m", 0.05, "Model: bellow distance from the section axis"),
-        param("m0", "kg", 5.0, "Model: base mass"),
-        param("m1", "kg", 0.5, "Model: section 1 mass"),
-        param("m2", "kg", 0.5, "Model: section 2 mass"),
-        param("b0", "m", (0.0, 0.0, 0.1), "Model: base CM to arm root, base frame", size=3),
+        param("d", "m", 0.05, "Model: bellow distance from the section axis", valid=Range(gt=0)),
+        param("m0", "kg", 5.0, "Model: base mass", valid=Range(gt=0)),
+        param("m1", "kg", 0.5, "Model: section 1 mass", valid=Range(gt=0)),
+        param("m2", "kg", 0.5, "Model: section 2 mass", valid=Range(gt=0)),
+        param("b0", "m", (0.0, 0.0, 0.1), "Model: base CM to arm root, base frame", size=3,
+              valid=Range(finite=True)),
         param("attitude", "rad", 0.0, "Model: base attitude (alpha, beta, theta), Eq. 6",
-              size=3),
+              size=3, valid=Range(ge=-np.pi, le=np.pi)),
     )))
 
     def __init__(self) -> None:
@@ -61,21 +62,6 @@ class ModelBasedController(Component):
     def geometry(params: Mapping[str, Any]) -> ArmGeometry:
         return ArmGeometry(d=params["d"], m0=params["m0"], m1=params["m1"], m2=params["m2"],
                            b0=tuple(float(v) for v in params["b0"]))
-
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = self.check_choices(params)
-        check_range(errs, "gamma", params["gamma"], params["gamma"] > 0, "gamma > 0 1/s")
-        check_range(errs, "sigma_min", params["sigma_min"], params["sigma_min"] > 0, "> 0")
-        check_range(errs, "damping", params["damping"], params["damping"] >= 0, ">= 0")
-        check_range(errs, "d", params["d"], params["d"] > 0, "d > 0 m")
-        for m in ("m0", "m1", "m2"):
-            check_range(errs, m, params[m], params[m] > 0, f"{m} > 0 kg")
-        b0 = np.asarray(params["b0"])
-        check_range(errs, "b0", b0.tolist(), bool(np.all(np.isfinite(b0))), "finite (m)")
-        att = np.asarray(params["attitude"])
-        check_range(errs, "attitude", att.tolist(), bool(np.all(np.abs(att) <= np.pi)),
-                    "-pi <= attitude[i] <= pi rad")
-        return errs
 
     def initial_state(self, params: Mapping[str, Any]) -> State:
         return {}

@@ -186,82 +186,13 @@ static char *write_mjcf(const ModelInstance *m) {
     return t.p;
 }
 
-/* --- parameters ---------------------------------------------------------------------- */
-static int check_parameters(ModelInstance *m) {
-    const double *r = m->r;
-    char buf[PY_REPR_LEN], allowed[128], list[8 * PY_REPR_LEN];
-    int n = 0;
-    const char *base = m->s[VR_base];
-    if (strcmp(base, "free") && strcmp(base, "translation") && strcmp(base, "welded")) {
-        char rep[256];
-        m->error(m, "base = %s must be one of ['free', 'translation', 'welded']",
-                 py_str_repr(base, rep, sizeof rep));
-        n++;
-    }
-    int discs = m->i[VR_discs];
-    snprintf(buf, sizeof buf, "%d", discs);
-    snprintf(allowed, sizeof allowed, "integer 2..%d", DISCS_MAX);
-    n += range_error(m, discs >= 2 && discs <= DISCS_MAX, "discs", buf, allowed);
-    static const struct { int vr; const char *name, *unit; } POS[] = {
-        {VR_d, "d", "m"}, {VR_L1, "L1", "m"}, {VR_L2, "L2", "m"}, {VR_m0, "m0", "kg"},
-        {VR_m1, "m1", "kg"}, {VR_m2, "m2", "kg"}, {VR_disc_radius, "disc_radius", "m"},
-        {VR_kp, "kp", "N/m"}, {VR_timestep, "timestep", "s"}};
-    for (size_t k = 0; k < sizeof POS / sizeof POS[0]; k++) {
-        double v = r[POS[k].vr];
-        snprintf(allowed, sizeof allowed, "0 < %s < inf %s", POS[k].name, POS[k].unit);
-        n += real_range(m, isfinite(v) && v > 0, POS[k].name, v, allowed);
-    }
-    static const struct { int vr; const char *name, *unit; } NONNEG[] = {
-        {VR_k_axial, "k_axial", "N/m"}, {VR_c_axial, "c_axial", "N*s/m"},
-        {VR_k_bend, "k_bend", "N*m/rad"}, {VR_c_bend, "c_bend", "N*m*s/rad"},
-        {VR_kv, "kv", "N*s/m"}};
-    for (size_t k = 0; k < sizeof NONNEG / sizeof NONNEG[0]; k++) {
-        double v = r[NONNEG[k].vr];
-        snprintf(allowed, sizeof allowed, "0 <= %s < inf %s", NONNEG[k].name, NONNEG[k].unit);
-        n += real_range(m, isfinite(v) && v >= 0, NONNEG[k].name, v, allowed);
-    }
-    int ok = 1;
-    for (int k = 0; k < N_base_size; k++)
-        ok &= isfinite(r[VR_base_size + k]) && r[VR_base_size + k] > 0;
-    if (!ok)
-        n += range_error(m, 0, "base_size", py_list(r + VR_base_size, N_base_size, list,
-                                                     sizeof list), "finite and > 0 m");
-    ok = 1;
-    for (int k = 0; k < N_b0; k++) ok &= isfinite(r[VR_b0 + k]);
-    if (!ok) n += range_error(m, 0, "b0", py_list(r + VR_b0, N_b0, list, sizeof list), "finite m");
-    double lo = r[VR_q_min], hi = r[VR_q_max];
-    n += real_range(m, isfinite(lo) && lo > 0, "q_min", lo, "q_min > 0 m");
-    snprintf(allowed, sizeof allowed, "q_max > q_min = %s m", py_repr(lo, buf));
-    n += real_range(m, isfinite(hi) && hi > lo, "q_max", hi, allowed);
-    ok = 1;
-    for (int k = 0; k < N_q0; k++) ok &= r[VR_q0 + k] > lo && r[VR_q0 + k] < hi;
-    if (!ok) {
-        char los[PY_REPR_LEN], his[PY_REPR_LEN];
-        snprintf(allowed, sizeof allowed, "q_min < q0[i] < q_max (%s..%s m)",
-                 py_repr(lo, los), py_repr(hi, his));
-        n += range_error(m, 0, "q0", py_list(r + VR_q0, N_q0, list, sizeof list), allowed);
-    }
-    ok = 1;
-    for (int k = 0; k < N_sigma_Pa; k++)
-        ok &= isfinite(r[VR_sigma_Pa + k]) && r[VR_sigma_Pa + k] >= 0;
-    if (!ok)
-        n += range_error(m, 0, "sigma_Pa", py_list(r + VR_sigma_Pa, N_sigma_Pa, list,
-                                                   sizeof list),
-                         "finite and >= 0 (m, m, m, rad, rad)");
-    snprintf(buf, sizeof buf, "%d", m->i[VR_seed]);
-    n += range_error(m, m->i[VR_seed] >= 0, "seed", buf, "integer >= 0");
-    return n;
-}
 
 static Sim *simulation(ModelInstance *m);
 
-/* The parameters, then the MuJoCo model they give (compiled and settled here, once per
- * parameter set, so that a model MuJoCo refuses is reported as a parameter problem). */
-int model_check(ModelInstance *m) {
-    int n = check_parameters(m);
-    if (n == 0 && !simulation(m)) n = 1;
-    return n;
-}
+/* The MuJoCo model the parameters give (compiled and settled here, once per parameter
+ * set, so that a model MuJoCo refuses is reported as a parameter problem); the plumbing
+ * runs it only after the declared ranges hold (ports_check). */
+int model_check(ModelInstance *m) { return simulation(m) ? 0 : 1; }
 
 /* --- the simulation ------------------------------------------------------------------ */
 static void sim_free(Sim *sim) {

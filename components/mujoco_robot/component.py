@@ -52,9 +52,9 @@ import numpy as np
 from components import noise
 from components.contract import (
     Component,
+    Range,
     State,
     Type,
-    check_range,
     inp,
     out,
     param,
@@ -131,30 +131,46 @@ class MujocoCabinRobot(Component):
         out("bellow_lines", "m", f"Each bellow's sites, {STATIONS} stations per section, "
             "bellow q11 first, as x1,y1,z1,x2,...", size=6 * STATIONS * 3),
         out("saturated", "1", "1 if a set-point hit q_min or q_max in the step that ended here"),
-        param("discs", "1", 5, f"Discs per section (2..{DISCS_MAX})", type=Type.INTEGER),
-        param("d", "m", 0.05, "Bellow distance from the section axis"),
-        param("L1", "m", 0.2, "Section 1 length at rest (straight, springs relaxed)"),
-        param("L2", "m", 0.2, "Section 2 length at rest"),
-        param("m0", "kg", 5.0, "Base mass"),
-        param("m1", "kg", 0.5, "Section 1 mass (spread over its discs)"),
-        param("m2", "kg", 0.5, "Section 2 mass"),
-        param("base_size", "m", 0.1, "Base box half-sizes", size=3),
-        param("b0", "m", (0.0, 0.0, 0.1), "Base CM to arm root, base frame", size=3),
-        param("disc_radius", "m", 0.06, "Disc radius (inertia and drawing)"),
-        param("k_axial", "N/m", 50.0, "Axial stiffness of a section"),
-        param("c_axial", "N*s/m", 0.5, "Axial damping of a section"),
-        param("k_bend", "N*m/rad", 2.0, "Bending and twist stiffness of a section"),
-        param("c_bend", "N*m*s/rad", 0.04, "Bending and twist damping of a section"),
-        param("kp", "N/m", 10000.0, "Bellow servo stiffness"),
-        param("kv", "N*s/m", 40.0, "Bellow servo damping"),
-        param("q0", "m", Q0_PAPER, "Initial bellow set-points", size=6),
-        param("q_min", "m", 0.12, "Lower set-point limit (saturating)"),
-        param("q_max", "m", 0.28, "Upper set-point limit (saturating)"),
+        param("discs", "1", 5, f"Discs per section (2..{DISCS_MAX})", type=Type.INTEGER,
+              valid=Range(ge=2, le=DISCS_MAX)),
+        param("d", "m", 0.05, "Bellow distance from the section axis",
+              valid=Range(gt=0, finite=True)),
+        param("L1", "m", 0.2, "Section 1 length at rest (straight, springs relaxed)",
+              valid=Range(gt=0, finite=True)),
+        param("L2", "m", 0.2, "Section 2 length at rest", valid=Range(gt=0, finite=True)),
+        param("m0", "kg", 5.0, "Base mass", valid=Range(gt=0, finite=True)),
+        param("m1", "kg", 0.5, "Section 1 mass (spread over its discs)",
+              valid=Range(gt=0, finite=True)),
+        param("m2", "kg", 0.5, "Section 2 mass", valid=Range(gt=0, finite=True)),
+        param("base_size", "m", 0.1, "Base box half-sizes", size=3,
+              valid=Range(gt=0, finite=True)),
+        param("b0", "m", (0.0, 0.0, 0.1), "Base CM to arm root, base frame", size=3,
+              valid=Range(finite=True)),
+        param("disc_radius", "m", 0.06, "Disc radius (inertia and drawing)",
+              valid=Range(gt=0, finite=True)),
+        param("k_axial", "N/m", 50.0, "Axial stiffness of a section",
+              valid=Range(ge=0, finite=True)),
+        param("c_axial", "N*s/m", 0.5, "Axial damping of a section",
+              valid=Range(ge=0, finite=True)),
+        param("k_bend", "N*m/rad", 2.0, "Bending and twist stiffness of a section",
+              valid=Range(ge=0, finite=True)),
+        param("c_bend", "N*m*s/rad", 0.04, "Bending and twist damping of a section",
+              valid=Range(ge=0, finite=True)),
+        param("kp", "N/m", 10000.0, "Bellow servo stiffness", valid=Range(gt=0, finite=True)),
+        param("kv", "N*s/m", 40.0, "Bellow servo damping", valid=Range(ge=0, finite=True)),
+        param("q0", "m", Q0_PAPER, "Initial bellow set-points", size=6,
+              valid=Range(gt="q_min", lt="q_max")),
+        param("q_min", "m", 0.12, "Lower set-point limit (saturating)",
+              valid=Range(gt=0, finite=True)),
+        param("q_max", "m", 0.28, "Upper set-point limit (saturating)",
+              valid=Range(gt="q_min", finite=True)),
         param("base", "1", "free", "Base joint", type=Type.STRING, choices=BASES),
-        param("timestep", "s", 1e-3, "MuJoCo step (the communication step is a multiple)"),
+        param("timestep", "s", 1e-3, "MuJoCo step (the communication step is a multiple)",
+              valid=Range(gt=0, finite=True)),
         param("sigma_Pa", PA_UNITS, 0.0, "Std of the Gaussian sensor noise added to Pa",
-              size=5),
-        param("seed", "1", 0, "Sensor noise generator seed (>= 0)", type=Type.INTEGER),
+              size=5, valid=Range(ge=0, finite=True)),
+        param("seed", "1", 0, "Sensor noise generator seed (>= 0)", type=Type.INTEGER,
+              valid=Range(ge=0)),
     )
 
     @classmethod
@@ -171,38 +187,6 @@ class MujocoCabinRobot(Component):
     def __init__(self) -> None:
         self._sim: tuple | None = None   # (parameter key, MjModel, MjData, settled state)
         self._loaded: bytes | None = None  # the state MjData holds after mj_step1
-
-    # --- parameters ---------------------------------------------------------------------
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = self.check_choices(params)
-        n = params["discs"]
-        check_range(errs, "discs", n, 2 <= n <= DISCS_MAX, f"integer 2..{DISCS_MAX}")
-        for name, unit in (("d", "m"), ("L1", "m"), ("L2", "m"), ("m0", "kg"), ("m1", "kg"),
-                           ("m2", "kg"), ("disc_radius", "m"), ("kp", "N/m"),
-                           ("timestep", "s")):
-            v = params[name]
-            check_range(errs, name, v, bool(np.isfinite(v)) and v > 0, f"0 < {name} < inf {unit}")
-        for name, unit in (("k_axial", "N/m"), ("c_axial", "N*s/m"), ("k_bend", "N*m/rad"),
-                           ("c_bend", "N*m*s/rad"), ("kv", "N*s/m")):
-            v = params[name]
-            check_range(errs, name, v, bool(np.isfinite(v)) and v >= 0,
-                        f"0 <= {name} < inf {unit}")
-        size = np.asarray(params["base_size"])
-        check_range(errs, "base_size", size.tolist(), bool(np.all(np.isfinite(size) & (size > 0))),
-                    "finite and > 0 m")
-        b0 = np.asarray(params["b0"])
-        check_range(errs, "b0", b0.tolist(), bool(np.all(np.isfinite(b0))), "finite m")
-        lo, hi = params["q_min"], params["q_max"]
-        check_range(errs, "q_min", lo, bool(np.isfinite(lo)) and lo > 0, "q_min > 0 m")
-        check_range(errs, "q_max", hi, bool(np.isfinite(hi)) and hi > lo, f"q_max > q_min = {lo} m")
-        q0 = np.asarray(params["q0"], dtype=float)
-        check_range(errs, "q0", q0.tolist(), bool(np.all((q0 > lo) & (q0 < hi))),
-                    f"q_min < q0[i] < q_max ({lo}..{hi} m)")
-        sig = np.asarray(params["sigma_Pa"])
-        check_range(errs, "sigma_Pa", sig.tolist(), bool(np.all(np.isfinite(sig) & (sig >= 0))),
-                    "finite and >= 0 (m, m, m, rad, rad)")
-        check_range(errs, "seed", params["seed"], params["seed"] >= 0, "integer >= 0")
-        return errs
 
     # --- MuJoCo ---------------------------------------------------------------------------
     @staticmethod

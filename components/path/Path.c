@@ -14,24 +14,9 @@ const size_t MODEL_N_STATE = 0;
 
 static int is_circle(ModelInstance *m) { return strcmp(m->s[VR_shape], "circle") == 0; }
 
-int model_check(ModelInstance *m)
-{
-    int n = 0;
-    const char *shape = m->s[VR_shape];
-    if (strcmp(shape, "circle") != 0 && strcmp(shape, "clover") != 0) {
-        m->error(m, "shape = '%s' must be one of ['circle', 'clover']", shape);
-        n++;
-    }
-    double td = m->r[VR_duration], k = m->r[VR_size];
-    if (!(td > 0)) {
-        m->error(m, "duration = %.17g is out of range: allowed > 0 s", td);
-        n++;
-    }
-    if (!(k >= 0)) {
-        m->error(m, "size = %.17g is out of range: allowed >= 0 m", k);
-        n++;
-    }
-    return n;
+int model_check(ModelInstance *m) {
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
 }
 
 void model_init(ModelInstance *m) { (void)m; }

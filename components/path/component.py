@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from components.contract import Component, Type, check_range, out, param
+from components.contract import Component, Range, Type, out, param
 from components.pose import PA_DOT_UNITS, PA_UNITS
 
 
@@ -28,19 +28,14 @@ class DesiredPath(Component):
         out("Pd_dot", PA_DOT_UNITS, "Desired pose rate (analytic)", size=5),
         param("shape", "1", "circle", "circle or clover", type=Type.STRING,
               choices=("circle", "clover")),
-        param("size", "m", 0.05, "Circle radius k1 / clover amplitude k2 (paper: 0.05 / 0.02)"),
+        param("size", "m", 0.05, "Circle radius k1 / clover amplitude k2 (paper: 0.05 / 0.02)",
+              valid=Range(ge=0)),
         param("start", "m", (0.0875, 0.0, 0.4362), "Offset (cx, cy, cz): the circle's start "
               "point, the clover's centre", size=3),
-        param("duration", "s", 20.0, "Task duration Td"),
+        param("duration", "s", 20.0, "Task duration Td", valid=Range(gt=0)),
         param("tilt", "rad", float(np.pi / 6), "Circle plane tilt about x"),
         param("orientation", "rad", (0.0, 1.11), "Desired (alpha1, alpha2)", size=2),
     )
-
-    def check(self, params):
-        errs = self.check_choices(params)
-        check_range(errs, "duration", params["duration"], params["duration"] > 0, "> 0 s")
-        check_range(errs, "size", params["size"], params["size"] >= 0, ">= 0 m")
-        return errs
 
     def outputs(self, t, state, inputs, params):
         (x, y, z), vel = _path_floats(params["shape"], t, params["size"], params["duration"],

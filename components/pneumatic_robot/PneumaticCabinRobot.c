@@ -29,21 +29,8 @@ static void draw(const ModelInstance *m, unsigned long long step, double *out) {
 }
 
 int model_check(ModelInstance *m) {
-    const double *r = m->r;
-    char list[8 * PY_REPR_LEN], buf[32];
-    int n = cabin_check(m);
-    double tau = r[VR_tau], rmax = r[VR_rate_max];
-    n += real_range(m, isfinite(tau) && tau >= 0, "tau", tau, "0 <= tau < inf s");
-    n += real_range(m, isfinite(rmax) && rmax > 0, "rate_max", rmax, "0 < rate_max < inf m/s");
-    int ok = 1;
-    for (int j = 0; j < N_sigma_Pa; j++)
-        ok &= isfinite(r[VR_sigma_Pa + j]) && r[VR_sigma_Pa + j] >= 0;
-    if (!ok)
-        n += range_error(m, 0, "sigma_Pa", py_list(r + VR_sigma_Pa, N_sigma_Pa, list, sizeof list),
-                         "finite and >= 0 (m, m, m, rad, rad)");
-    snprintf(buf, sizeof buf, "%d", m->i[VR_seed]);
-    n += range_error(m, m->i[VR_seed] >= 0, "seed", buf, "integer >= 0");
-    return n;
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
 }
 
 void model_init(ModelInstance *m) {

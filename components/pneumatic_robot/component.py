@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from components import noise
-from components.contract import State, Type, check_range, out, param
+from components.contract import Range, State, Type, out, param
 from components.pose import PA_UNITS
 from components.robot.plant import ArmPlant
 
@@ -52,26 +52,16 @@ class PneumaticCabinRobot(ArmPlant):
     ports = ArmPlant.ports + (
         out("Pa_true", PA_UNITS, "End-effector pose FK(q) without the sensor noise (the "
             "truth a noisy run is scored against)", size=5, depends_on=("attitude",)),
-        param("tau", "s", 0.0, "Bellow time constant, commanded to actual rate (0: ideal)"),
+        param("tau", "s", 0.0, "Bellow time constant, commanded to actual rate (0: ideal)",
+              valid=Range(ge=0, finite=True)),
         param("rate_max", "m/s", RATE_MAX_DEFAULT,
-              "Bellow rate limit, |actual rate| <= rate_max (saturating, > 0)"),
+              "Bellow rate limit, |actual rate| <= rate_max (saturating, > 0)",
+              valid=Range(gt=0, finite=True)),
         param("sigma_Pa", PA_UNITS, 0.0, "Std of the Gaussian sensor noise added to Pa",
-              size=5),
-        param("seed", "1", 0, "Sensor noise generator seed (>= 0)", type=Type.INTEGER),
+              size=5, valid=Range(ge=0, finite=True)),
+        param("seed", "1", 0, "Sensor noise generator seed (>= 0)", type=Type.INTEGER,
+              valid=Range(ge=0)),
     )
-
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = super().check(params)
-        tau = params["tau"]
-        check_range(errs, "tau", tau, bool(np.isfinite(tau)) and tau >= 0, "0 <= tau < inf s")
-        rmax = params["rate_max"]
-        check_range(errs, "rate_max", rmax, bool(np.isfinite(rmax)) and rmax > 0,
-                    "0 < rate_max < inf m/s")
-        sig = np.asarray(params["sigma_Pa"])
-        check_range(errs, "sigma_Pa", sig.tolist(), bool(np.all(np.isfinite(sig) & (sig >= 0))),
-                    "finite and >= 0 (m, m, m, rad, rad)")
-        check_range(errs, "seed", params["seed"], params["seed"] >= 0, "integer >= 0")
-        return errs
 
     def initial_state(self, params: Mapping[str, Any]) -> State:
         state = super().initial_state(params)

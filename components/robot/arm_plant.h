@@ -17,30 +17,6 @@ static void cabin_geometry(const ModelInstance *m, ArmGeometry *g) {
     for (int i = 0; i < 3; i++) g->b0[i] = r[VR_b0 + i];
 }
 
-/* CabinRobot.check: one m->error per problem; returns their number. */
-static int cabin_check(ModelInstance *m) {
-    const double *r = m->r;
-    char buf[PY_REPR_LEN], allowed[96], list[8 * PY_REPR_LEN];
-    int n = 0;
-    n += real_range(m, r[VR_d] > 0, "d", r[VR_d], "d > 0 m");
-    n += real_range(m, r[VR_m0] > 0, "m0", r[VR_m0], "m0 > 0 kg");
-    n += real_range(m, r[VR_m1] > 0, "m1", r[VR_m1], "m1 > 0 kg");
-    n += real_range(m, r[VR_m2] > 0, "m2", r[VR_m2], "m2 > 0 kg");
-    double lo = r[VR_q_min], hi = r[VR_q_max];
-    n += real_range(m, lo > 0, "q_min", lo, "q_min > 0 m");
-    snprintf(allowed, sizeof allowed, "q_max > q_min = %s m", py_repr(lo, buf));
-    n += real_range(m, hi > lo, "q_max", hi, allowed);
-    int ok = 1;
-    /* strictly inside, as the Python model: a bellow on its limit starts saturated */
-    for (int i = 0; i < N_q0; i++) ok &= r[VR_q0 + i] > lo && r[VR_q0 + i] < hi;
-    if (!ok) {
-        char los[PY_REPR_LEN], his[PY_REPR_LEN];
-        snprintf(allowed, sizeof allowed, "q_min < q0[i] < q_max (%s..%s m)",
-                 py_repr(lo, los), py_repr(hi, his));
-        n += range_error(m, 0, "q0", py_list(r + VR_q0, N_q0, list, sizeof list), allowed);
-    }
-    return n;
-}
 
 static void cabin_mat_vec(const double J[30], const double *v, double out[5]) {
     for (int i = 0; i < 5; i++) {

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from components.contract import Component, State, check_range, inp, out, param
+from components.contract import Component, Range, State, inp, out, param
 from components.pose import PA_DDOT_UNITS, PA_DOT_UNITS, PA_UNITS
 from components.robot.kinematics import (
     ArmGeometry,
@@ -53,14 +53,18 @@ class ArmPlant(Component):
         out("kappa", "1/m", "Curvature per section, Eq. 2", size=2),
         out("l", "m", "Centreline arc length per section, Eq. 2", size=2),
         out("saturated", "1", "1 if a bellow hit q_min or q_max in the step that ended here"),
-        param("d", "m", 0.05, "Bellow distance from the section axis (arm radius)"),
-        param("m0", "kg", 5.0, "Base mass"),
-        param("m1", "kg", 0.5, "Section 1 mass"),
-        param("m2", "kg", 0.5, "Section 2 mass"),
+        param("d", "m", 0.05, "Bellow distance from the section axis (arm radius)",
+              valid=Range(gt=0)),
+        param("m0", "kg", 5.0, "Base mass", valid=Range(gt=0)),
+        param("m1", "kg", 0.5, "Section 1 mass", valid=Range(gt=0)),
+        param("m2", "kg", 0.5, "Section 2 mass", valid=Range(gt=0)),
         param("b0", "m", (0.0, 0.0, 0.1), "Base CM to arm root, base frame", size=3),
-        param("q0", "m", Q0_PAPER, "Initial bellow lengths", size=6),
-        param("q_min", "m", 0.12, "Lower bellow length limit (saturating)"),
-        param("q_max", "m", 0.28, "Upper bellow length limit (saturating)"),
+        # strictly inside: a bellow that starts on its limit is saturated from the start
+        param("q0", "m", Q0_PAPER, "Initial bellow lengths", size=6,
+              valid=Range(gt="q_min", lt="q_max")),
+        param("q_min", "m", 0.12, "Lower bellow length limit (saturating)", valid=Range(gt=0)),
+        param("q_max", "m", 0.28, "Upper bellow length limit (saturating)",
+              valid=Range(gt="q_min")),
     )
 
     def __init__(self) -> None:
@@ -73,22 +77,6 @@ class ArmPlant(Component):
     def geometry(params: Mapping[str, Any]) -> ArmGeometry:
         return ArmGeometry(d=params["d"], m0=params["m0"], m1=params["m1"], m2=params["m2"],
                            b0=tuple(params["b0"]))
-
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = self.check_choices(params)
-        check_range(errs, "d", params["d"], params["d"] > 0, "d > 0 m")
-        for m in ("m0", "m1", "m2"):
-            check_range(errs, m, params[m], params[m] > 0, f"{m} > 0 kg")
-        lo, hi = params["q_min"], params["q_max"]
-        check_range(errs, "q_min", lo, lo > 0, "q_min > 0 m")
-        check_range(errs, "q_max", hi, hi > lo, f"q_max > q_min = {lo} m")
-        q0 = params["q0"]
-        # strictly inside: a bellow that starts on its limit is saturated from the start;
-        # a list of floats: list(q0) would print each element as np.float64(...)
-        check_range(errs, "q0", np.asarray(q0, dtype=float).tolist(),
-                    bool(np.all((q0 > lo) & (q0 < hi))),
-                    f"q_min < q0[i] < q_max ({lo}..{hi} m)")
-        return errs
 
     def initial_state(self, params: Mapping[str, Any]) -> State:
         return {"q": np.array(params["q0"], dtype=float), "Pa_dot_prev": np.zeros(5),

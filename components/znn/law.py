@@ -15,18 +15,18 @@ from typing import Any
 
 import numpy as np
 
-from components.contract import Component, Type, check_range, param
-from components.controllers import check_controller_common, controller_ports, damped_pinv
+from components.contract import Component, Range, Type, param
+from components.controllers import controller_ports, damped_pinv
 from components.znn.activation import activation
 
 ZNN_PORTS = controller_ports((
     param("activation", "1", "psaf", "Activation function: laf (Eq. 22) or psaf (Eq. 23)",
           type=Type.STRING, choices=("laf", "psaf")),
-    param("p", "1", 3, "PSAF power (odd, >= 3)", type=Type.INTEGER),
-    param("xi", "1", 3.0, "PSAF sigmoid steepness (>= 2)"),
+    param("p", "1", 3, "PSAF power (odd, >= 3)", type=Type.INTEGER, valid=Range(ge=3, odd=True)),
+    param("xi", "1", 3.0, "PSAF sigmoid steepness (>= 2)", valid=Range(ge=2)),
     param("update_jacobian", "1", True, "Apply the Eq. 26 update (False: J stays J0)",
           type=Type.BOOLEAN),
-    param("qdot_eps", "m/s", 1e-6, "Damping of qdot^+ near qdot = 0 (> 0)"),
+    param("qdot_eps", "m/s", 1e-6, "Damping of qdot^+ near qdot = 0 (> 0)", valid=Range(gt=0)),
 ))
 
 
@@ -47,16 +47,6 @@ class ZnnLaw(Component):
         if self._pinv is None or self._pinv[0] != key:
             self._pinv = (key, damped_pinv(J, params["sigma_min"], params["damping"]))
         return self._pinv[1]
-
-    def check(self, params: Mapping[str, Any]) -> list[str]:
-        errs = self.check_choices(params)
-        check_range(errs, "gamma", params["gamma"], params["gamma"] > 0, "gamma > 0")
-        p = params["p"]
-        check_range(errs, "p", p, p >= 3 and p % 2 == 1, "odd integer p >= 3")
-        check_range(errs, "xi", params["xi"], params["xi"] >= 2, "xi >= 2")
-        check_range(errs, "qdot_eps", params["qdot_eps"], params["qdot_eps"] > 0, "> 0 m/s")
-        check_controller_common(errs, params)
-        return errs
 
     def law(self, t, state, inputs, params) -> np.ndarray:
         """Eq. 28: commanded bellow rates (m/s). Memoised on J, the law's inputs and

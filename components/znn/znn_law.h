@@ -14,27 +14,6 @@
 #include "py_check.h"
 #include "../controllers.h"
 
-/* ZnnController.check: one m->error per problem; returns their number. */
-static int znn_check(ModelInstance *m) {
-    const double *r = m->r;
-    const char *act = m->s[VR_activation];
-    char buf[128];
-    int n = 0;
-    if (!act || (strcmp(act, "laf") != 0 && strcmp(act, "psaf") != 0)) {
-        m->error(m, "activation = %s must be one of ['laf', 'psaf']",
-                 act ? py_str_repr(act, buf, sizeof buf) : "None");
-        n++;
-    }
-    n += real_range(m, r[VR_gamma] > 0, "gamma", r[VR_gamma], "gamma > 0");
-    int p = m->i[VR_p];
-    snprintf(buf, sizeof buf, "%d", p);
-    n += range_error(m, p >= 3 && p % 2 == 1, "p", buf, "odd integer p >= 3");
-    n += real_range(m, r[VR_xi] >= 2, "xi", r[VR_xi], "xi >= 2");
-#ifdef VR_qdot_eps  /* the ZNN formulations' qdot^+ guard; a law without Eq. 26 has none */
-    n += real_range(m, r[VR_qdot_eps] > 0, "qdot_eps", r[VR_qdot_eps], "> 0 m/s");
-#endif
-    return n + controller_check_common(m);
-}
 
 /* Eq. 28: qdot (m/s) from J^+ (P, 6x5 row-major) and the law's inputs. */
 static void znn_law(const ModelInstance *m, const double *P, double qdot[NQ]) {

@@ -14,7 +14,10 @@ enum { X_J = 0, X_QDOT_PREV = X_J + N_J, X_H_PREV = X_QDOT_PREV + NQ, X_PINV = X
        X_N = X_PINV + N_J };
 const size_t MODEL_N_STATE = X_N;
 
-int model_check(ModelInstance *m) { return znn_check(m); }
+int model_check(ModelInstance *m) {
+    (void)m;  /* every parameter range is declared on the ports: ports_check */
+    return 0;
+}
 
 void model_init(ModelInstance *m) {
     double *x = m->x;

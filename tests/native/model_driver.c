@@ -71,7 +71,7 @@ void drv_set_string(Driver *d, int vr, const char *value) {
 
 int drv_check(Driver *d) {
     d->errors[0] = '\0';
-    return model_check(&d->m);
+    return parameters_check(&d->m);
 }
 
 void drv_init(Driver *d) { model_init(&d->m); }

@@ -22,6 +22,7 @@
 
 #include "fmi2Functions.h"
 #include "model.h"
+#include "py_check.h"  /* used by the generated parameters_check */
 #include "ports.h"
 
 enum { KIND_INPUT = 0, KIND_OUTPUT = 1, KIND_PARAMETER = 2 };
@@ -145,7 +146,7 @@ static int refresh(Slave *sl)
 {
     if (!sl->dirty) return 0;
     if (sl->mode == MODE_INSTANTIATED || sl->mode == MODE_INIT) {
-        if (model_check(&sl->m) != 0) {
+        if (parameters_check(&sl->m) != 0) {
             log_error(sl, "outputs not available: invalid parameters (see above)");
             return 1;
         }
@@ -322,7 +323,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (!c) return fmi2Error;
     Slave *sl = slave_of(c);
     if (check_mode(sl, "fmi2ExitInitializationMode", M(MODE_INIT))) return fmi2Error;
-    int problems = model_check(&sl->m);
+    int problems = parameters_check(&sl->m);
     if (problems) {
         log_error(sl, "fmi2ExitInitializationMode: %d invalid parameter value%s (see above)",
                   problems, problems == 1 ? "" : "s");

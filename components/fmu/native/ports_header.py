@@ -6,11 +6,16 @@ Everything in it comes from the component's Python port declaration
 ``N_Pa`` (5); a component's ``native_constants`` (name -> number) become ``#define``s;
 the start values sit in tables indexed by value reference, which the shared
 plumbing copies into the instance at instantiation.
+
+It also defines the parameter checks, generated from each port's ``valid`` range and
+``choices`` with the Python messages word for word (``components.contract.Port.problem``):
+``ports_check(m)`` (the declared ranges alone) and ``parameters_check(m)`` (those, then the
+model file's own ``model_check`` only when they hold), which the FMI plumbing calls.
 """
 
 from __future__ import annotations
 
-from components.contract import Component, Kind, Type
+from components.contract import Component, Kind, Port, Range, Type
 
 _KIND = {Kind.INPUT: 0, Kind.OUTPUT: 1, Kind.PARAMETER: 2}
 _TYPE = {Type.REAL: 0, Type.INTEGER: 1, Type.BOOLEAN: 2, Type.STRING: 3}
@@ -18,6 +23,114 @@ _TYPE = {Type.REAL: 0, Type.INTEGER: 1, Type.BOOLEAN: 2, Type.STRING: 3}
 
 def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _c_text(text: str) -> str:
+    """A C string literal of ``text`` that printf prints as ``text``."""
+    return _c_string(text.replace("%", "%%"))
+
+
+def _bound_expr(component: type[Component], b, integer: bool) -> str:
+    """The C value of a bound: a literal, or the named parameter's value."""
+    if isinstance(b, str):
+        other = component.port(b)
+        if other.kind is not Kind.PARAMETER or other.is_vector or other.type is not Type.REAL:
+            raise ValueError(f"{component.__name__}: a range bound {b!r} must name a scalar "
+                             "Real parameter")
+        return f"m->r[VR_{b}]"
+    return str(int(b)) if integer else repr(float(b))
+
+
+def _range_check(component: type[Component], port: Port, rng: Range) -> list[str]:
+    """C statements that report ``port`` out of ``rng`` (one m->error, n += 1)."""
+    integer = port.type is Type.INTEGER
+    arr, ctype = ("m->i", "int") if integer else ("m->r", "double")
+    conds = []
+    for bound in (rng.lower(), rng.upper()):
+        if bound is not None:
+            conds.append(f"v {bound[0]} {_bound_expr(component, bound[1], integer)}")
+    if rng.finite and not integer:
+        conds.append("isfinite(v)")
+    if rng.odd:
+        conds.append("v % 2 != 0")
+    names = []  # the name bounds the message shows, in order
+    allowed = rng.text(port, lambda b: names.append(b) or "\0")
+    parts = allowed.split("\0")
+    fmt = "%s".join(p.replace("%", "%%") for p in parts)
+    lines = [f"    {{   /* {port.name}: {allowed.replace(chr(0), '').replace('*/', '* /')} */",
+             "        int ok = 1, any = 0;",
+             f"        for (int k = 0; k < N_{port.name}; k++) {{",
+             f"            {ctype} v = {arr}[VR_{port.name} + k];",
+             f"            ok &= {' && '.join(conds) or '1'};",
+             "            any |= v != 0;",
+             "        }",
+             "        (void)any;"]
+    if rng.nonzero:
+        lines.append("        ok &= any;")
+    lines += ["        if (!ok) {",
+              f"            char value[N_{port.name} * (PY_REPR_LEN + 2) + 4];"]
+    if port.is_vector:
+        lines.append(f"            py_list({arr} + VR_{port.name}, N_{port.name}, value, "
+                     "sizeof value);")
+    elif integer:
+        lines.append(f'            snprintf(value, sizeof value, "%d", {arr}[VR_{port.name}]);')
+    else:
+        lines.append(f"            py_repr({arr}[VR_{port.name}], value);")
+    args = ["value"]
+    for k, b in enumerate(names):
+        lines.append(f"            char b{k}[PY_REPR_LEN];")
+        args.append(f"py_repr(m->r[VR_{b}], b{k})")
+    text = _c_string(f"{port.name} = %s is out of range: allowed {fmt}")
+    lines += [f"            m->error(m, {text}, {', '.join(args)});",
+              "            n++;",
+              "        }",
+              "    }"]
+    return lines
+
+
+def _choices_check(port: Port) -> list[str]:
+    """C statements that report a string parameter outside its choices."""
+    ok = " || ".join(f"strcmp(s, {_c_string(c)}) == 0" for c in port.choices)
+    text = _c_text(f"{port.name} = ") + ' "%s" ' + \
+        _c_text(f" must be one of {list(port.choices)}")
+    return [f"    {{   /* {port.name}: one of {', '.join(port.choices)} */",
+            f"        const char *s = m->s[VR_{port.name}];",
+            f"        if (!s || !({ok})) {{",
+            "            char rep[256];",
+            f"            m->error(m, {text}, s ? py_str_repr(s, rep, sizeof rep) : \"None\");",
+            "            n++;",
+            "        }",
+            "    }"]
+
+
+def checks(component: type[Component]) -> list[str]:
+    """The C ``ports_check`` and ``parameters_check`` of ``component`` (see the module)."""
+    body = []
+    for port in component.ports_of(Kind.PARAMETER):
+        if port.choices:
+            body += _choices_check(port)
+        if port.valid is not None:
+            if port.type not in (Type.REAL, Type.INTEGER):
+                raise ValueError(f"{component.__name__}.{port.name}: a range needs a Real or "
+                                 "Integer parameter")
+            body += _range_check(component, port, port.valid)
+    return [
+        "/* The declared ranges and choices of the parameters (components.contract.Range),",
+        " * worded as the Python check: one m->error per problem; returns their number. */",
+        "static int ports_check(ModelInstance *m) {",
+        "    int n = 0;",
+        *body,
+        "    (void)m;",
+        "    return n;",
+        "}",
+        "",
+        "/* What the plumbing calls: the declared ranges, then (only when they hold) the",
+        " * model file's own model_check. */",
+        "static int parameters_check(ModelInstance *m) {",
+        "    int n = ports_check(m);",
+        "    return n ? n : model_check(m);",
+        "}",
+    ]
 
 
 def ports_header(component: type[Component], guid: str) -> str:
@@ -61,6 +174,11 @@ def ports_header(component: type[Component], guid: str) -> str:
         f"static const double START_REAL[N_VARS] = {{{', '.join(reals)}}};",
         f"static const int START_INT[N_VARS] = {{{', '.join(ints)}}};",
         f"static const char *const START_STRING[N_VARS] = {{{', '.join(strings)}}};",
+        "",
+        '#include "model.h"',
+        '#include "py_check.h"',
+        "",
+        *checks(component),
         "",
         f"#endif  /* {guard} */",
         "",

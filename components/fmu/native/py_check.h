@@ -1,6 +1,7 @@
-/* Parameter-check messages worded exactly as the Python components' ``check`` gives them
- * (components.contract.check_range): "<name> = <value> is out of range: allowed <range>",
- * with <value> printed as Python's repr would. Header-only: included by model files. */
+/* Values printed as Python's repr prints them, so that the C messages are worded exactly
+ * as the Python ones: the parameter checks generated into <FmuName>_ports.h
+ * (components.contract.Port.problem: "<name> = <value> is out of range: allowed <range>")
+ * and the models' own messages. Header-only. */
 #ifndef ZNN_PY_CHECK_H
 #define ZNN_PY_CHECK_H
 
@@ -92,21 +93,6 @@ static const char *py_str_repr(const char *text, char *out, size_t size) {
     out[len++] = quote;
     out[len] = '\0';
     return out;
-}
-
-/* One check_range: reports and returns 1 unless ok. */
-static int range_error(ModelInstance *m, int ok, const char *name, const char *value,
-                       const char *allowed) {
-    if (ok) return 0;
-    m->error(m, "%s = %s is out of range: allowed %s", name, value, allowed);
-    return 1;
-}
-
-/* check_range for a Real parameter. */
-static int real_range(ModelInstance *m, int ok, const char *name, double value,
-                      const char *allowed) {
-    char repr[PY_REPR_LEN];
-    return ok ? 0 : range_error(m, 0, name, py_repr(value, repr), allowed);
 }
 
 #endif

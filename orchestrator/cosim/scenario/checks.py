@@ -242,6 +242,7 @@ def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
     ports = info.ports()
     flat: dict[str, Any] = {}
     plural = f"{causality}s"
+    own = REGISTRY.get(info.model_name) if causality == "parameter" else None
     for pname, value in params.items():
         names = info.port_names(pname)  # a port, or one element such as "J0[3]"
         if not names or info.variables[names[0]].causality != causality:
@@ -271,10 +272,13 @@ def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
                 problems.append(f"{comp}.{n}: {err}")
                 continue
             lo, hi = info.ranges.get(n, (None, None))
-            if var.type == "Real" and ((lo is not None and v < lo) or (hi is not None and v > hi)):
+            # our own models' min/max come from their declared ranges, which their check()
+            # below reports in the words of the FMU's own message
+            if own is None and var.type == "Real" and \
+                    ((lo is not None and v < lo) or (hi is not None and v > hi)):
                 problems.append(f"{comp}.{n} = {v} is out of range [{lo}, {hi}]")
             flat[n] = v
-    cls = REGISTRY.get(info.model_name)
+    cls = own
     if cls is not None and causality == "parameter":
         problems.extend(f"{comp}.{msg}" for msg in _component_range_problems(cls, info, flat))
     return flat
