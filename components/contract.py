@@ -101,12 +101,14 @@ class Range:
         ok = bool(np.all(good))
         return ok and bool(np.any(v != 0)) if self.nonzero else ok
 
-    def text(self, port: Port, show: Callable[[str], str]) -> str:
+    def text(self, port: Port, show: Callable[[str], str] | None = None) -> str:
         """The allowed range as the message words it: e.g. ``d > 0 m``,
         ``0 <= update_gain <= 1``, ``q_min (0.12) < q0[i] < q_max (0.28) m``;
-        ``show(name)`` gives a name bound's value."""
+        ``show(name)`` gives a name bound's value (None: the name alone)."""
         def bound(b: Bound) -> str:
-            return f"{b} ({show(b)})" if isinstance(b, str) else repr(b)
+            if isinstance(b, str):
+                return b if show is None else f"{b} ({show(b)})"
+            return repr(b)
         x = f"{port.name}[i]" if port.is_vector else port.name
         lo, hi = self.lower(), self.upper()
         lo_s = None if lo is None else (bound(lo[1]), "<" if lo[0] == ">" else "<=")

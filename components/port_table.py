@@ -1,9 +1,10 @@
 """Markdown port tables generated from a component's port declaration.
 
-``port_table_markdown(cls)`` renders one table (name, kind, size, unit, start, description,
-feedthrough dependencies). Run ``python -m components.port_table`` to rewrite the table
-between the ``<!-- ports -->`` and ``<!-- /ports -->`` markers of each component README, so
-the tables never drift from the code (``tests/unit/test_readmes.py`` checks they are current).
+``port_table_markdown(cls)`` renders one table (name, kind, size, unit, start, description
+with the allowed values of a parameter, feedthrough dependencies). Run
+``python -m components.port_table`` to rewrite the table between the ``<!-- ports -->``
+and ``<!-- /ports -->`` markers of each component README, so the tables never drift from
+the code (``tests/unit/test_readmes.py`` checks they are current).
 """
 
 from __future__ import annotations
@@ -85,6 +86,8 @@ def port_table_markdown(cls: type[Component]) -> str:
         desc = p.description
         if p.choices:
             desc += "; one of " + ", ".join(f"`{c}`" for c in p.choices)
+        if p.valid is not None:
+            desc += f"; allowed: `{p.valid.text(p)}`"
         if p.kind is Kind.OUTPUT:
             deps = ", ".join(p.depends_on) if p.depends_on else "none"
         else:
