@@ -359,9 +359,9 @@ def test_a_normal_run_has_no_warning_and_prints_the_late_error(tmp_path):
 
 
 @pytest.mark.parametrize("sets, words", [
-    (["plant.q_min=0.19"], "q_min < q0[i] < q_max (0.19..0.28 m)"),   # q0 has a 0.19
+    (["plant.q_min=0.19"], "q_min (0.19) < q0[i] < q_max (0.28) m"),   # q0 has a 0.19
     (["plant.q_min=0"], "q_min = 0.0 is out of range"),
-    (["plant.q_min=0.3"], "q_max = 0.28 is out of range: allowed q_max > q_min = 0.3"),
+    (["plant.q_min=0.3"], "q_max = 0.28 is out of range: allowed q_max > q_min (0.3)"),
 ])
 def test_implausible_bellow_limits_are_refused(sets, words, tmp_path):
     args = [a for s in sets for a in ("--set", s)]

@@ -29,7 +29,7 @@ CASES = [
     ("ZnnController", {"p": 1}, ["p = 1", "odd integer p >= 3"]),
     ("ZnnController", {"xi": 1.5}, ["xi = 1.5", "xi >= 2"]),
     ("CabinRobot", {"q_min": 0.25, "q_max": 0.25}, ["q_max = 0.25", "q_max > q_min"]),
-    ("CabinRobot", {"q_min": 0.3, "q_max": 0.2}, ["q_max = 0.2", "q_max > q_min = 0.3"]),
+    ("CabinRobot", {"q_min": 0.3, "q_max": 0.2}, ["q_max = 0.2", "q_max > q_min (0.3)"]),
     ("ZnnController", {"activation": "relu"}, ["activation", "laf", "psaf"]),
 ]
 

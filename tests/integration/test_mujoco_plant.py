@@ -158,10 +158,10 @@ def test_saved_state_repeats_the_run_bit_for_bit(fmu):
 
 
 @pytest.mark.parametrize(("params", "text"), [
-    ({"discs": 1}, "discs = 1 is out of range: allowed integer 2..20"),
+    ({"discs": 1}, "discs = 1 is out of range: allowed integer 2 <= discs <= 20"),
     ({"base": "floating"}, "base = 'floating' must be one of ['free', 'translation', 'welded']"),
     ({"kp": -1.0}, "kp = -1.0 is out of range: allowed 0 < kp < inf N/m"),
-    ({"q_min": 0.3}, "q_max = 0.28 is out of range: allowed q_max > q_min = 0.3 m"),
+    ({"q_min": 0.3}, "q_max = 0.28 is out of range: allowed q_min (0.3) < q_max < inf m"),
 ])
 def test_fmu_and_twin_refuse_a_parameter_alike(fmu, params, text):
     p = MujocoCabinRobot.make_params(params)

@@ -331,8 +331,8 @@ def test_invalid_parameters_are_fmi2error_with_every_reason(unzip):
     e = exc.value
     assert e.function == "fmi2ExitInitializationMode" and e.status == "fmi2Error"
     for text in ("shape = 'square' must be one of ['circle', 'clover']",
-                 "duration = -1 is out of range: allowed > 0 s",
-                 "size = -2 is out of range: allowed >= 0 m"):
+                 "duration = -1.0 is out of range: allowed duration > 0 s",
+                 "size = -2.0 is out of range: allowed size >= 0 m"):
         assert text in str(e)
 
 

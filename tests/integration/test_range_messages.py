@@ -114,3 +114,16 @@ def test_the_comparison_sees_a_difference(fmus):
     got = fmus[cls].messages({"d": -1.0})
     assert len(got) == 1 and got == cls().check(cls.make_params({"d": -1.0}))
     assert got != cls().check(cls.make_params({"d": -2.0}))
+
+
+@pytest.mark.parametrize("inprocess", [False, True])
+def test_the_scenario_check_reports_a_range_once_in_the_fmus_words(project_fmus, inprocess):
+    """damping >= 0 is also the FMU's min = 0: the scenario check reports it once, as the
+    component's check words it (not a second, generic min/max message)."""
+    from orchestrator.cosim.scenario import ScenarioError, load_scenario
+
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("paper_circle", {"controller.damping": -1.0}, inprocess=inprocess)
+    cls = components.REGISTRY["ZnnController"]
+    want = [f"controller.{m}" for m in cls().check(cls.make_params({"damping": -1.0}))]
+    assert [p for p in info.value.problems if "damping" in p] == want
