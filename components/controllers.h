@@ -1,7 +1,8 @@
 /* What the controllers' C twins share (ZnnController, CausalZnnController,
  * BroydenController, ModelBasedController), as components/controllers.py does in Python:
- * the damped pseudo-inverse of J, J v, and the common parameter checks. Include after the
- * model's generated ports header: it uses its VR_ and N_ macros. No allocation. */
+ * the damped pseudo-inverse of J and J v (their parameter ranges are generated into the
+ * ports header). Include after the model's generated ports header: it uses its VR_ and N_
+ * macros. No allocation. */
 #ifndef ZNN_CONTROLLERS_H
 #define ZNN_CONTROLLERS_H
 

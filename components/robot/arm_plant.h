@@ -1,4 +1,4 @@
-/* The arm plant's parameter check and outputs (CabinRobot's), shared by CabinRobot.c and
+/* The arm plant's geometry and outputs (CabinRobot's), shared by CabinRobot.c and
  * PneumaticCabinRobot.c (which has CabinRobot's ports plus parameters). Include after the
  * model's generated ports header: it uses its VR_ and N_ macros. */
 #ifndef ZNN_ARM_PLANT_H

@@ -1,5 +1,5 @@
-/* ZnnController's law (Eq. 28), Eq. 26 step and parameter check (the damped pseudo-inverse
- * and the checks every controller shares are in ../controllers.h),
+/* ZnnController's law (Eq. 28) and Eq. 26 step (the damped pseudo-inverse every
+ * controller shares is in ../controllers.h; the parameter ranges are generated),
  * shared by ZnnController.c and CausalZnnController.c (which has the same law and
  * parameters) and KalmanZnnController.c (the law without Eq. 26, so no qdot_eps). Include
  * after the model's generated ports header: it uses its VR_ macros. No allocation. */

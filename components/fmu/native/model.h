@@ -8,9 +8,10 @@
  * Units are those of the port declaration (SI: m, rad, s).
  *
  * What the plumbing (fmi2_slave.c) guarantees a model file:
- * - model_check runs at exitInitializationMode, and before outputs are read in
- *   initialization mode (then model_init too); model_init and model_outputs only run
- *   after a successful model_check.
+ * - the parameter check runs at exitInitializationMode, and before outputs are read in
+ *   initialization mode (then model_init too): the declared ranges (ports_check, generated
+ *   into the ports header), then model_check; model_init and model_outputs only run after
+ *   both passed.
  * - m->step is 0 after initialization and counts fmi2DoStep calls (restored with the FMU
  *   state); use it with noise.h: noise_gauss(seed, m->step, index).
  * - m->t is the communication point; after a step it is currentCommunicationPoint + h.
@@ -44,8 +45,9 @@ struct ModelInstance {
 /* Defined by each model file. */
 extern const size_t MODEL_N_STATE;   /* doubles of explicit state */
 
-/* Check the parameters (at exitInitializationMode). Calls m->error once per problem, naming
- * the parameter and its allowed range; returns the number of problems (0: valid). */
+/* The model's own parameter checks, beyond the declared ranges (those are generated:
+ * ports_check), run once the ranges hold. Calls m->error once per problem, naming the
+ * parameter; returns the number of problems (0: valid). */
 int model_check(ModelInstance *m);
 
 /* The initial state m->x from the parameters (after a successful model_check). */
