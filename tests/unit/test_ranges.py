@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from components import REGISTRY
-from components.contract import Kind, Range, Type, param
+from components.contract import Component, Kind, Range, Type, param
 from components.fmu.description import model_description
 from components.fmu.native.ports_header import ports_header
 from components.port_table import port_table_markdown
@@ -150,3 +150,18 @@ def test_the_port_table_shows_each_range(cls):
         assert (p.valid is not None) == ("allowed: `" in row), p.name
         if p.valid is not None:
             assert f"allowed: `{p.valid.text(p)}`" in row.replace("\\|", "|"), p.name
+
+
+@pytest.mark.parametrize("bad", [
+    param("x", "m", 1.0, valid=Range(gt="v")),                       # names a vector
+    param("x", "m", 1.0, valid=Range(gt="nobody")),                  # names no port
+    param("x", "1", 1.0, valid=Range(ge=1, odd=True)),               # odd on a Real
+    param("x", "1", "a", type=Type.STRING, valid=Range(ge=0)),       # a range on a String
+])
+def test_the_c_generator_refuses_a_range_it_cannot_check(bad):
+    class Toy(Component):
+        fmu_name = "Toy"
+        ports = (param("v", "m", 1.0, size=2), bad)
+
+    with pytest.raises((ValueError, KeyError)):
+        ports_header(Toy, "{x}")

@@ -110,9 +110,10 @@ def checks(component: type[Component]) -> list[str]:
         if port.choices:
             body += _choices_check(port)
         if port.valid is not None:
-            if port.type not in (Type.REAL, Type.INTEGER):
+            if port.type not in (Type.REAL, Type.INTEGER) or \
+                    (port.valid.odd and port.type is not Type.INTEGER):
                 raise ValueError(f"{component.__name__}.{port.name}: a range needs a Real or "
-                                 "Integer parameter")
+                                 "Integer parameter (odd: Integer)")
             body += _range_check(component, port, port.valid)
     return [
         "/* The declared ranges and choices of the parameters (components.contract.Range),",
