@@ -31,7 +31,11 @@ from components.fmu.native.build import has_native
 from tests.range_cases import cases
 
 NATIVE = [cls for cls in components.REGISTRY.values() if has_native(cls)]
-CASES = [c for cls in NATIVE for c in cases(cls)]
+# MuJoCo's own model_check compiles the model (about 0.3 s) whenever the ranges hold, so its
+# valid cases are left to the other models: they run the same generated code
+SLOW_WHEN_VALID = {components.REGISTRY["MujocoCabinRobot"]}
+CASES = [c for cls in NATIVE for c in cases(cls)
+         if cls not in SLOW_WHEN_VALID or cls().check(cls.make_params(c.overrides))]
 
 
 class Checked:
