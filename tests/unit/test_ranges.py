@@ -122,7 +122,7 @@ def test_the_c_check_has_one_block_per_declared_range(cls):
     """ports_check in the generated header: a message for every range and choices, and no
     model file writes a range by hand (no "is out of range" text left in the C sources)."""
     header = ports_header(cls, "{x}")
-    body = header[header.index("static int ports_check"):]
+    body = header[header.index("static inline int ports_check"):]
     for p in cls.ports_of(Kind.PARAMETER):
         if p.valid is not None:
             assert f'"{p.name} = %s is out of range: allowed ' in body, p.name

@@ -57,16 +57,14 @@ def _range_check(component: type[Component], port: Port, rng: Range) -> list[str
     allowed = rng.text(port, lambda b: names.append(b) or "\0")
     parts = allowed.split("\0")
     fmt = "%s".join(p.replace("%", "%%") for p in parts)
-    lines = [f"    {{   /* {port.name}: {allowed.replace(chr(0), '').replace('*/', '* /')} */",
-             "        int ok = 1, any = 0;",
+    lines = [f"    {{   /* {port.name}: {rng.text(port).replace('*/', '* /')} */",
+             "        int ok = 1" + (", any = 0;" if rng.nonzero else ";"),
              f"        for (int k = 0; k < N_{port.name}; k++) {{",
              f"            {ctype} v = {arr}[VR_{port.name} + k];",
              f"            ok &= {' && '.join(conds) or '1'};",
-             "            any |= v != 0;",
+             *(["            any |= v != 0;"] if rng.nonzero else []),
              "        }",
-             "        (void)any;"]
-    if rng.nonzero:
-        lines.append("        ok &= any;")
+             *(["        ok &= any;"] if rng.nonzero else [])]
     lines += ["        if (!ok) {",
               f"            char value[N_{port.name} * (PY_REPR_LEN + 2) + 4];"]
     if port.is_vector:
@@ -118,7 +116,7 @@ def checks(component: type[Component]) -> list[str]:
     return [
         "/* The declared ranges and choices of the parameters (components.contract.Range),",
         " * worded as the Python check: one m->error per problem; returns their number. */",
-        "static int ports_check(ModelInstance *m) {",
+        "static inline int ports_check(ModelInstance *m) {",
         "    int n = 0;",
         *body,
         "    (void)m;",
@@ -127,7 +125,7 @@ def checks(component: type[Component]) -> list[str]:
         "",
         "/* What the plumbing calls: the declared ranges, then (only when they hold) the",
         " * model file's own model_check. */",
-        "static int parameters_check(ModelInstance *m) {",
+        "static inline int parameters_check(ModelInstance *m) {",
         "    int n = ports_check(m);",
         "    return n ? n : model_check(m);",
         "}",
