@@ -29,6 +29,7 @@
 #include <string.h>
 
 #include "model.h"
+#include "py_check.h"  /* used by the generated parameters_check */
 #include "ports.h"
 
 enum { ST_OK = 0, ST_DISCARD = 2, ST_ERROR = 3 };
@@ -199,7 +200,7 @@ static int refresh(Slave *sl)
 {
     if (!sl->dirty) return 0;
     if (sl->mode == MODE_INSTANTIATED || sl->mode == MODE_INIT) {
-        if (model_check(&sl->m) != 0) {
+        if (parameters_check(&sl->m) != 0) {
             log_error(sl, "outputs not available: invalid parameters (see above)");
             return 1;
         }
@@ -280,7 +281,7 @@ static int core_exit_init(Slave *sl)
 {
     const char *fn = SLAVE_FMI "ExitInitializationMode";
     if (check_mode(sl, fn, M(MODE_INIT))) return ST_ERROR;
-    int problems = model_check(&sl->m);
+    int problems = parameters_check(&sl->m);
     if (problems) {
         log_error(sl, "%s: %d invalid parameter value%s (see above)", fn, problems,
                   problems == 1 ? "" : "s");
