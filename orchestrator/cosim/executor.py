@@ -60,7 +60,7 @@ class PythonExecutor:
                 self._ops.append(self._screen(tuple(gets)))
             else:
                 self._ops.append(self._bind(c, self.cur))
-                if c.is_get and c.type != "String":
+                if c.is_get and c.in_row:
                     gets.append(c)
         self._delayed = [self._bind_delayed(c) for c in plan.delayed]
 
@@ -68,7 +68,7 @@ class PythonExecutor:
         """``c`` as an argument-free call on ``row``: straight into or out of its slots
         when they are contiguous, else through a scratch array."""
         unit = self.units[c.unit]
-        if c.type == "String":
+        if not c.in_row:
             return self._string_call(c)
         lo = int(c.slots[0]) if len(c.slots) else 0
         if np.array_equal(c.slots, np.arange(lo, lo + len(c.slots))):
@@ -109,7 +109,7 @@ class PythonExecutor:
     def _bind_delayed(self, c: Call) -> Callable[[np.ndarray], object]:
         """Sets a delayed input from the previous tick's row; a String one from the string
         table, which still holds the previous tick's values then."""
-        if c.type == "String":
+        if not c.in_row:
             op = self._string_call(c)
             return lambda prev: op()
         buf = np.empty(len(c.slots))

@@ -31,14 +31,20 @@ class FmuState:
 
 class FmuStates:
     """The state half of FmuUnit (it provides ``_call``, ``_c``, ``_live_states``,
-    ``can_get_state`` and the failure flags)."""
+    ``can_get_state`` and the failure flags). ``_STATE_CALLS``: the FMI functions, in
+    the order get, set, free, size, serialize, deserialize (FMI 3 spells them
+    ``fmi3GetFMUState``..)."""
+
+    _STATE_CALLS = ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
+                    "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate",
+                    "fmi2DeSerializeFMUstate")
 
     def get_state(self) -> FmuState:
         if not self.can_get_state:
-            raise UnitError(self.name, "fmi2GetFMUstate", "unsupported", self.time,
+            raise UnitError(self.name, self._STATE_CALLS[0], "unsupported", self.time,
                             "the FMU has canGetAndSetFMUstate = false")
         ptr = fmi2FMUstate()
-        self._call("fmi2GetFMUstate", ctypes.addressof(ptr))
+        self._call(self._STATE_CALLS[0], ctypes.addressof(ptr))
         state = FmuState(self, ptr)
         self._live_states[id(state)] = ptr
         return state
@@ -46,19 +52,19 @@ class FmuStates:
     def set_state(self, state: FmuState | bytes) -> None:
         if isinstance(state, bytes | bytearray):
             state = self.deserialize_state(bytes(state))
-        self._call("fmi2SetFMUstate", state.pointer)
+        self._call(self._STATE_CALLS[1], state.pointer)
 
     def serialize_state(self, state: FmuState) -> bytes:
         size = c_size_t()
-        self._call("fmi2SerializedFMUstateSize", state.pointer, ctypes.addressof(size))
+        self._call(self._STATE_CALLS[3], state.pointer, ctypes.addressof(size))
         buf = ctypes.create_string_buffer(size.value)
-        self._call("fmi2SerializeFMUstate", state.pointer, ctypes.addressof(buf), size.value)
+        self._call(self._STATE_CALLS[4], state.pointer, ctypes.addressof(buf), size.value)
         return buf.raw
 
     def deserialize_state(self, data: bytes) -> FmuState:
         buf = ctypes.create_string_buffer(data, len(data))
         ptr = fmi2FMUstate()
-        self._call("fmi2DeSerializeFMUstate", ctypes.addressof(buf), len(data),
+        self._call(self._STATE_CALLS[5], ctypes.addressof(buf), len(data),
                    ctypes.addressof(ptr))
         state = FmuState(self, ptr)
         self._live_states[id(state)] = ptr
@@ -68,6 +74,6 @@ class FmuStates:
         ptr = self._live_states.pop(id(state), None)
         if ptr is not None and self._c is not None and not self._closed and not self._failed:
             try:
-                self._call("fmi2FreeFMUstate", ctypes.addressof(ptr))
+                self._call(self._STATE_CALLS[2], ctypes.addressof(ptr))
             except UnitError:
                 pass

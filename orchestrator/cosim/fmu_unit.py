@@ -58,6 +58,7 @@ from orchestrator.cosim.fmi2_api import (
 from orchestrator.cosim.fmu_state import FmuState, FmuStates
 from orchestrator.cosim.fmu_values import FmuValues
 from orchestrator.cosim.model_info import (
+    binary_path,
     check_runnable,
     check_supported,
     dependencies_from,
@@ -73,12 +74,12 @@ _perf_ns = time.perf_counter_ns
 _INT_CALLS = {"Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 
 
-def _load_library(folder: Path, model_identifier: str) -> ctypes.CDLL:
+def _load_library(folder: Path, md) -> ctypes.CDLL:
     """The FMU's shared library, loaded as fmpy loads it (from its own folder, as some
     libraries expect to find their dependencies), without fmpy's wrappers of every
     function: the unit binds the ones it calls (``_bind``)."""
-    library_dir = folder / "binaries" / fmpy.platform
-    path = library_dir / f"{model_identifier}{fmpy.sharedLibraryExtension}"
+    path = folder / binary_path(md)
+    library_dir = path.parent
     if not path.is_file():
         raise FileNotFoundError(f"Cannot find shared library {path}.")
     cwd = os.getcwd()
@@ -101,7 +102,16 @@ def _model_description(folder: Path, cached: bool):
 
 
 class FmuUnit(FmuValues, FmuStates, Unit):
-    """Drives one FMI 2.0 co-simulation FMU (a ``.fmu`` file or an unzipped folder)."""
+    """Drives one FMI 2.0 co-simulation FMU (a ``.fmu`` file or an unzipped folder).
+    ``fmu3_unit.Fmu3Unit`` drives FMI 3.0 ones with the same choke point; ``open_fmu``
+    picks the one an FMU needs."""
+
+    # the FMI API this class calls: prototypes, optional ones, those without a status,
+    # and the names of the teardown calls
+    _PROTOTYPES, _OPTIONAL, _LIFECYCLE = PROTOTYPES, OPTIONAL, LIFECYCLE
+    _FREE, _TERMINATE, _FREE_STATE = "fmi2FreeInstance", "fmi2Terminate", "fmi2FreeFMUstate"
+    _STEP = "fmi2DoStep"
+    _status_name = staticmethod(status_name)
 
     def __init__(self, name: str, fmu: str | Path, *, log_size: int = 200,
                  log_sink: Callable[[str, int, str, str], None] | None = None,
@@ -127,7 +137,7 @@ class FmuUnit(FmuValues, FmuStates, Unit):
         self._bound: list[tuple[Buffers, np.ndarray]] = []  # alive while bound calls are
         self._fast: dict[str, Any] = {}
         # FMI function -> ns spent in it (Unit.timing); every key present: no .get per call
-        self.wall_ns: dict[str, int] = dict.fromkeys(PROTOTYPES, 0)
+        self.wall_ns: dict[str, int] = dict.fromkeys(self._PROTOTYPES, 0)
         try:
             if not self.fmu_path.is_dir():
                 t0 = _perf_ns()
@@ -144,9 +154,9 @@ class FmuUnit(FmuValues, FmuStates, Unit):
             self.can_serialize_state = bool(cs.canSerializeFMUstate)
             self.variables = variables_from(md)
             self.dependencies = dependencies_from(md)
-            self._dll = _load_library(self.unzip_dir, cs.modelIdentifier)
+            self._dll = _load_library(self.unzip_dir, md)
             self._fn = self._bind(self._dll)
-            self._fast = {k: f for k, f in self._fn.items() if k not in LIFECYCLE}
+            self._fast = {k: f for k, f in self._fn.items() if k not in self._LIFECYCLE}
         except BaseException:
             self._cleanup_dir()
             raise
@@ -154,11 +164,11 @@ class FmuUnit(FmuValues, FmuStates, Unit):
     # --- binding --------------------------------------------------------------------------
     def _bind(self, dll) -> dict[str, Any]:
         fns = {}
-        for fname, (restype, argtypes) in PROTOTYPES.items():
+        for fname, (restype, argtypes) in self._PROTOTYPES.items():
             try:
                 addr = ctypes.cast(getattr(dll, fname), c_void_p).value
             except AttributeError:
-                if fname in OPTIONAL:
+                if fname in self._OPTIONAL:
                     continue
                 raise
             fns[fname] = ctypes.CFUNCTYPE(restype, *argtypes)(addr)
@@ -184,7 +194,7 @@ class FmuUnit(FmuValues, FmuStates, Unit):
 
     def _usable(self, fname: str):
         """``fname`` outside ``_fast``: refused on a failed instance or when missing."""
-        if fname != "fmi2FreeInstance":
+        if fname != self._FREE:
             self.check_healthy(fname)
         fn = self._fn.get(fname)
         if fn is None:
@@ -210,15 +220,16 @@ class FmuUnit(FmuValues, FmuStates, Unit):
         if status == DISCARD and fname == "fmi2DoStep":
             self._discarded(mark)  # raises: terminated by request, or failed
         self._fail(fname)
-        label = status_name(status) or f"status {status}"
+        label = self._status_name(status) or f"status {status}"
         raise UnitError(self.name, fname, label, self.time, self._messages_since(mark))
 
-    def check_healthy(self, fname: str = "fmi2DoStep") -> None:
+    def check_healthy(self, fname: str | None = None) -> None:
         """Raise if the instance failed: only fmi2FreeInstance may be called on it."""
         if self._failed is not None:
-            raise UnitError(self.name, fname, "not called", self.time,
-                            f"the instance failed in {self._failed}; only fmi2FreeInstance "
-                            "may be called on it")
+            raise UnitError(self.name, fname or self._STEP,
+                            "not called", self.time, f"the instance failed in {self._failed}; "
+                            f"only {self._FREE} may be called on it")
+
 
     @property
     def needs_interpreter(self) -> bool:
@@ -327,13 +338,13 @@ class FmuUnit(FmuValues, FmuStates, Unit):
                 if self._failed is None:
                     try:
                         for ptr in list(self._live_states.values()):
-                            self._call("fmi2FreeFMUstate", ctypes.addressof(ptr))
+                            self._call(self._FREE_STATE, ctypes.addressof(ptr))
                         self._live_states.clear()
                         if self._initialized:
-                            self._call("fmi2Terminate")
+                            self._call(self._TERMINATE)
                     except UnitError as e:
                         self.terminate_error = e
-                self._usable("fmi2FreeInstance")(self._c)
+                self._usable(self._FREE)(self._c)
                 self._live_states.clear()
         finally:
             self._closed = True
@@ -364,4 +375,16 @@ class FmuUnit(FmuValues, FmuStates, Unit):
             pass
 
 
-__all__ = ["FmuUnit", "FmuState"]
+def open_fmu(name: str, fmu: str | Path, **kwargs) -> FmuUnit:
+    """The unit of FMU ``fmu`` (file or unzipped folder): an FmuUnit for FMI 2.0, an
+    ``Fmu3Unit`` for FMI 3.0; ``kwargs`` as FmuUnit takes them."""
+    from orchestrator.cosim.model_info import fmi_version_of
+
+    if (fmi_version_of(Path(fmu)) or "").startswith("3."):
+        from orchestrator.cosim.fmu3_unit import Fmu3Unit
+
+        return Fmu3Unit(name, fmu, **kwargs)
+    return FmuUnit(name, fmu, **kwargs)
+
+
+__all__ = ["FmuUnit", "FmuState", "open_fmu"]

@@ -139,13 +139,15 @@ def why_not(plan: Plan, units: Sequence[Unit]) -> str | None:
     for u in units:
         if not isinstance(u, FmuUnit):
             return f"{u.name} is not an FMU"
+        if getattr(u, "fmi_version", "2.0").startswith("3"):
+            return f"{u.name} is an FMI 3 FMU (the kernel calls FMI 2 functions)"
         if u.needs_interpreter:
             return f"{u.name} is a pythonfmu FMU (its slave runs in the interpreter)"
         missing = [f for f in FUNCTIONS if f not in u._fn]
         if missing:
             return f"{u.name} lacks {', '.join(missing)}"
-    if any(c.type == "String" for c in (*plan.calls, *plan.delayed)):
-        return "the plan has String calls"
+    if any(not c.in_row for c in (*plan.calls, *plan.delayed)):
+        return "the plan has String or Binary calls"
     try:
         library()
     except KernelUnavailable as exc:
@@ -273,7 +275,7 @@ class KernelExecutor:
         t = start + tick * h
         if result == NON_FINITE:
             gets = [c for c in self.plan.sequence[:out.index]
-                    if isinstance(c, Call) and c.is_get and c.type != "String"]
+                    if isinstance(c, Call) and c.is_get and c.in_row]
             raise_non_finite(self.plan, self.cur, gets, rows[tick - first], t)
             raise AssertionError("the kernel's screen and the Python one disagree")
         if out.phase == IN_STEP:

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from components.contract import Component
+from orchestrator.cosim.fmi3_info import dependencies3_from, refusal, variables3_from
 from orchestrator.cosim.ports import split_index
 from orchestrator.cosim.units import Variable, VariableQueries, flat_variables
 
@@ -31,17 +32,34 @@ class ModelInfoError(ValueError):
 
 
 def _check_version(version: str | None, name: str) -> None:
-    if version is not None and version != "2.0":
-        raise ModelInfoError(f"{name} is FMI {version}; this master runs FMI 2.0 "
+    if version is not None and version != "2.0" and not version.startswith("3."):
+        raise ModelInfoError(f"{name} is FMI {version}; this master runs FMI 2.0 and 3.0 "
                              "co-simulation FMUs")
+
+
+def is_fmi3(md) -> bool:
+    return md.fmiVersion.startswith("3.")
 
 
 def check_supported(md, name: str) -> None:
     """Raise ModelInfoError unless fmpy ModelDescription ``md`` (of FMU ``name``) is an
-    FMI 2.0 co-simulation model: the only kind this master runs."""
+    FMI 2.0 or 3.0 co-simulation model this master can drive (``fmi3_info.refusal``)."""
     _check_version(md.fmiVersion, name)
-    if md.coSimulation is None:
+    if is_fmi3(md):
+        why = refusal(md, name)
+        if why:
+            raise ModelInfoError(why)
+    elif md.coSimulation is None:
         raise ModelInfoError(f"{name} is not a co-simulation FMU (model exchange only)")
+
+
+def binary_path(md) -> str:
+    """The FMU's shared library of this platform, relative to the FMU root: FMI 2 names
+    the platform folder ``linux64``, FMI 3 ``x86_64-linux``."""
+    import fmpy
+
+    plat = fmpy.platform_tuple if is_fmi3(md) else fmpy.platform
+    return f"binaries/{plat}/{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
 
 
 def check_runnable(has: Callable[[str], bool], md, name: str) -> None:
@@ -49,10 +67,7 @@ def check_runnable(has: Callable[[str], bool], md, name: str) -> None:
     in it) carries the shared library of this platform, and the resources its kind needs:
     a PythonFMU binary loads its slave script from ``resources/`` and crashes the process
     when it is gone."""
-    import fmpy
-
-    ident = md.coSimulation.modelIdentifier
-    binary = f"binaries/{fmpy.platform}/{ident}{fmpy.sharedLibraryExtension}"
+    binary = binary_path(md)
     if not has(binary):
         raise ModelInfoError(f"{name} has no binary for this platform ({binary} is missing); "
                              "it cannot run here")
@@ -116,7 +131,10 @@ def start_value(sv) -> Any:
 
 
 def variables_from(md) -> dict[str, Variable]:
-    """Flat variables of an fmpy ModelDescription; ``x[i]`` names give port ``x``."""
+    """Flat variables of an fmpy ModelDescription; ``x[i]`` names give port ``x``; an
+    FMI 3 array gives its elements (``fmi3_info.variables3_from``)."""
+    if is_fmi3(md):
+        return variables3_from(md)
     variables: dict[str, Variable] = {}
     for sv in md.modelVariables:
         port, index = split_index(sv.name)
@@ -137,6 +155,8 @@ def variables_from(md) -> dict[str, Variable]:
 def dependencies_from(md) -> dict[str, tuple[str, ...]]:
     """Direct feedthrough per output from ModelStructure; an output without dependency
     information depends on every input (FMI 2.0, section 2.2.8)."""
+    if is_fmi3(md):
+        return dependencies3_from(md, variables_from(md))
     inputs = tuple(sv.name for sv in md.modelVariables if sv.causality == "input")
     listed = {u.variable.name: u for u in md.outputs}
     deps: dict[str, tuple[str, ...]] = {}
@@ -149,6 +169,16 @@ def dependencies_from(md) -> dict[str, tuple[str, ...]]:
         else:
             deps[sv.name] = tuple(d.name for d in u.dependencies if d.causality == "input")
     return deps
+
+
+def fmi_version_of(path: Path) -> str | None:
+    """The fmiVersion of an FMU file or unzipped folder."""
+    if path.is_dir():
+        import xml.etree.ElementTree as ET
+
+        for _, elem in ET.iterparse(path / "modelDescription.xml", events=("start",)):
+            return elem.get("fmiVersion")
+    return _fmi_version(path)
 
 
 def _fmi_version(path: Path) -> str | None:
@@ -169,7 +199,7 @@ _READ: dict[tuple, ModelInfo] = {}  # per process, by file identity
 
 def from_fmu(path: str | Path) -> ModelInfo:
     """Read an FMU's modelDescription; raises ModelInfoError for non-FMUs, model exchange
-    only FMUs and FMI versions other than 2.0. An unchanged file is read once per process."""
+    only FMUs, FMI versions other than 2.0 and 3.0, and FMI 3 features it does not run. An unchanged file is read once per process."""
     path = Path(path)
     if not path.exists():
         raise ModelInfoError(f"FMU not found: {path}")
@@ -196,11 +226,16 @@ def _from_fmu(path: Path) -> ModelInfo:
     check_runnable(_zip_has(path), md, path.name)
     variables = variables_from(md)
     ranges = {}
+    by_vr: dict[int, list[str]] = {}
+    for v in variables.values():  # an FMI 3 array's bounds hold for each element
+        by_vr.setdefault(v.vr, []).append(v.name)
     for sv in md.modelVariables:
         lo = getattr(sv, "min", None)
         hi = getattr(sv, "max", None)
         if lo is not None or hi is not None:
-            ranges[sv.name] = (None if lo is None else float(lo), None if hi is None else float(hi))
+            bounds = (None if lo is None else float(lo), None if hi is None else float(hi))
+            for flat in (by_vr.get(sv.valueReference, []) if is_fmi3(md) else [sv.name]):
+                ranges[flat] = bounds
     deps = dependencies_from(md)
     return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
                      description=md.description or "",

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from orchestrator.cosim.fmi_types import NOT_IN_ROW, call_name
 from orchestrator.cosim.ports import flat_names
 from orchestrator.cosim.units import Unit
 
@@ -154,16 +155,12 @@ def cycle_links(units: Sequence[Unit], cycle: Sequence[Connection]) -> list[str]
     return links
 
 
-# FMI type -> the suffix of its get and set calls (Enumeration travels as Integer)
-_SUFFIX = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
-           "Boolean": "Boolean", "String": "String"}
-
-
 @dataclass(frozen=True, eq=False)
 class Call:
-    """One FMI call of the tick: ``fmi`` (``fmi2GetReal``, ``fmi2SetInteger``, ...) on
-    ``unit`` for the value references ``vrs`` (flat ``names``), whose values go to or come
-    from ``slots`` of the signal row (String: of the string table)."""
+    """One FMI call of the tick: ``fmi`` (``fmi2GetReal``, ``fmi3SetFloat32``, ...) on
+    ``unit`` for the value references ``vrs`` (flat ``names``; the elements of an FMI 3
+    array share its value reference), whose values go to or come from ``slots`` of the
+    signal row (String and Binary: of the string table)."""
 
     unit: str
     fmi: str
@@ -174,7 +171,12 @@ class Call:
 
     @property
     def is_get(self) -> bool:
-        return self.fmi.startswith("fmi2Get")
+        return self.fmi[4:7] == "Get"
+
+    @property
+    def in_row(self) -> bool:
+        """Numeric: its values are in the signal row (String and Binary are not)."""
+        return self.type not in NOT_IN_ROW
 
 
 @dataclass(frozen=True)
@@ -210,12 +212,11 @@ class Plan:
 
 
 def _call(unit, get: bool, typ: str, names: list[str], slots: list[int]) -> Call:
-    return Call(unit.name, ("fmi2Get" if get else "fmi2Set") + _SUFFIX[typ], typ,
-                unit.vrs(names), np.array(slots, dtype=np.int64), tuple(names))
+    return Call(unit.name, call_name(unit.fmi_version, get, typ), typ, unit.vrs(names), np.array(slots, dtype=np.int64), tuple(names))
 
 
 def _by_type(unit, names: list[str]) -> dict[str, list[str]]:
-    """``names`` grouped by FMI type, in order (value references are unique per type)."""
+    """``names`` grouped by FMI type, in order."""
     groups: dict[str, list[str]] = {}
     for n in names:
         groups.setdefault(unit.variables[n].type, []).append(n)
@@ -224,11 +225,11 @@ def _by_type(unit, names: list[str]) -> dict[str, list[str]]:
 
 def _with_screens(calls: list[Call]) -> list[Call | Screen]:
     """A screen before each numeric set that follows a numeric get, and at the end
-    (String calls are not in the row: nothing to screen)."""
+    (String and Binary calls are not in the row: nothing to screen)."""
     out: list[Call | Screen] = []
     unscreened = False
     for c in calls:
-        if c.type != "String":
+        if c.in_row:
             if c.is_get:
                 unscreened = True
             elif unscreened:
@@ -249,8 +250,8 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     connection declares the conversion."""
     by_name = {u.name: u for u in units}
     outputs = [(u.name, o) for u in units for o in u.outputs()]
-    signals = [s for s in outputs if by_name[s[0]].variables[s[1]].type != "String"]
-    strings = [s for s in outputs if by_name[s[0]].variables[s[1]].type == "String"]
+    signals = [s for s in outputs if by_name[s[0]].variables[s[1]].type not in NOT_IN_ROW]
+    strings = [s for s in outputs if by_name[s[0]].variables[s[1]].type in NOT_IN_ROW]
     slot = {s: i for i, s in enumerate(signals)} | {s: i for i, s in enumerate(strings)}
     driver = {(c.target, c.input): c for c in connections}
     done: set[tuple[str, str]] = set()
@@ -284,7 +285,8 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
             if not ready:
                 continue
             needed = sorted({i for o in ready for i in u.dependencies.get(o, ())},
-                            key=lambda n: (u.variables[n].type, u.variables[n].vr))
+                            key=lambda n: (u.variables[n].type, u.variables[n].vr,
+                                           u.variables[n].index))
             emit_sets(u, needed)
             for typ, names in _by_type(u, ready).items():
                 calls.append(_call(u, True, typ, names, [slot[(u.name, o)] for o in names]))
@@ -299,10 +301,18 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     for u in units:  # every remaining connected input, for doStep
         emit_sets(u, [i for i in u.inputs()])
     delayed: list[Call] = []
+    merged: dict[tuple[str, str], tuple[list[str], list[int]]] = {}
     for c in connections:
         if c.delayed:
             tgt = by_name[c.target]
-            delayed.append(_call(tgt, False, tgt.variables[c.input].type, [c.input],
-                                 [slot[(c.source, c.output)]]))
+            typ = tgt.variables[c.input].type
+            if tgt.fmi_version.startswith("3"):  # one call per type: whole arrays
+                names, slots = merged.setdefault((c.target, typ), ([], []))
+                names.append(c.input)
+                slots.append(slot[(c.source, c.output)])
+                continue
+            delayed.append(_call(tgt, False, typ, [c.input], [slot[(c.source, c.output)]]))
+    for (target, typ), (names, slots) in merged.items():
+        delayed.append(_call(by_name[target], False, typ, names, slots))
     return Plan(_with_screens(calls), delayed, [u.name for u in units], signals, order,
                 strings, dependency_graph(units, connections))

@@ -38,6 +38,9 @@ class Variable:
     # an Enumeration's declared type: its name and its items, (name, value) in order
     declared_type: str = ""
     items: tuple[tuple[str, int], ...] = ()
+    # the type as the modelDescription names it (FMI 3 ``Float64`` for ``type`` Real;
+    # see ``fmi_types``); "" for FMI 2 and our components, where it is ``type``
+    fmi_type: str = ""
 
     def __post_init__(self):
         if not self.variability:  # FMI 2's default, which only a Real can take
@@ -94,12 +97,15 @@ _perf_ns = time.perf_counter_ns
 
 
 def timing_group(fname: str) -> str | None:
-    """``fmi2DoStep`` -> doStep; ``fmi2GetReal``.. -> get; ``fmi2SetReal``.. -> set;
-    the life cycle and state calls -> None (not reported)."""
-    if fname == "fmi2DoStep":
+    """``fmi2DoStep``/``fmi3DoStep`` -> doStep; ``fmi2GetReal``, ``fmi3GetFloat32``.. ->
+    get; the setters -> set; the life cycle and state calls -> None (not reported)."""
+    if fname in ("fmi2DoStep", "fmi3DoStep"):
         return "doStep"
-    for prefix, group in (("fmi2Get", "get"), ("fmi2Set", "set")):
-        if fname.startswith(prefix) and "FMUstate" not in fname and fname != "fmi2SetupExperiment":
+    if "FMUstate" in fname or "FMUState" in fname or fname == "fmi2SetupExperiment":
+        return None
+    for prefix, group in (("fmi2Get", "get"), ("fmi2Set", "set"), ("fmi3Get", "get"),
+                          ("fmi3Set", "set")):
+        if fname.startswith(prefix):
             return group
     return None
 
@@ -112,6 +118,7 @@ class Unit(VariableQueries, ABC):
     variables: dict[str, Variable]
     dependencies: dict[str, tuple[str, ...]]   # output -> inputs with direct feedthrough
     can_get_state: bool = True
+    fmi_version: str = "2.0"  # of the calls the plan names (our components: FMI 2's)
     wall_ns: dict[str, int]   # FMI function name -> wall time spent in it (ns)
     # what a call's measured time counts for in wall_ns: 1 (every call timed), 0 (not
     # timed), n (a sampled tick standing for n ticks; set by Master.run, see timed_ticks)

@@ -36,9 +36,9 @@ def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
     ``log_sink(unit, status, category, message)`` receives the FMU's log messages."""
     if spec.fmu is None:
         return InProcessUnit(spec.name, REGISTRY[spec.component])
-    from orchestrator.cosim.fmu_unit import FmuUnit
+    from orchestrator.cosim.fmu_unit import open_fmu
 
-    return FmuUnit(spec.name, spec.fmu, log_sink=log_sink)
+    return open_fmu(spec.name, spec.fmu, log_sink=log_sink)
 
 
 def _open(method):

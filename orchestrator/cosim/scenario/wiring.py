@@ -16,6 +16,7 @@ class _StaticUnit(VariableQueries):
 
     def __init__(self, name: str, info: ModelInfo):
         self.name, self.variables, self.dependencies = name, info.variables, info.dependencies
+        self.fmi_version = info.fmi_version
 
 
 def index_detail(info, name) -> str:
