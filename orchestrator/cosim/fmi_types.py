@@ -38,6 +38,10 @@ NOT_IN_ROW = frozenset({"String", "Binary"})
 FLOATS = frozenset({"Real", "Float32"})
 INTEGERS = frozenset({"Integer", "Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64",
                       "UInt64"})
+# the values of each integer type (FMI 2 Integer is Int32)
+INT_RANGE = {"Integer": (-2**31, 2**31 - 1), "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1),
+             "Int16": (-2**15, 2**15 - 1), "UInt16": (0, 2**16 - 1), "UInt32": (0, 2**32 - 1),
+             "Int64": (-2**63, 2**63 - 1), "UInt64": (0, 2**64 - 1)}
 EXACT_LIMIT = 2 ** 53  # the largest magnitude a float64 holds every integer up to
 
 

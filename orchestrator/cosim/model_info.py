@@ -9,7 +9,7 @@ version and kind, status names) live here too, for ``fmu_unit`` to share.
 from __future__ import annotations
 
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -197,22 +197,26 @@ def _fmi_version(path: Path) -> str | None:
 _READ: dict[tuple, ModelInfo] = {}  # per process, by file identity
 
 
-def from_fmu(path: str | Path) -> ModelInfo:
+def from_fmu(path: str | Path, structural: Mapping[int, int] | None = None) -> ModelInfo:
     """Read an FMU's modelDescription; raises ModelInfoError for non-FMUs, model exchange
-    only FMUs, FMI versions other than 2.0 and 3.0, and FMI 3 features it does not run. An unchanged file is read once per process."""
+    only FMUs, FMI versions other than 2.0 and 3.0, and FMI 3 features it does not run.
+    ``structural``: value reference -> value of FMI 3 structural parameters, for the array
+    sizes they give (their start values otherwise). An unchanged file is read once per
+    process."""
     path = Path(path)
     if not path.exists():
         raise ModelInfoError(f"FMU not found: {path}")
     st = path.stat()
-    key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    sizes = tuple(sorted((int(k), int(v)) for k, v in (structural or {}).items()))
+    key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, sizes)
     if key not in _READ:
-        _READ[key] = _from_fmu(path)
+        _READ[key] = _from_fmu(path, dict(sizes))
     info = _READ[key]  # a copy of its tables: a caller may edit them
     return replace(info, variables=dict(info.variables), dependencies=dict(info.dependencies),
                    ranges=dict(info.ranges))
 
 
-def _from_fmu(path: Path) -> ModelInfo:
+def _from_fmu(path: Path, structural: Mapping[int, int]) -> ModelInfo:
     import fmpy
 
     if not zipfile.is_zipfile(path):
@@ -224,7 +228,11 @@ def _from_fmu(path: Path) -> ModelInfo:
         raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
     check_supported(md, path.name)
     check_runnable(_zip_has(path), md, path.name)
-    variables = variables_from(md)
+    if is_fmi3(md):
+        variables = variables3_from(md, structural)
+        deps = dependencies3_from(md, variables)
+    else:
+        variables, deps = variables_from(md), dependencies_from(md)
     ranges = {}
     by_vr: dict[int, list[str]] = {}
     for v in variables.values():  # an FMI 3 array's bounds hold for each element
@@ -236,7 +244,6 @@ def _from_fmu(path: Path) -> ModelInfo:
             bounds = (None if lo is None else float(lo), None if hi is None else float(hi))
             for flat in (by_vr.get(sv.valueReference, []) if is_fmi3(md) else [sv.name]):
                 ranges[flat] = bounds
-    deps = dependencies_from(md)
     return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
                      description=md.description or "",
                      can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges)

@@ -249,7 +249,9 @@ def compile_plan(units: Sequence[Unit], connections: Sequence[Connection]) -> Pl
     check allows only equal types, or a numeric source into a Real target where the
     connection declares the conversion."""
     by_name = {u.name: u for u in units}
-    outputs = [(u.name, o) for u in units for o in u.outputs()]
+    # Binary outputs are not evaluated: they are not connected (the scenario check)
+    outputs = [(u.name, o) for u in units for o in u.outputs()
+               if u.variables[o].type != "Binary"]
     signals = [s for s in outputs if by_name[s[0]].variables[s[1]].type not in NOT_IN_ROW]
     strings = [s for s in outputs if by_name[s[0]].variables[s[1]].type in NOT_IN_ROW]
     slot = {s: i for i, s in enumerate(signals)} | {s: i for i, s in enumerate(strings)}

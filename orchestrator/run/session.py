@@ -273,7 +273,10 @@ class Simulation:
         self.close()
 
 
-_DTYPES = {"Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_}  # else float64
+_DTYPES = {"Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_,  # else float64
+           # FMI 3's other types (fmi_types)
+           "Float32": np.float32, "UInt64": np.uint64,
+           **dict.fromkeys(("Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64"), np.int64)}
 
 
 class _SummaryTap:

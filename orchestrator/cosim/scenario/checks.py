@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from components import REGISTRY
+from orchestrator.cosim.fmi_types import FLOATS, INT_RANGE, INTEGERS
 from orchestrator.cosim.model_info import ModelInfoError, from_component, from_fmu
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.scenario.model import (
@@ -229,11 +230,33 @@ def _check_components(comps, base, overrides, inprocess, problems):
             names = info.port_names(key) or info.port_names(split_index(key)[0])
             is_input = bool(names) and info.variables[names[0]].causality == "input"
             tables["inputs" if is_input else "parameters"][key] = value
+        info = _sized(info, fmu, tables["parameters"], problems)
         flat = _check_values(name, info, tables["parameters"], "parameter", problems)
         inputs = _check_values(name, info, tables["inputs"], "input", problems)
         result[name] = ComponentSpec(name, info, flat, fmu,
                                      None if fmu else info.model_name, inputs)
     return result
+
+
+def _sized(info, fmu, params, problems):
+    """``info`` with the array sizes the scenario's FMI 3 structural parameters give (the
+    start values give them otherwise)."""
+    structural = {k: v for k, v in params.items() if k in info.variables
+                  and info.variables[k].causality == "structuralParameter"}
+    if not structural or fmu is None:
+        return info
+    if any(_type_problem(info.variables[k].type, v) for k, v in structural.items()):
+        return info  # _check_values reports it
+    try:
+        return from_fmu(fmu, {info.variables[k].vr: v for k, v in structural.items()})
+    except (ModelInfoError, ValueError) as exc:
+        problems.append(f"{info.source}: {exc}")
+        return info
+
+
+def _role(var) -> str:
+    """An FMI 3 structural parameter is a parameter to the scenario."""
+    return "parameter" if var.causality == "structuralParameter" else var.causality
 
 
 def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
@@ -244,12 +267,12 @@ def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
     plural = f"{causality}s"
     for pname, value in params.items():
         names = info.port_names(pname)  # a port, or one element such as "J0[3]"
-        if not names or info.variables[names[0]].causality != causality:
+        if not names or _role(info.variables[names[0]]) != causality:
             known = sorted(p for p, n in ports.items()
-                           if info.variables[n[0]].causality == causality)
+                           if _role(info.variables[n[0]]) == causality)
             port, _ = split_index(pname)
             whole = info.port_names(port)
-            if whole and info.variables[whole[0]].causality == causality:
+            if whole and _role(info.variables[whole[0]]) == causality:
                 problems.append(f"{comp}.{pname}{index_detail(info, pname)}")
                 continue
             if whole:
@@ -271,7 +294,8 @@ def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
                 problems.append(f"{comp}.{n}: {err}")
                 continue
             lo, hi = info.ranges.get(n, (None, None))
-            if var.type == "Real" and ((lo is not None and v < lo) or (hi is not None and v > hi)):
+            if var.type in NUMBERS and ((lo is not None and v < lo) or
+                                        (hi is not None and v > hi)):
                 problems.append(f"{comp}.{n} = {v} is out of range [{lo}, {hi}]")
             flat[n] = v
     cls = REGISTRY.get(info.model_name)
@@ -304,14 +328,30 @@ def _component_range_problems(cls, info, flat) -> list[str]:
 
 
 def _type_problem(ftype: str, v: Any) -> str | None:
-    if ftype == "Real" and (isinstance(v, bool) or not isinstance(v, int | float)):
+    if ftype in FLOATS and (isinstance(v, bool) or not isinstance(v, int | float)):
         return f"{v!r} must be a number"
-    if ftype == "Real" and not math.isfinite(v):
+    if ftype in FLOATS and not math.isfinite(v):
         return f"{v!r} must be finite"
-    if ftype == "Integer" and (isinstance(v, bool) or not isinstance(v, int)):
+    if ftype in INTEGERS and (isinstance(v, bool) or not isinstance(v, int)):
         return f"{v!r} must be an integer"
+    if ftype in INT_RANGE and not INT_RANGE[ftype][0] <= v <= INT_RANGE[ftype][1]:
+        lo, hi = INT_RANGE[ftype]
+        return f"{v!r} does not fit an FMI 3 {ftype} ({lo}..{hi})"
+    if ftype == "Binary" and not (isinstance(v, str) and _is_hex(v)):
+        return f"{v!r} must be a string of hexadecimal digits (FMI 3 Binary)"
     if ftype == "Boolean" and not isinstance(v, bool):
         return f"{v!r} must be true or false"
     if ftype == "String" and not isinstance(v, str):
         return f"{v!r} must be a string"
     return None
+
+
+NUMBERS = FLOATS | INTEGERS
+
+
+def _is_hex(text: str) -> bool:
+    try:
+        bytes.fromhex(text)
+    except ValueError:
+        return False
+    return True

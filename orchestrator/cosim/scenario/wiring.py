@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from components import REGISTRY
 from orchestrator.cosim.model_info import ModelInfo
+from orchestrator.cosim.fmi_types import FLOATS
 from orchestrator.cosim.plan import Connection, CycleError, compile_plan
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.units import VariableQueries
@@ -55,18 +56,30 @@ def _resolve(ref, components, causality, problems, where):
     return comp, names
 
 
-CONVERTIBLE = ("Integer", "Boolean", "Enumeration")  # into Real, where declared
+# into Real (FMI 3 Float64), where declared: the types whose every value is exact in a
+# float64 (FMI 3 Int64 and UInt64 are not, beyond 2**53)
+CONVERTIBLE = ("Integer", "Boolean", "Enumeration", "Float32", "Int8", "UInt8", "Int16",
+               "UInt16", "UInt32")
 
 
 def type_problem(source: str, target: str, convert: bool) -> str:
     """Why a ``source``-typed output cannot drive a ``target``-typed input ("" if it can):
-    the same type, or a declared conversion of an Integer, Boolean or Enumeration into a
-    Real (exact: every int32 is a float64). Nothing converts implicitly."""
+    the same type (``fmi_types``: FMI 2 Real is FMI 3 Float64, Integer is Int32), or a
+    declared conversion into a Real of a type exact in a float64 (``CONVERTIBLE``).
+    Nothing converts implicitly; Binary is not connected."""
+    if source == "Binary" or target == "Binary":
+        return " (Binary variables are not connected by this master)"
     if source == target:
         return ""
     if target == "Real" and source in CONVERTIBLE:
         return "" if convert else " (declare the conversion: { to = \"...\", convert = true })"
     return " (no conversion between these types)"
+
+
+def type_label(v) -> str:
+    """``Real``, or ``Real (FMI 3 Float64)`` where the modelDescription names it so."""
+    return v.type if not v.fmi_type or v.fmi_type == v.type else \
+        f"{v.type} (FMI 3 {v.fmi_type})"
 
 
 def enum_text(v) -> str:
@@ -125,14 +138,15 @@ def check_connections(table, components, problems, broken=frozenset(),
                 sv, dv = sinfo.variables[sn], dinfo.variables[dn]
                 problem = type_problem(sv.type, dv.type, convert)
                 if problem:
-                    mismatches.append(f"type mismatch {sc}.{sn} is {sv.type}, "
-                                      f"{dc}.{dn} is {dv.type}{problem}")
+                    mismatches.append(f"type mismatch {sc}.{sn} is {type_label(sv)}, "
+                                      f"{dc}.{dn} is {type_label(dv)}{problem}")
                 elif sv.type == dv.type == "Enumeration" and sv.items and dv.items \
                         and sv.items != dv.items:
                     mismatches.append(f"enumeration mismatch {sc}.{sn} is {enum_text(sv)}, "
                                       f"{dc}.{dn} is {enum_text(dv)} (the items must be the "
                                       "same names with the same values)")
-                elif (sv.type == dv.type == "Real" and sv.physical_unit and dv.physical_unit
+                elif (sv.type == dv.type and sv.type in FLOATS and sv.physical_unit
+                      and dv.physical_unit
                       and sv.physical_unit != dv.physical_unit):
                     mismatches.append(f"unit mismatch {sc}.{sn} [{sv.physical_unit}] -> "
                                       f"{dc}.{dn} [{dv.physical_unit}]")

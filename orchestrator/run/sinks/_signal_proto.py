@@ -49,6 +49,15 @@ FIELD_TYPES = {
     "Integer": (_D.TYPE_SFIXED32, 5, 4, "<i4"),
     "Enumeration": (_D.TYPE_SFIXED32, 5, 4, "<i4"),
     "Boolean": (_D.TYPE_BOOL, 0, 1, "u1"),
+    # FMI 3's other types (fmi_types), each in the smallest fixed-width field that holds it
+    "Float32": (_D.TYPE_FLOAT, 5, 4, "<f4"),
+    "Int8": (_D.TYPE_SFIXED32, 5, 4, "<i4"),
+    "Int16": (_D.TYPE_SFIXED32, 5, 4, "<i4"),
+    "UInt8": (_D.TYPE_FIXED32, 5, 4, "<u4"),
+    "UInt16": (_D.TYPE_FIXED32, 5, 4, "<u4"),
+    "UInt32": (_D.TYPE_FIXED32, 5, 4, "<u4"),
+    "Int64": (_D.TYPE_SFIXED64, 1, 8, "<i8"),
+    "UInt64": (_D.TYPE_FIXED64, 1, 8, "<u8"),
 }
 
 
