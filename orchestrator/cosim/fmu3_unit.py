@@ -58,11 +58,11 @@ class Fmu3Unit(Fmu3Values, FmuUnit):
                              "use FmuUnit (or open_fmu)")
         self._structural = structural_parameters(self.model_description)
         self._hold: dict[int, Any] = {}
-        # doStep's out-arguments, read by check_status after a failing step
-        self._event, self._terminate = c_bool(False), c_bool(False)
-        self._early, self._last = c_bool(False), c_double(0.0)
-        self._step_args = tuple(ctypes.addressof(x) for x in
-                                (self._event, self._terminate, self._early, self._last))
+        # doStep's out-arguments (eventHandlingNeeded, terminateSimulation, earlyReturn;
+        # lastSuccessfulTime), read after the step; the C kernel writes the same ones
+        self.step_flags, self.last_time = (c_bool * 3)(), c_double(0.0)
+        base = ctypes.addressof(self.step_flags)
+        self._step_args = (base, base + 1, base + 2, ctypes.addressof(self.last_time))
         self._index()
 
     def _index(self) -> None:
@@ -89,15 +89,15 @@ class Fmu3Unit(Fmu3Values, FmuUnit):
     def check_status(self, fname: str, status: int, mark: int) -> int:
         """As FmuUnit's; fmi3Discard from doStep with ``terminateSimulation`` set is the
         FMU ending the run (FMI 3.0, section 4.2.1)."""
-        if status == DISCARD and fname == "fmi3DoStep" and self._terminate.value:
+        if status == DISCARD and fname == "fmi3DoStep" and self.step_flags[1]:
             self._terminated(mark)
         return super().check_status(fname, status, mark)
 
     def _terminated(self, mark: int) -> None:
         self._fast.pop("fmi3DoStep", None)  # only getters, terminate and free from now on
         msgs = self._messages_since(mark) if self._log_seq > mark else ""
-        stop = UnitTerminated(self.name, self.time, self._last.value, msgs)
-        self.time = self._last.value
+        stop = UnitTerminated(self.name, self.time, self.last_time.value, msgs)
+        self.time = self.last_time.value
         raise stop
 
     # --- life cycle ----------------------------------------------------------------------
@@ -132,13 +132,20 @@ class Fmu3Unit(Fmu3Values, FmuUnit):
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
-        self._terminate.value = self._early.value = False
+        self.step_flags[1] = self.step_flags[2] = False
+        mark = self._log_seq
         self._call("fmi3DoStep", t, h, True, *self._step_args)
-        if self._early.value:
-            self._fail("fmi3DoStep")
-            raise UnitError(self.name, "fmi3DoStep", "early return", t,
-                            f"it returned early at t = {self._last.value:.6g} s though "
-                            "early return was not allowed (earlyReturnAllowed = false)")
-        if self._terminate.value:
-            self._terminated(self._log_seq)
+        self.check_step_flags(mark)
         self.time = t + h
+
+    def check_step_flags(self, mark: int) -> None:
+        """After a passing fmi3DoStep (also by the C kernel, which writes the same flags):
+        an early return fails the step (it was not allowed); terminateSimulation ends the
+        run (UnitTerminated)."""
+        if self.step_flags[2]:
+            self._fail("fmi3DoStep")
+            raise UnitError(self.name, "fmi3DoStep", "early return", self.time,
+                            f"it returned early at t = {self.last_time.value:.6g} s though "
+                            "early return was not allowed (earlyReturnAllowed = false)")
+        if self.step_flags[1]:
+            self._terminated(mark)

@@ -159,6 +159,13 @@ class Fmu3Values:
         lay = self._whole(vrs)
         self._call_values(False, lay, np.ascontiguousarray(values, dtype=np.float64))
 
+    def inexact(self, fname: str, names: Sequence[str]) -> UnitError:
+        """The error of an Int64/UInt64 value the float64 row cannot hold exactly."""
+        self._fail(fname)
+        return UnitError(self.name, fname, "not exact", self.time,
+                         f"a {fname[7:]} value beyond 2**53 cannot travel exactly in the "
+                         f"float64 signal row ({', '.join(names)})")
+
     # --- the per-tick calls of the Python executor, bound once to the row --------------
     def bind_get(self, type_: str, vrs, out: np.ndarray, names: Sequence[str]
                  ) -> Callable[[], Any]:
@@ -180,9 +187,7 @@ class Fmu3Values:
             call(fname, *args)
             if wide and (buf > EXACT_LIMIT).any() or lay.suffix == "Int64" and \
                     (buf < -EXACT_LIMIT).any():
-                raise UnitError(self.name, fname, "not exact", self.time,
-                                f"a {lay.suffix} value beyond 2**53 cannot travel exactly in "
-                                f"the float64 signal row ({', '.join(names)})")
+                raise self.inexact(fname, names)
             out[:] = buf if pos is None else buf[pos]
         return get
 

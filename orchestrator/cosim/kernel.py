@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.cosim.executor import PythonExecutor, raise_non_finite
+from orchestrator.cosim.fmi_types import DTYPES
 from orchestrator.cosim.plan import Call, Plan, Screen
 from orchestrator.cosim.units import Unit
 
@@ -41,24 +42,34 @@ KINDS = {"fmi2GetReal": 0, "fmi2GetInteger": 1, "fmi2GetBoolean": 2, "fmi2SetRea
 SCREEN = 6
 FUNCTIONS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger",
              "fmi2SetInteger", "fmi2GetBoolean", "fmi2SetBoolean")
-DONE, FAILED_STATUS, NON_FINITE = 0, 1, 2
+# an FMI 3 unit's timing slots: every get counts as fmi3GetFloat64, every set likewise
+FUNCTIONS3 = ("fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64", "fmi3GetInt32",
+              "fmi3SetInt32", "fmi3GetBoolean", "fmi3SetBoolean")
+GET3, SET3 = 7, 8
+ELEMS = {t: i for i, t in enumerate(("Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16",
+                                     "Int32", "UInt32", "Int64", "UInt64", "Boolean"))}
+DONE, FAILED_STATUS, NON_FINITE, STEP_FLAGS, INEXACT = 0, 1, 2, 3, 4
 IN_DELAYED, IN_SEQUENCE, IN_STEP = 0, 1, 2
 
 
 class _Op(Structure):
-    _fields_ = [("kind", c_int32), ("unit", c_int32), ("n", c_int32), ("first", c_int32)]
+    _fields_ = [("kind", c_int32), ("unit", c_int32), ("n", c_int32), ("first", c_int32),
+                ("elem", c_int32), ("nvr", c_int32), ("vr3", c_int32), ("n_values", c_int32),
+                ("buf", c_int64), ("fn", c_void_p)]
 
 
 class _Unit(Structure):
     _fields_ = [("component", c_void_p), ("fn", c_void_p * len(FUNCTIONS)),
-                ("log_seq", c_void_p)]
+                ("log_seq", c_void_p), ("fmi3", c_int32), ("flags3", c_void_p),
+                ("last3", c_void_p)]
 
 
 class _Plan(Structure):
     _fields_ = [("n_signals", c_int32), ("n_ops", c_int32), ("n_delayed", c_int32),
                 ("n_steps", c_int32), ("units", c_void_p), ("ops", c_void_p),
                 ("delayed", c_void_p), ("vrs", c_void_p), ("slots", c_void_p),
-                ("steps", c_void_p), ("cur", c_void_p), ("scratch", c_void_p),
+                ("steps", c_void_p), ("vr3", c_void_p), ("pos", c_void_p),
+                ("hold", c_void_p), ("cur", c_void_p), ("scratch", c_void_p),
                 ("ints", c_void_p), ("ns", c_void_p)]
 
 
@@ -136,16 +147,25 @@ def why_not(plan: Plan, units: Sequence[Unit]) -> str | None:
     """Why the kernel cannot drive this plan, or None when it can."""
     from orchestrator.cosim.fmu_unit import FmuUnit
 
+    by_name = {u.name: u for u in units}
     for u in units:
         if not isinstance(u, FmuUnit):
             return f"{u.name} is not an FMU"
-        if getattr(u, "fmi_version", "2.0").startswith("3"):
-            return f"{u.name} is an FMI 3 FMU (the kernel calls FMI 2 functions)"
         if u.needs_interpreter:
             return f"{u.name} is a pythonfmu FMU (its slave runs in the interpreter)"
-        missing = [f for f in FUNCTIONS if f not in u._fn]
+        if _is_fmi3(u):
+            needed = {"fmi3DoStep"} | {c.fmi for c in (*plan.calls, *plan.delayed)
+                                       if c.unit == u.name}
+        else:
+            needed = set(FUNCTIONS)
+        missing = sorted(f for f in needed if f not in u._fn)
         if missing:
             return f"{u.name} lacks {', '.join(missing)}"
+    for c in (*plan.calls, *plan.delayed):
+        u = by_name[c.unit]
+        if _is_fmi3(u) and not c.is_get and not u._layout(c.names).complete:
+            return (f"{c.unit} sets part of an FMI 3 array ({', '.join(c.names[:3])}..); the "
+                    "other elements keep their last values in the Python executor")
     if any(not c.in_row for c in (*plan.calls, *plan.delayed)):
         return "the plan has String or Binary calls"
     try:
@@ -153,6 +173,10 @@ def why_not(plan: Plan, units: Sequence[Unit]) -> str | None:
     except KernelUnavailable as exc:
         return str(exc).splitlines()[0]
     return None
+
+
+def _is_fmi3(u) -> bool:
+    return getattr(u, "fmi_version", "2.0").startswith("3")
 
 
 def executor_for(plan: Plan, units: Sequence[Unit], kind: str = "auto"):
@@ -190,17 +214,30 @@ class KernelExecutor:
             np.int64)
         first = dict(zip(map(id, calls), np.cumsum([0] + [len(c.vrs) for c in calls]).tolist(),
                          strict=False))
+        self._fmi3_ops(calls)
 
         def ops(seq) -> ctypes.Array:
             arr = (_Op * max(len(seq), 1))()
             for k, c in enumerate(seq):
-                arr[k] = (_Op(SCREEN, 0, 0, 0) if isinstance(c, Screen) else
-                          _Op(KINDS[c.fmi], index[c.unit], len(c.vrs), first[id(c)]))
+                if isinstance(c, Screen):
+                    arr[k] = _Op(SCREEN, 0, 0, 0)
+                elif id(c) in self._op3:
+                    arr[k] = _Op(GET3 if c.is_get else SET3, index[c.unit], len(c.vrs),
+                                 first[id(c)], *self._op3[id(c)])
+                else:
+                    arr[k] = _Op(KINDS[c.fmi], index[c.unit], len(c.vrs), first[id(c)])
             return arr
 
         self._ops, self._delayed = ops(plan.sequence), ops(plan.delayed)
         self._units = (_Unit * len(self.units))()
         for k, u in enumerate(self.units):
+            if _is_fmi3(u):  # its gets and sets are in the ops; fn[0] is fmi3DoStep
+                fns = [ctypes.cast(u._fn["fmi3DoStep"], c_void_p).value] + [None] * 6
+                self._units[k] = _Unit(u._c.value, (c_void_p * len(FUNCTIONS))(*fns),
+                                       ctypes.addressof(u.log_count), 1,
+                                       ctypes.addressof(u.step_flags),
+                                       ctypes.addressof(u.last_time))
+                continue
             fns = [ctypes.cast(u._fn[f], c_void_p).value for f in FUNCTIONS]
             self._units[k] = _Unit(u._c.value, (c_void_p * len(FUNCTIONS))(*fns),
                                    ctypes.addressof(u.log_count))
@@ -214,10 +251,42 @@ class KernelExecutor:
         p.units, p.ops = ctypes.addressof(self._units), ctypes.addressof(self._ops)
         p.delayed = ctypes.addressof(self._delayed)
         for name, arr in (("vrs", self._vrs), ("slots", self._slots), ("steps", self._steps),
+                          ("vr3", self._vr3), ("pos", self._pos), ("hold", self._hold),
                           ("cur", self.cur), ("scratch", self._scratch), ("ints", self._ints),
                           ("ns", self._ns)):
             setattr(p, name, arr.ctypes.data)
         self._plan = p
+
+    def _fmi3_ops(self, calls) -> None:
+        """The FMI 3 calls' fields: value type, distinct value references (into ``_vr3``),
+        values (a region of ``_hold``, a set's filled with the values last set), function,
+        and each slot's position among the values (``_pos``, beside ``_slots``)."""
+        units = {u.name: u for u in self.units}
+        self._op3: dict[int, tuple] = {}
+        vr3, pos, regions, size = [], [], [], 0
+        for c in calls:
+            u = units[c.unit]
+            if not _is_fmi3(u):
+                pos.append(np.zeros(len(c.vrs), dtype=np.int64))
+                continue
+            lay = u._layout(c.names)
+            dtype = np.dtype(DTYPES[lay.suffix])
+            init = np.zeros(lay.n_values, dtype=dtype)
+            if not c.is_get:
+                init[:] = np.concatenate([u._held(int(v), lay.suffix) for v in lay.vrs])
+            regions.append((size, init))
+            self._op3[id(c)] = (ELEMS[lay.suffix], lay.nvr, len(vr3), lay.n_values, size,
+                                ctypes.cast(u._fn[c.fmi], c_void_p).value)
+            vr3 += lay.vrs.tolist()
+            pos.append(lay.positions.astype(np.int64))
+            size += -(-init.nbytes // 8) * 8  # 8-byte aligned
+        self._vr3 = np.array(vr3 or [0], dtype=np.uint32)
+        self._pos = np.concatenate(pos or [np.zeros(0, dtype=np.int64)]).astype(np.int64)
+        if not len(self._pos):
+            self._pos = np.zeros(1, dtype=np.int64)
+        self._hold = np.zeros(max(size, 8), dtype=np.uint8)
+        for off, init in regions:
+            self._hold[off:off + init.nbytes] = init.view(np.uint8)
 
     # read from what the kernel writes as it goes, so a signal raised right after the
     # call still finds how far it got
@@ -263,7 +332,7 @@ class KernelExecutor:
             None if prev is None else prev.ctypes.data, start, h,
             ticks.ctypes.data, weights.ctypes.data, len(ticks), ctypes.byref(out))
         for u, ns in zip(self.units, self._ns.tolist(), strict=True):
-            for f, v in zip(FUNCTIONS, ns, strict=True):
+            for f, v in zip(FUNCTIONS3 if _is_fmi3(u) else FUNCTIONS, ns, strict=True):
                 if v:
                     u.wall_ns[f] += v
         if self.ticks_stepped > first:  # as FmuUnit.do_step leaves it
@@ -283,10 +352,15 @@ class KernelExecutor:
             for j in range(out.index):  # the units before it finished the step
                 self.units[int(self._steps[j])].time = t + h
             self.units[k].time = t
-            self.units[k].check_status("fmi2DoStep", out.status, out.mark)
+            if result == STEP_FLAGS:
+                self.units[k].check_step_flags(out.mark)
+            self.units[k].check_status(self.units[k]._STEP, out.status, out.mark)
         else:
             c = (self.plan.delayed if out.phase == IN_DELAYED else self.plan.sequence)[out.index]
-            self.units[index_of(self.units, c.unit)].check_status(c.fmi, out.status, out.mark)
+            unit = self.units[index_of(self.units, c.unit)]
+            if result == INEXACT:
+                raise unit.inexact(c.fmi, c.names)
+            unit.check_status(c.fmi, out.status, out.mark)
         raise AssertionError("a failed status passed the choke point")
 
 
