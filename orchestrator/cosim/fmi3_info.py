@@ -129,3 +129,18 @@ def structural_parameters(md) -> dict[str, int]:
             if d.start is None}
     return {sv.name: sv.valueReference for sv in md.modelVariables
             if sv.valueReference in used}
+
+
+def bounds3(xml: bytes) -> dict[int, tuple[float | None, float | None]]:
+    """``min``/``max`` per value reference, read from the modelDescription itself (fmpy
+    0.3 reads them for Float and Int variables, not for the UInt ones)."""
+    import xml.etree.ElementTree as ET
+
+    out = {}
+    root = ET.fromstring(xml)
+    for el in root.findall("ModelVariables/*"):
+        lo, hi = el.get("min"), el.get("max")
+        if (lo is not None or hi is not None) and el.get("valueReference") is not None:
+            out[int(el.get("valueReference"))] = (None if lo is None else float(lo),
+                                                  None if hi is None else float(hi))
+    return out

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from components.contract import Component
-from orchestrator.cosim.fmi3_info import dependencies3_from, refusal, variables3_from
+from orchestrator.cosim.fmi3_info import bounds3, dependencies3_from, refusal, variables3_from
 from orchestrator.cosim.ports import split_index
 from orchestrator.cosim.units import Variable, VariableQueries, flat_variables
 
@@ -237,13 +237,16 @@ def _from_fmu(path: Path, structural: Mapping[int, int]) -> ModelInfo:
     by_vr: dict[int, list[str]] = {}
     for v in variables.values():  # an FMI 3 array's bounds hold for each element
         by_vr.setdefault(v.vr, []).append(v.name)
-    for sv in md.modelVariables:
+    if is_fmi3(md):
+        with zipfile.ZipFile(path) as z:
+            for vr, bounds in bounds3(z.read("modelDescription.xml")).items():
+                ranges.update(dict.fromkeys(by_vr.get(vr, []), bounds))
+    for sv in md.modelVariables if not is_fmi3(md) else ():
         lo = getattr(sv, "min", None)
         hi = getattr(sv, "max", None)
         if lo is not None or hi is not None:
-            bounds = (None if lo is None else float(lo), None if hi is None else float(hi))
-            for flat in (by_vr.get(sv.valueReference, []) if is_fmi3(md) else [sv.name]):
-                ranges[flat] = bounds
+            ranges[sv.name] = (None if lo is None else float(lo),
+                               None if hi is None else float(hi))
     return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
                      description=md.description or "",
                      can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from orchestrator.cosim.fmi_types import FLOATS
 from orchestrator.cosim.model_info import ModelInfo, from_fmu
 from orchestrator.cosim.scenario import Scenario, ScenarioError
 
@@ -18,27 +19,28 @@ def _port_rows(info: ModelInfo) -> list[str]:
     """One line per port: name and size, type, causality, variability, units (per element,
     distinct ones), description, then feedthrough (outputs) or start (parameters)."""
     rows = []
-    for causality in ("input", "output", "parameter"):
+    for causality in ("input", "output", "parameter", "structuralParameter"):
         ports = info.ports(causality)
         if not ports:
             continue
-        rows.append(f"{causality}s:")
+        rows.append(f"{'structural parameters' if causality[0] == 's' else causality + 's'}:")
         for port, names in ports.items():
             v = info.variables[names[0]]
             elems = [info.variables[n] for n in names]
-            # FMI 2 gives only a Real a unit
-            units = _distinct([(e.physical_unit or "1") if e.type == "Real" else "-"
+            # FMI 2 gives only a Real a unit, FMI 3 a Float32 or Float64
+            units = _distinct([(e.physical_unit or "1") if e.type in FLOATS else "-"
                                for e in elems], ", ")
             size = f"[1..{len(names)}]" if len(names) > 1 or names[0] != port else ""
             description = re.sub(r"\s*\(element \d+ of \d+\)$", "", v.description)
-            line = (f"  {port + size:<18} {_distinct([e.type for e in elems]):<11} "
-                    f"{causality:<9} {_distinct([e.variability for e in elems]):<10} "
+            # the type as the modelDescription names it (FMI 3: Float64, Int32, ...)
+            line = (f"  {port + size:<18} {_distinct([e.fmi_type or e.type for e in elems]):<11} "
+                    f"{'structural' if causality[0] == 's' else causality:<9} {_distinct([e.variability for e in elems]):<10} "
                     f"[{units}]  {description}")
             if causality == "output":
                 deps = sorted({info.variables[d].port for n in names
                                for d in info.dependencies.get(n, ())})
                 line += f"  (feedthrough from: {', '.join(deps) if deps else 'none'})"
-            if causality == "parameter":
+            if causality in ("parameter", "structuralParameter"):
                 starts = [info.variables[n].start for n in names]
                 line += f"  (start {starts[0] if len(starts) == 1 else starts})"
             rows.append(line)
