@@ -29,7 +29,7 @@ def raise_non_finite(plan: Plan, cur: np.ndarray, gets: Sequence[Call], row: np.
             cur[~np.isfinite(cur)] = 0.0
             names = [plan.signals[s][1] for s, v in zip(call.slots, values, strict=True)
                      if not np.isfinite(v)]
-            raise UnitError(call.unit, "fmi2GetReal", "non-finite output", t,
+            raise UnitError(call.unit, call.fmi, "non-finite output", t,
                             "non-finite values in " + ", ".join(names[:8])
                             + (" ..." if len(names) > 8 else ""))
         row[call.slots] = values

@@ -114,7 +114,7 @@ static void store(int elem, unsigned char *b, int64_t i, double v) {
     }
 }
 
-#define EXACT_LIMIT 9007199254740992.0 /* 2^53 */
+#define EXACT_LIMIT 9007199254740992LL /* 2^53 */
 
 /* One get or set (not a screen) on `row`; returns the FMI status, or -1 when an Int64 or
  * UInt64 value read does not fit the row exactly. */
@@ -155,12 +155,14 @@ static int call(const plan_t *p, const op_t *op, const double *from, int64_t wei
                                      (size_t)op->n_values);
         if (status > 1) break;
         for (size_t k = 0; k < n; k++) {
-            double v = load(op->elem, b, pos[k]);
-            if ((op->elem == E_I64 || op->elem == E_U64) && fabs(v) > EXACT_LIMIT) {
+            /* compared as integers: the nearest double of 2^53 + 1 is 2^53 */
+            int64_t i64 = op->elem == E_I64 ? ((const int64_t *)b)[pos[k]] : 0;
+            if ((op->elem == E_I64 && (i64 > EXACT_LIMIT || i64 < -EXACT_LIMIT)) ||
+                (op->elem == E_U64 && ((const uint64_t *)b)[pos[k]] > EXACT_LIMIT)) {
                 status = -1;
                 break;
             }
-            p->cur[slot[k]] = v;
+            p->cur[slot[k]] = load(op->elem, b, pos[k]);
         }
         break;
     }

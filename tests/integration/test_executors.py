@@ -4,7 +4,10 @@ non-finite outputs and delayed inputs, through the same choke point.
 
 Topologies: the bundled scenarios; ``stair`` (CStair ends the run) beside ``counter``
 (CCounter); the default causal circle with the C path FMU failing at 0.25 s or giving a
-non-finite radius; the causal circle with the plant's pose delayed by one step.
+non-finite radius; the causal circle with the plant's pose delayed by one step; two FMI 3
+CFmi3Arrays, ``a.y -> b.u`` delayed and ``b.z[1] -> a.u[2]`` (part of an array: the
+Python executor), or ``a.y -> b.u`` delayed alone, ending the run or reading an Int64 the
+row cannot hold.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from orchestrator.cosim.scenario import (
 from orchestrator.cosim.units import UnitError
 from orchestrator.run.session import Simulation
 from tests.foreign.build_c_fmu import build_c_fmu, build_c_path_fmu
+from tests.foreign.c_fmi3_build import build_c_fmi3_fmu
 
 STOP = 1.2  # s: two blocks of 500 ticks and part of a third
 
@@ -72,7 +76,52 @@ def foreign(tmp_path_factory):
                                                   ("c_counter", "CCounter"),
                                                   ("c_types", "CTypes"))}
     fmus["CPath"] = build_c_path_fmu(out)
+    fmus["CFmi3Arrays"] = build_c_fmi3_fmu("c_fmi3_arrays", out)
     return fmus
+
+
+def fmi3_arrays(fmus, partial=False, **a_params) -> str:
+    params = "\n".join(f"{k} = {v}" for k, v in a_params.items())
+    return f"""
+[simulation]
+start = 0.0
+stop = {STOP}
+step = 0.001
+[components.a]
+fmu = "{fmus['CFmi3Arrays']}"
+[components.a.parameters]
+n = 5
+{params}
+[components.b]
+fmu = "{fmus['CFmi3Arrays']}"
+[connections]
+"a.y" = {{ to = "b.u", delayed = true }}
+"b.z[1]" = "a.u[2]"
+""".replace('"b.z[1]" = "a.u[2]"', '"b.z[1]" = "a.u[2]"' if partial else "")
+
+
+@pytest.mark.parametrize("params", [{}, {"stop_after": 700}, {"stop_after": 500},
+                                    {"offset": 2**53 - 600}],
+                         ids=["arrays", "terminate", "terminate-at-block-end", "inexact"])
+def test_fmi3_units_give_the_same_bits_ends_and_errors_under_both_executors(foreign, params):
+    """FMI 3 arrays (one sized by a structural parameter), a delayed whole-array set,
+    terminateSimulation inside a block and on a block's last tick, and an Int64 output
+    that grows past 2**53 (refused, not rounded): the same under both."""
+    sc = check_scenario(fmi3_arrays(foreign, **params))
+    kernel, python = run(sc, "auto"), run(sc, "python")
+    assert_same(kernel, python)
+    partial = run(check_scenario(fmi3_arrays(foreign, partial=True, **params)), "auto")
+    assert partial["executor"] == "python" and "part of an FMI 3 array" in partial["reason"]
+    if "stop_after" in params:
+        assert python["terminated"].startswith("terminated by a")
+        assert python["ticks_done"] == params["stop_after"] + 1
+    elif "offset" in params:
+        message, unit, function, status, _ = python["error"]
+        assert (unit, function, status) == ("a", "fmi3GetInt64", "not exact")
+        # ticks = offset + steps passes 2**53 after step 601: ticks 0..600 are recorded
+        assert python["ticks_done"] == 601
+    else:
+        assert python["error"] is None and python["ticks_done"] == round(STOP / 0.001) + 1
 
 
 def stair(fmus, stop_at: float) -> str:

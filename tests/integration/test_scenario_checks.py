@@ -22,7 +22,7 @@ def expected(path: Path) -> list[str]:
 
 def make_fakes(folder: Path) -> None:
     write_fake_fmu(folder / "FAKE_me.fmu", "Me", vector("y", 1, "output"), cosim=False)
-    write_fake_fmu(folder / "FAKE_fmi3.fmu", "Three", vector("y", 1, "output"), version="3.0")
+    write_fake_fmu(folder / "FAKE_fmi1.fmu", "One", vector("y", 1, "output"), version="1.0")
     (folder / "FAKE_junk.fmu").write_text("not a zip")
     write_fake_fmu(folder / "FAKE_mm_plant.fmu", "MmPlant",
                    vector("Pa", 5, "output", "mm")

@@ -19,15 +19,20 @@
     <Float64 name="z" valueReference="5" causality="output" description="A u"><Dimension start="2"/></Float64>
     <Float64 name="x" valueReference="6" causality="output" unit="s" description="x[i] grows by h (sum(u) + i) per step"><Dimension valueReference="1"/></Float64>
     <Float64 name="total" valueReference="7" causality="output" unit="s" description="sum(x)"/>
+    <Int64 name="offset" valueReference="8" causality="parameter" variability="fixed" start="0" description="Added to ticks"/>
+    <Int64 name="ticks" valueReference="9" causality="output" variability="discrete" description="offset plus the number of doSteps"/>
+    <UInt32 name="stop_after" valueReference="10" causality="parameter" variability="fixed" start="0" description="The doStep that makes the number of doSteps equal to it terminates the simulation (0: never)"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="3" dependencies="2"/>
     <Output valueReference="5" dependencies="2"/>
     <Output valueReference="6" dependencies=""/>
     <Output valueReference="7" dependencies=""/>
+    <Output valueReference="9" dependencies=""/>
     <InitialUnknown valueReference="3" dependencies="2"/>
     <InitialUnknown valueReference="5" dependencies="2"/>
     <InitialUnknown valueReference="6" dependencies=""/>
     <InitialUnknown valueReference="7" dependencies=""/>
+    <InitialUnknown valueReference="9" dependencies=""/>
   </ModelStructure>
 </fmiModelDescription>

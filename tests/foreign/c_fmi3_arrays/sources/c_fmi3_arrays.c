@@ -4,6 +4,9 @@
  * A (Float64[2][3], parameter) -> z = A u (Float64[2], output, direct feedthrough);
  * n (UInt64, structural parameter, 1..8) sizes x (Float64[n], output, no feedthrough):
  * each doStep adds h * (sum(u) + i) to x[i] (i = 1..n); total = sum(x) (output).
+ * ticks (Int64, output) = offset (Int64, parameter) + the number of doSteps; the doStep
+ * that makes that number equal to stop_after (UInt32, parameter, 0: never) sets
+ * terminateSimulation.
  */
 #include <stddef.h>
 #include <stdbool.h>
@@ -15,6 +18,8 @@
 typedef struct {
     uint64_t n;
     double u[3], y[3], A[6], z[2], x[N_MAX], total;
+    int64_t offset, ticks, k;
+    uint32_t stop_after;
 } Model;
 
 #include "fmi3_common.c"
@@ -27,6 +32,9 @@ static const Var VARS[] = {
     {5, T_F64, offsetof(Model, z), 2, -1, 0, 0},
     {6, T_F64, offsetof(Model, x), 0, 1, 0, 0},
     {7, T_F64, offsetof(Model, total), 1, -1, 0, 0},
+    {8, T_I64, offsetof(Model, offset), 1, -1, 1, 0},
+    {9, T_I64, offsetof(Model, ticks), 1, -1, 0, 0},
+    {10, T_U32, offsetof(Model, stop_after), 1, -1, 1, 0},
 };
 
 static const Var *model_vars(size_t *n) {
@@ -50,6 +58,7 @@ static void model_outputs(Model *m) {
     }
     m->total = 0.0;
     for (size_t i = 0; i < n; i++) m->total += m->x[i];
+    m->ticks = (int64_t)((uint64_t)m->offset + (uint64_t)m->k);
 }
 
 static int model_step(Instance *inst, double t, double h, bool *terminate) {
@@ -62,5 +71,7 @@ static int model_step(Instance *inst, double t, double h, bool *terminate) {
     }
     double s = m->u[0] + m->u[1] + m->u[2];
     for (size_t i = 0; i < m->n; i++) m->x[i] += h * (s + (double)(i + 1));
+    m->k++;
+    *terminate = m->stop_after != 0 && m->k >= (int64_t)m->stop_after;
     return 0;
 }
