@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import stat
 import tempfile
 from pathlib import Path
 
 from orchestrator.cosim.scenario import Scenario, ScenarioError, load_scenario, parse_overrides
-from orchestrator.cosim.scenario.ssp import write_ssp
+from orchestrator.cosim.scenario.ssp import fmi3_notes, write_ssp
 from orchestrator.run.session import Simulation
 
 
@@ -68,6 +69,8 @@ def cmd_export(args) -> int:
     out = Path(args.out) if args.out else Path(f"{Path(scenario.path).stem}.ssp")
     check_target(out)  # before the calibration runs
     print(export_ssp(scenario, out))
+    for note in fmi3_notes(scenario):
+        print(f"note: {note}", file=sys.stderr)
     return 0
 
 

@@ -292,10 +292,9 @@ def test_an_early_return_fails_the_step_and_the_run(fmus, tmp_path, capsys):
 def test_an_int64_beyond_2_53_is_refused_not_rounded(fmus):
     text = scenario(f'[components.a]\nfmu = "{fmus["CFmi3Types"]}"\n'
                     f"[components.a.inputs]\nu_i64 = {2**60}\n")
-    for executor in ("python", "auto"):
-        with Simulation(check_scenario(text), executor=executor) as sim, \
-                pytest.raises(UnitError, match=r"fmi3GetInt64 returned not exact .*2\*\*53"):
-            sim.run()
+    with Simulation(check_scenario(text)) as sim, \
+            pytest.raises(UnitError, match=r"fmi3GetInt64 returned not exact .*2\*\*53"):
+        sim.run()  # the kernel alike: test_executors
 
 
 def test_the_unit_keeps_state_reports_fmu_errors_and_logs(fmus):
@@ -359,3 +358,36 @@ def test_a_run_writes_both_sinks_with_fmi3_types(fmus, tmp_path):
         np.testing.assert_array_equal(rrd[f"/a/y_{t}"][2][:, 0], ref, err_msg=t)
         assert summary["signals"][f"a.y_{t}"]["final"] == ref[-1]
     assert mcap["/x/x"][2].shape == (6, 3) and rrd["/x/z"][2].shape == (6, 2)
+
+
+def test_ssp_export_and_import_carry_fmi3_units_and_say_what_others_cannot(fmus, tmp_path,
+                                                                           capsys):
+    """Arrays (a structural size, a matrix parameter), an FMI 3 UInt32 parameter and a
+    Float64 into Float64 connection through an SSP archive: it reads back to the same
+    rows; the export notes that FMPy's and libcosim's SSP runners cannot run FMI 3 FMUs."""
+    from pyssp_standard.ssd import SSD
+
+    from orchestrator.cosim.scenario import load_scenario
+    from orchestrator.cosim.scenario.ssp import unpack
+
+    path = tmp_path / "mix.toml"
+    path.write_text(scenario(
+        f'[components.a]\nfmu = "{fmus["CFmi3Arrays"]}"\n[components.a.parameters]\n'
+        "n = 5\nA = [1.0, 2.0, 0.0, 0.0, 1.0, 0.5]\n"
+        f'[components.b]\nfmu = "{fmus["CFmi3Arrays"]}"\n'
+        f'[components.t]\nfmu = "{fmus["CFmi3Types"]}"\n[components.t.parameters]\n'
+        'stop_after = 9\n[connections]\n"a.y" = "b.u"\n"a.total" = "t.u_f64"\n'))
+    archive = tmp_path / "mix.ssp"
+    assert main(["export", str(path), "-o", str(archive)]) == 0
+    err = capsys.readouterr().err
+    assert "a, b, t are FMI 3 FMUs" in err and "FMPy's SSP simulation" in err
+    ssd = SSD(unpack(archive) / "SystemStructure.ssd")
+    comps = {c.name: {k.name for k in c.connectors} for c in ssd.system.elements}
+    assert {"x[5]", "n", "A[6]"} <= comps["a"] and {"u[1]", "u[2]", "u[3]"} <= comps["b"]
+    rows = []
+    for source in (path, archive):
+        with Simulation(load_scenario(source), keep_results=True) as sim:
+            sim.run()
+            rows.append(sim.master.results[:sim.master.ticks_done].tobytes())
+            assert sim.results()["a.x"].shape == (6, 5)
+    assert rows[0] == rows[1]

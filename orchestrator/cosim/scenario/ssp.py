@@ -23,6 +23,14 @@ What the other tools' readers need, so each runs the archive as it is (docs/desi
   the system's Annotations) and the algorithm and step for libcosim (a
   ``com.opensimulationplatform`` annotation in the DefaultExperiment).
 
+FMI 3 units (:func:`fmi3_notes`): SSP 1.0 knows FMI 2's types and scalar connectors only,
+so an FMI 3 array is exported as one connector per element (``Pa[1]``.., the master's flat
+names) and the FMI 3 types as the SSP 1.0 type that holds their values (Float32 as Real,
+Int8..UInt64 as Integer; Binary, like String, gets no connector). Our import reads such an
+archive back; the other tools cannot run it: FMPy's SSP simulation instantiates every
+FMU with its FMI 2 API (``FMU2Slave``) and libcosim runs FMI 1 and 2 only, so the export
+says so (``znn-cosim export`` prints the notes).
+
 In (:func:`ssp_to_toml`): the archive is unpacked into a cache folder keyed by its hash and
 turned into the scenario document the TOML loader reads (FMU paths absolute), so an archive
 goes through the same :func:`check_scenario` with the same messages.
@@ -88,6 +96,24 @@ def _ssv_value(typ: str, value: Any) -> str:
     return str(value)
 
 
+# the SSP 1.0 type that holds the values of each FMI 3 type (the module doc)
+SSP_TYPE = {"Float32": "Real", **dict.fromkeys(("Int8", "UInt8", "Int16", "UInt16", "UInt32",
+                                                "Int64", "UInt64", "Enumeration"),
+                                               "Integer")}
+
+
+def fmi3_notes(scenario: Scenario) -> list[str]:
+    """What an archive of ``scenario`` cannot carry to the other tools: one note when it
+    has FMI 3 units."""
+    units = [n for n, s in scenario.components.items() if s.info.fmi_version.startswith("3")]
+    if not units:
+        return []
+    return [f"{', '.join(units)} {'is an FMI 3 FMU' if len(units) == 1 else 'are FMI 3 FMUs'}"
+            ": SSP 1.0 has no FMI 3 types or arrays, so the archive names array elements "
+            "(x[1]..) and FMI 3 types as SSP 1.0 types; znn-cosim reads it back, FMPy's SSP "
+            "simulation (FMI 2 API only) and libcosim (FMI 1 and 2) cannot run it"]
+
+
 def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Path) -> Path:
     """Write ``scenario`` with ``parameters`` (component -> flat name -> value, e.g. the
     session's, with the calibrated ``J0[i]``) as the SSP archive ``out``."""
@@ -118,6 +144,7 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
     kinds = {"Real": lambda u: TypeReal(u or None), "Integer": lambda u: TypeInteger(),
              "Enumeration": lambda u: TypeInteger(), "Boolean": lambda u: TypeBoolean(),
              "String": lambda u: TypeString()}
+    kinds.update({t: kinds[k] for t, k in SSP_TYPE.items() if t not in kinds})
     connected = {(c.target, c.input) for c in scenario.connections}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -148,21 +175,23 @@ def write_ssp(scenario: Scenario, parameters: dict[str, dict[str, Any]], out: Pa
                 params = {k: v for k, v in parameters.get(name, spec.parameters).items()
                           if not _string_default(spec.info.variables[k], v)}
                 for var in spec.info.variables.values():
-                    if var.type == "String":
+                    if var.type in ("String", "Binary"):
                         continue
                     if var.causality == "output" or var.name in params or \
                             (name, var.name) in connected:
-                        comp.connectors.append(Connector(name=var.name, kind=var.causality,
+                        kind = "parameter" if var.causality == "structuralParameter" \
+                            else var.causality
+                        comp.connectors.append(Connector(name=var.name, kind=kind,
                                                          type_=kinds[var.type](
                                                              var.physical_unit)))
-                        if var.type == "Real" and var.physical_unit:
+                        if var.type in ("Real", "Float32") and var.physical_unit:
                             units.add(var.physical_unit)
                 if params:
                     ssv_path = Path(tmp) / f"{name}.ssv"
                     with SSV(ssv_path, mode="w") as ssv:
                         for pname, value in params.items():
                             var = spec.info.variables[pname]
-                            typ = "Integer" if var.type == "Enumeration" else var.type
+                            typ = SSP_TYPE.get(var.type, var.type)
                             ssv.add_parameter(pname, typ, value=_ssv_value(typ, value),
                                               unit=var.physical_unit or None)
                         for p in ssv.parameters:  # pyssp writes absent attributes as None
