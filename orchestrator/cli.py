@@ -193,8 +193,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     run imports none of their modules."""
     parser = argparse.ArgumentParser(
         prog="znn-cosim",
-        description="FMI 2.0 co-simulation of the ZNN model-free tracking controller for a "
-                    "space in-cabin robot with a pneumatic continuum arm.",
+        description="FMI 2.0 and 3.0 co-simulation of the ZNN model-free tracking controller "
+                    "for a space in-cabin robot with a pneumatic continuum arm.",
         epilog="Exit status: 0 ok, 1 run failed, 2 invalid input, 130 Ctrl-C, 143 SIGTERM.")
     parser.add_argument("--debug", action="store_true",
                         help="show the Python traceback of any error")

@@ -45,8 +45,9 @@ LIFECYCLE = frozenset({"fmi3InstantiateCoSimulation", "fmi3FreeInstance"})
 # export its functions (a call to a missing one is refused by name)
 OPTIONAL = frozenset({f for f in PROTOTYPES if f.startswith(("fmi3Get", "fmi3Set"))}
                      | {"fmi3EnterConfigurationMode", "fmi3ExitConfigurationMode",
-                        "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState", "fmi3SerializedFMUStateSize",
-                        "fmi3SerializeFMUState", "fmi3DeserializeFMUState"})
+                        "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState",
+                        "fmi3SerializedFMUStateSize", "fmi3SerializeFMUState",
+                        "fmi3DeserializeFMUState"})
 
 
 def status_name(status: int) -> str | None:

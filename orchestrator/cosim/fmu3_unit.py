@@ -31,8 +31,7 @@ from orchestrator.cosim.fmi3_api import (
     PROTOTYPES,
     status_name,
 )
-from orchestrator.cosim.fmi3_info import dependencies3_from, structural_parameters, \
-    variables3_from
+from orchestrator.cosim.fmi3_info import dependencies3_from, structural_parameters, variables3_from
 from orchestrator.cosim.fmu3_values import Fmu3Values
 from orchestrator.cosim.fmu_unit import FmuUnit
 from orchestrator.cosim.units import UnitError, UnitTerminated

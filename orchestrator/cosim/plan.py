@@ -212,7 +212,8 @@ class Plan:
 
 
 def _call(unit, get: bool, typ: str, names: list[str], slots: list[int]) -> Call:
-    return Call(unit.name, call_name(unit.fmi_version, get, typ), typ, unit.vrs(names), np.array(slots, dtype=np.int64), tuple(names))
+    return Call(unit.name, call_name(unit.fmi_version, get, typ), typ, unit.vrs(names),
+                np.array(slots, dtype=np.int64), tuple(names))
 
 
 def _by_type(unit, names: list[str]) -> dict[str, list[str]]:

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import stat
+import sys
 import tempfile
 from pathlib import Path
 

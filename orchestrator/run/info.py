@@ -33,8 +33,10 @@ def _port_rows(info: ModelInfo) -> list[str]:
             size = f"[1..{len(names)}]" if len(names) > 1 or names[0] != port else ""
             description = re.sub(r"\s*\(element \d+ of \d+\)$", "", v.description)
             # the type as the modelDescription names it (FMI 3: Float64, Int32, ...)
-            line = (f"  {port + size:<18} {_distinct([e.fmi_type or e.type for e in elems]):<11} "
-                    f"{'structural' if causality[0] == 's' else causality:<9} {_distinct([e.variability for e in elems]):<10} "
+            typ = _distinct([e.fmi_type or e.type for e in elems])
+            role = "structural" if causality == "structuralParameter" else causality
+            line = (f"  {port + size:<18} {typ:<11} {role:<9} "
+                    f"{_distinct([e.variability for e in elems]):<10} "
                     f"[{units}]  {description}")
             if causality == "output":
                 deps = sorted({info.variables[d].port for n in names

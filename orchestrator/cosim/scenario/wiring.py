@@ -5,8 +5,8 @@ connection."""
 from __future__ import annotations
 
 from components import REGISTRY
-from orchestrator.cosim.model_info import ModelInfo
 from orchestrator.cosim.fmi_types import FLOATS
+from orchestrator.cosim.model_info import ModelInfo
 from orchestrator.cosim.plan import Connection, CycleError, compile_plan
 from orchestrator.cosim.ports import parse_port_ref, split_index
 from orchestrator.cosim.units import VariableQueries
