@@ -195,16 +195,23 @@ def test_a_structural_parameter_sizes_the_array_and_arrays_connect(fmus):
 
 
 def test_part_of_an_array_can_be_driven(fmus):
-    """One element of an array input driven (the others keep their start values): the
-    Python executor runs it (and says why) and sets the whole array each time."""
+    """Elements of an array input driven by two calls (u[1] delayed, u[2] in the tick; u[3]
+    keeps its start value): each FMI call sets the whole array, the elements the other
+    call set keep their values. The Python executor runs it and says why."""
     text = scenario(f'[components.a]\nfmu = "{fmus["CFmi3Arrays"]}"\n'
+                    "[components.a.parameters]\nA = [3.0, 0.0, 0.0, 0.0, 1.0, 0.5]\n"
                     f'[components.b]\nfmu = "{fmus["CFmi3Arrays"]}"\n[connections]\n'
-                    '"a.total" = "b.u[2]"\n')
+                    '"a.total" = "b.u[2]"\n"a.ticks" = { to = "b.u[1]", delayed = true }\n')
+    with pytest.raises(ScenarioError, match="a.ticks is Int64, b.u.1. is Real"):
+        check_scenario(text)
+    text = text.replace('"a.ticks"', '"a.z[1]"')
     kernel, python = run_both(text)
     assert kernel["executor"] == "python" and "part of an FMI 3 array" in kernel["reason"]
-    total = python["results"]["a.total"]
-    np.testing.assert_array_equal(python["results"]["b.y"],
-                                  np.stack([np.full(6, 2.0), 2 * total, np.full(6, 6.0)], 1))
+    ours = python["results"]
+    start = read_model_description(str(fmus["CFmi3Arrays"])).modelVariables[2].start.split()
+    u1 = np.concatenate([[float(start[0])], ours["a.z"][:-1, 0]])  # the delayed one
+    np.testing.assert_array_equal(ours["b.y"], 2 * np.stack(
+        [u1, ours["a.total"], np.full(6, float(start[2]))], 1))
 
 
 def test_a_scenario_may_mix_fmi2_and_fmi3_units(fmus):
