@@ -398,3 +398,37 @@ def test_ssp_export_and_import_carry_fmi3_units_and_say_what_others_cannot(fmus,
             rows.append(sim.master.results[:sim.master.ticks_done].tobytes())
             assert sim.results()["a.x"].shape == (6, 5)
     assert rows[0] == rows[1]
+
+
+def test_a_c_host_loads_the_test_fmus_and_agrees_with_the_master(fmus, tmp_path):
+    """tests/native/c_host3.c (dlopen, no Python) steps CFmi3Arrays 5 times by H and
+    reads y, z, x (arrays, one call with nValues) and total: the master's last row, bit
+    for bit (printed with 17 digits)."""
+    import subprocess
+    import zipfile
+
+    from components.fmu.native.build import compiler, fmi_headers_dir, host_platform
+
+    host = tmp_path / "c_host3"
+    src = Path(__file__).parents[1] / "native" / "c_host3.c"
+    subprocess.run([*compiler(host_platform()), "-O2", f"-I{fmi_headers_dir()}", str(src),
+                    "-o", str(host), "-ldl", "-lm"], check=True, capture_output=True)
+    fmu = fmus["CFmi3Arrays"]
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(tmp_path / "unzipped")
+    md = read_model_description(str(fmu))
+    so = tmp_path / "unzipped" / "binaries" / "x86_64-linux" / "c_fmi3_arrays.so"
+    ports = {"y": (3, 3), "z": (5, 2), "x": (6, 3), "total": (7, 1)}
+    p = subprocess.run([str(host), str(so), md.instantiationToken, "5", repr(H),
+                        *(f"{vr}:{n}" for vr, n in ports.values())],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    theirs = {(int(vr), int(i)): float(v) for vr, i, v in
+              (line.split() for line in p.stdout.splitlines())}
+    with Simulation(check_scenario(scenario(f'[components.a]\nfmu = "{fmu}"\n')),
+                    keep_results=True) as sim:
+        sim.run()
+        ours = sim.results()
+    for port, (vr, n) in ports.items():
+        last = np.atleast_1d(ours[f"a.{port}"][-1])
+        assert [theirs[(vr, i)] for i in range(n)] == last.tolist(), port
