@@ -6,7 +6,10 @@ source, flags and compiler (``$XDG_CACHE_HOME/znn-cosim/kernel/<sha256>/kernel.s
 written to a temporary name and renamed). :func:`executor_for` gives a
 :class:`KernelExecutor` when the kernel can drive every unit of the plan, else the plain
 :class:`~orchestrator.cosim.executor.PythonExecutor` with the reason: in-process units,
-pythonfmu FMUs (their slaves need the interpreter), String calls, no compiler.
+pythonfmu FMUs (their slaves need the interpreter), String calls, a set of part of an FMI 3
+array, no compiler. FMI 3 units are driven with their typed calls on whole arrays
+(``_fmi3_ops``); a step that asks to terminate or returns early ends the block and is
+reported by the unit (``Fmu3Unit.check_step_flags``), as an Int64 the row cannot hold is.
 
 The kernel calls the units' FMI functions directly; when a call fails (a status above
 fmi2Warning) or a screen finds a non-finite value it returns, and the failure goes through
