@@ -175,8 +175,8 @@ class Simulation:
         outputs of the tick just evaluated; after ``step`` the unit is at the next tick and
         has not yet received that tick's inputs."""
         unit, names, scalar = self._resolve(ref)
-        if unit.variables[names[0]].type == "Real":
-            values = unit.get_real(unit.vrs(names)).copy()
+        if unit.variables[names[0]].type == "Real" and unit.fmi_version == "2.0":
+            values = unit.get_real(unit.vrs(names)).copy()  # FMI 3: by name (arrays)
         else:
             values = list(unit.get_values(names).values())
         return values[0] if scalar else np.asarray(values)
@@ -197,7 +197,7 @@ class Simulation:
             raise ValueError(f"cannot set {ref!r}: it is {what}; only inputs and tunable "
                              "parameters can be set while the simulation runs (parameters: "
                              "Simulation.load(..., overrides={...}))")
-        if unit.variables[names[0]].type == "Real":
+        if unit.variables[names[0]].type == "Real" and unit.fmi_version == "2.0":
             unit.set_real(unit.vrs(names), np.broadcast_to(np.asarray(value, float), len(names)))
         else:
             values = value if isinstance(value, list | tuple) else [value] * len(names)

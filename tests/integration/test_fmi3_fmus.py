@@ -432,3 +432,24 @@ def test_a_c_host_loads_the_test_fmus_and_agrees_with_the_master(fmus, tmp_path)
     for port, (vr, n) in ports.items():
         last = np.atleast_1d(ours[f"a.{port}"][-1])
         assert [theirs[(vr, i)] for i in range(n)] == last.tolist(), port
+
+
+def test_the_python_api_reads_and_sets_whole_arrays_and_elements(fmus):
+    """``Simulation.get``/``set`` on an FMI 3 array and on one element of it: the same
+    values as fmpy's FMU3Slave given the same calls."""
+    text = scenario(f'[components.a]\nfmu = "{fmus["CFmi3Arrays"]}"\n')
+    ref = _slave(fmus["CFmi3Arrays"], {})
+    with Simulation(check_scenario(text)) as sim:
+        sim.step()
+        ref.doStep(0.0, H)
+        np.testing.assert_array_equal(sim.get("a.x"), ref.getFloat64([6], 3))
+        assert sim.get("a.x[2]") == ref.getFloat64([6], 3)[1]
+        sim.set("a.u[2]", 9.0)
+        u = ref.getFloat64([2], 3)
+        u[1] = 9.0
+        ref.setFloat64([2], u)
+        np.testing.assert_array_equal(sim.get("a.u"), ref.getFloat64([2], 3))
+        sim.set("a.u", [5.0, 6.0, 7.0])
+        ref.setFloat64([2], [5.0, 6.0, 7.0])
+        np.testing.assert_array_equal(sim.get("a.y"), ref.getFloat64([3], 3))
+    ref.freeInstance()
