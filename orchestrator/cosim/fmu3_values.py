@@ -122,6 +122,8 @@ class Fmu3Values:
             vals = [values[n] for n in names]
             if lay.suffix == "Boolean":
                 vals = [bool(v) for v in vals]
+            elif lay.suffix == "Binary":  # bytes, or hex text as a scenario gives it
+                vals = [bytes.fromhex(v) if isinstance(v, str) else bytes(v) for v in vals]
             self._call_values(False, lay, self._gather(lay, names, vals))
 
     def get_values(self, names: list[str]) -> dict[str, Any]:

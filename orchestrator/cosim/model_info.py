@@ -1,9 +1,10 @@
 """Static description of a unit's model: variables and feedthrough, without instantiating it.
 
 Read from an FMU's modelDescription.xml (any FMI 2.0 or 3.0 co-simulation FMU; FMI 3's
-arrays and types through ``fmi3_info``) or from a component class of the contract. The scenario checks and the evaluation plan use this, so a scenario
-is fully checked before any FMU is loaded. The FMI facts the master relies on (supported
-version and kind, status names) live here too, for ``fmu_unit`` to share.
+arrays and types through ``fmi3_info``) or from a component class of the contract. The
+scenario checks and the evaluation plan use this, so a scenario is fully checked before any
+FMU is loaded. The FMI facts the master relies on (supported version and kind, status
+names) live here too, for ``fmu_unit`` to share.
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@ with the system cc (else zig cc, as our own build) and fmpy's FMI 3 headers, and
 from them the FMUs the master must refuse (:func:`refused_variant`).
 
 Each folder holds ``modelDescription.xml`` and ``sources/<modelIdentifier>.c``, which
-includes the shared plumbing ``c_fmi3_common/fmi3_common.c`` (copied into the FMU's
-sources). The FMU is named after the model (``CFmi3Types.fmu``).
+includes the shared plumbing ``c_fmi3_common/fmi3_common.h`` and ``.c`` (copied into the
+FMU's sources). The FMU is named after the model (``CFmi3Types.fmu``).
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ def build_c_fmi3_fmu(folder_name: str, out_dir: Path) -> Path:
     unzip = Path(out_dir) / f"{folder_name}_unzipped"
     shutil.rmtree(unzip, ignore_errors=True)
     shutil.copytree(source, unzip, ignore=shutil.ignore_patterns("README.md"))
-    shutil.copy2(HERE / "c_fmi3_common" / "fmi3_common.c", unzip / "sources")
+    for part in ("fmi3_common.c", "fmi3_common.h"):
+        shutil.copy2(HERE / "c_fmi3_common" / part, unzip / "sources")
     out = unzip / "binaries" / PLATFORM_TUPLE / f"{ident}.so"
     out.parent.mkdir(parents=True, exist_ok=True)
     subprocess.run([*compiler(host_platform()), "-O2", "-shared", "-fPIC",

@@ -453,3 +453,30 @@ def test_the_python_api_reads_and_sets_whole_arrays_and_elements(fmus):
         ref.setFloat64([2], [5.0, 6.0, 7.0])
         np.testing.assert_array_equal(sim.get("a.y"), ref.getFloat64([3], 3))
     ref.freeInstance()
+
+
+def test_binary_values_are_set_and_read_by_name_but_not_connected(fmus):
+    """A Binary input from the scenario (hex text) and the Binary output read with
+    ``Simulation.get`` equal fmpy's getBinary after the same steps; a Binary connection
+    and a value that is not hex are refused by the checks."""
+    body = (f'[components.a]\nfmu = "{fmus["CFmi3Types"]}"\n[components.a.inputs]\n'
+            'u_bin = "0a0bfe"\n')
+    with Simulation(check_scenario(scenario(body))) as sim:
+        for _ in range(3):
+            sim.step()
+        ours = sim.get("a.y_bin")
+    ref = _slave(fmus["CFmi3Types"], {})
+    ref.setBinary([27], [bytes.fromhex("0a0bfe")])
+    for k in range(3):
+        ref.doStep(k * H, H)
+    assert ours == ref.getBinary([28])[0] and isinstance(ours, bytes)
+    ref.freeInstance()
+    bad = body.replace('"0a0bfe"', '"xyz"') + (
+        f'[components.b]\nfmu = "{fmus["CFmi3Types"]}"\n[connections]\n'
+        '"a.y_bin" = "b.u_bin"\n')
+    with pytest.raises(ScenarioError) as info:
+        check_scenario(scenario(bad))
+    assert "a.u_bin: 'xyz' must be a string of hexadecimal digits (FMI 3 Binary)" \
+        in str(info.value)
+    assert "a.y_bin is Binary, b.u_bin is Binary (Binary variables are not connected" \
+        in str(info.value)

@@ -11,12 +11,14 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
+#include "fmi3_common.h"
 
 typedef enum { T_F32, T_F64, T_I8, T_U8, T_I16, T_U16, T_I32, T_U32, T_I64, T_U64, T_BOOL,
-               T_STR } VarType;
-static const size_t TYPE_SIZE[] = {4, 8, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(bool), 0};
+               T_STR, T_BIN } VarType;
+static const size_t TYPE_SIZE[] = {4, 8, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(bool), 0, 0};
 static const char *TYPE_NAME[] = {"Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16",
-                                  "Int32", "UInt32", "Int64", "UInt64", "Boolean", "String"};
+                                  "Int32", "UInt32", "Int64", "UInt64", "Boolean", "String",
+                                  "Binary"};
 #define STR_LEN 64
 
 typedef enum { INSTANTIATED, INIT_MODE, STEP_MODE, TERMINATED } Phase;
@@ -74,7 +76,7 @@ static size_t count_of(const Instance *inst, const Var *v) {
 /* One typed get or set: every value of each listed variable, in order. */
 static fmi3Status xfer(Instance *inst, const char *fn, VarType type, int set,
                        const fmi3ValueReference vrs[], size_t nvr, void *vals,
-                         size_t nValues) {
+                       size_t nValues, size_t *sizes) {
     size_t k = 0;
     if (!inst) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
@@ -103,7 +105,23 @@ static fmi3Status xfer(Instance *inst, const char *fn, VarType type, int set,
             return fmi3Error;
         }
         char *data = (char *)&inst->m + v->offset;
-        if (type == T_STR) {
+        if (type == T_BIN) {
+            for (size_t j = 0; j < n; j++) {
+                Bin *b = (Bin *)(data + j * sizeof(Bin));
+                if (set) {
+                    if (sizes[k + j] > BIN_MAX) {
+                        logf_(inst, fmi3Error, "%s: %zu bytes, at most %d", fn, sizes[k + j],
+                              BIN_MAX);
+                        return fmi3Error;
+                    }
+                    b->size = sizes[k + j];
+                    memcpy(b->data, ((const fmi3Binary *)vals)[k + j], b->size);
+                } else {
+                    sizes[k + j] = b->size;
+                    ((fmi3Binary *)vals)[k + j] = b->data;
+                }
+            }
+        } else if (type == T_STR) {
             for (size_t j = 0; j < n; j++) {
                 char *s = data + j * STR_LEN;
                 if (set) {
@@ -132,12 +150,12 @@ static fmi3Status xfer(Instance *inst, const char *fn, VarType type, int set,
     fmi3Status fmi3Get##Name(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,  \
                              CT values[], size_t nValues) {                               \
         return xfer((Instance *)i, "fmi3Get" #Name, T, 0, vr, nvr, (void *)values,      \
-                      nValues);                                                           \
+                    nValues, NULL);                                                       \
     }                                                                                     \
     fmi3Status fmi3Set##Name(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,  \
                              const CT values[], size_t nValues) {                         \
         return xfer((Instance *)i, "fmi3Set" #Name, T, 1, vr, nvr, (void *)values,      \
-                      nValues);                                                           \
+                    nValues, NULL);                                                       \
     }
 GETSET(Float32, T_F32, fmi3Float32)
 GETSET(Float64, T_F64, fmi3Float64)
@@ -333,11 +351,11 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String a, fmi3String b, fmi3S
 fmi3Status fmi3EnterEventMode(fmi3Instance i) { REFUSE(i, "fmi3EnterEventMode"); }
 fmi3Status fmi3GetBinary(fmi3Instance i, const fmi3ValueReference v[], size_t n,
                          size_t s[], fmi3Binary b[], size_t m) {
-    (void)v; (void)n; (void)s; (void)b; (void)m; REFUSE(i, "fmi3GetBinary");
+    return xfer((Instance *)i, "fmi3GetBinary", T_BIN, 0, v, n, (void *)b, m, s);
 }
 fmi3Status fmi3SetBinary(fmi3Instance i, const fmi3ValueReference v[], size_t n,
                          const size_t s[], const fmi3Binary b[], size_t m) {
-    (void)v; (void)n; (void)s; (void)b; (void)m; REFUSE(i, "fmi3SetBinary");
+    return xfer((Instance *)i, "fmi3SetBinary", T_BIN, 1, v, n, (void *)b, m, (size_t *)s);
 }
 fmi3Status fmi3GetClock(fmi3Instance i, const fmi3ValueReference v[], size_t n,
                         fmi3Clock c[]) {

@@ -38,6 +38,8 @@
     <String name="y_s" valueReference="24" causality="output" description="u_s plus the step count, in String"/>
     <UInt32 name="stop_after" valueReference="25" causality="parameter" variability="fixed" start="0" description="The doStep that makes the step count equal to it terminates the simulation (0: never)"/>
     <Boolean name="early_return" valueReference="26" causality="parameter" variability="fixed" start="false" description="Every doStep claims an early return"/>
+    <Binary name="u_bin" valueReference="27" causality="input" description="Binary input"><Start value="01ff"/></Binary>
+    <Binary name="y_bin" valueReference="28" causality="output" description="each byte of u_bin plus the step count"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="2" dependencies="1"/>
@@ -52,6 +54,8 @@
     <Output valueReference="20" dependencies="19"/>
     <Output valueReference="22" dependencies="21"/>
     <Output valueReference="24" dependencies="23"/>
+    <Output valueReference="28" dependencies="27"/>
+    <InitialUnknown valueReference="28" dependencies="27"/>
     <InitialUnknown valueReference="2" dependencies="1"/>
     <InitialUnknown valueReference="4" dependencies="3"/>
     <InitialUnknown valueReference="6" dependencies="5"/>

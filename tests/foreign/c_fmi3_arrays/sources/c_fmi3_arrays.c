@@ -8,9 +8,7 @@
  * that makes that number equal to stop_after (UInt32, parameter, 0: never) sets
  * terminateSimulation.
  */
-#include <stddef.h>
-#include <stdbool.h>
-#include <stdint.h>
+#include "fmi3_common.h"
 
 #define INSTANTIATION_TOKEN "{6a1f3e2c-3b51-4f9a-9e0d-f3f3f3f30002}"
 #define N_MAX 8

@@ -3,13 +3,11 @@
  *
  * k counts the doSteps. Each output is its input plus k, in its own type's arithmetic
  * (integers wrap; Float32 adds k * 0.25f in float), Boolean y = u xor (k odd), String
- * y = "<u>#<k>". Parameter stop_after (UInt32, 0: never): the doStep that makes
+ * y = "<u>#<k>", Binary y = each byte of u plus k (mod 256). Parameter stop_after (UInt32, 0: never): the doStep that makes
  * k == stop_after sets terminateSimulation. Parameter early_return (Boolean): every doStep
  * claims an early return, which a master that did not allow it must refuse.
  */
-#include <stddef.h>
-#include <stdbool.h>
-#include <stdint.h>
+#include "fmi3_common.h"
 
 #define INSTANTIATION_TOKEN "{6a1f3e2c-3b51-4f9a-9e0d-f3f3f3f30001}"
 
@@ -26,6 +24,7 @@ typedef struct {
     uint64_t u_u64, y_u64;
     bool u_b, y_b;
     char u_s[64], y_s[64];
+    Bin u_bin, y_bin;
     uint32_t stop_after;
     bool early_return;
     uint64_t k;
@@ -42,6 +41,7 @@ static const Var VARS[] = {
     IO(19, T_U64, u_u64, y_u64),  IO(21, T_BOOL, u_b, y_b),    IO(23, T_STR, u_s, y_s),
     {25, T_U32, offsetof(Model, stop_after), 1, -1, 1, 0},
     {26, T_BOOL, offsetof(Model, early_return), 1, -1, 1, 0},
+    IO(27, T_BIN, u_bin, y_bin),
 };
 
 static const Var *model_vars(size_t *n) {
@@ -56,6 +56,7 @@ static void model_reset(Model *m) {
     m->u_u16 = 65530; m->u_i32 = 2147483640; m->u_u32 = 4294967290u;
     m->u_i64 = -5000000000LL; m->u_u64 = 5000000000ULL; m->u_b = false;
     snprintf(m->u_s, sizeof m->u_s, "%s", "a");
+    m->u_bin.size = 2; m->u_bin.data[0] = 0x01; m->u_bin.data[1] = 0xff;
 }
 
 static void model_outputs(Model *m) {
@@ -72,6 +73,9 @@ static void model_outputs(Model *m) {
     m->y_u64 = m->u_u64 + k;
     m->y_b = m->u_b != (k % 2 == 1);
     snprintf(m->y_s, sizeof m->y_s, "%.40s#%llu", m->u_s, (unsigned long long)k);
+    m->y_bin.size = m->u_bin.size;
+    for (size_t j = 0; j < m->u_bin.size; j++)
+        m->y_bin.data[j] = (uint8_t)(m->u_bin.data[j] + k);
 }
 
 static int model_step(Instance *inst, double t, double h, bool *terminate) {
