@@ -230,7 +230,6 @@ class FmuUnit(FmuValues, FmuStates, Unit):
                             "not called", self.time, f"the instance failed in {self._failed}; "
                             f"only {self._FREE} may be called on it")
 
-
     @property
     def needs_interpreter(self) -> bool:
         """A pythonfmu FMU: its slave runs in this interpreter."""
