@@ -36,9 +36,9 @@ def make_unit(spec: ComponentSpec, log_sink=None) -> Unit:
     ``log_sink(unit, status, category, message)`` receives the FMU's log messages."""
     if spec.fmu is None:
         return InProcessUnit(spec.name, REGISTRY[spec.component])
-    from orchestrator.cosim.fmu_unit import FmuUnit
+    from orchestrator.cosim.fmu_unit import open_fmu
 
-    return FmuUnit(spec.name, spec.fmu, log_sink=log_sink)
+    return open_fmu(spec.name, spec.fmu, log_sink=log_sink)
 
 
 def _open(method):
@@ -175,8 +175,8 @@ class Simulation:
         outputs of the tick just evaluated; after ``step`` the unit is at the next tick and
         has not yet received that tick's inputs."""
         unit, names, scalar = self._resolve(ref)
-        if unit.variables[names[0]].type == "Real":
-            values = unit.get_real(unit.vrs(names)).copy()
+        if unit.variables[names[0]].type == "Real" and unit.fmi_version == "2.0":
+            values = unit.get_real(unit.vrs(names)).copy()  # FMI 3: by name (arrays)
         else:
             values = list(unit.get_values(names).values())
         return values[0] if scalar else np.asarray(values)
@@ -197,7 +197,7 @@ class Simulation:
             raise ValueError(f"cannot set {ref!r}: it is {what}; only inputs and tunable "
                              "parameters can be set while the simulation runs (parameters: "
                              "Simulation.load(..., overrides={...}))")
-        if unit.variables[names[0]].type == "Real":
+        if unit.variables[names[0]].type == "Real" and unit.fmi_version == "2.0":
             unit.set_real(unit.vrs(names), np.broadcast_to(np.asarray(value, float), len(names)))
         else:
             values = value if isinstance(value, list | tuple) else [value] * len(names)
@@ -273,7 +273,10 @@ class Simulation:
         self.close()
 
 
-_DTYPES = {"Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_}  # else float64
+_DTYPES = {"Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_,  # else float64
+           # FMI 3's other types (fmi_types)
+           "Float32": np.float32, "UInt64": np.uint64,
+           **dict.fromkeys(("Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64"), np.int64)}
 
 
 class _SummaryTap:
