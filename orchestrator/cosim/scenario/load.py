@@ -79,7 +79,11 @@ def build_fmus(text: str, base: Path | None = None) -> None:
         for folder in dict.fromkeys(f.parent for f in fmus):
             names = [f.stem for f in fmus if f.parent == folder]
             ensure_built(list(dict.fromkeys(names)), folder, log=_built_line,
-                         flavour="auto" if folder == FMU_DIR.resolve() else "python")
+                         flavour=_FLAVOURS[folder.relative_to(FMU_DIR.resolve()).as_posix()])
+
+
+# ensure_built's flavour for each folder of ours under FMU_DIR
+_FLAVOURS = {".": "auto", "fmi3": "fmi3", "python": "python"}
 
 
 def _built_line(message: str) -> None:

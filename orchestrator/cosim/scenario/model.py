@@ -39,6 +39,8 @@ FMU_DIR = PROJECT_ROOT / "fmus" if is_source_checkout() else user_cache_dir() / 
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_circle_causal.toml"
 # where the bundled scenarios point for our FMUs ("../fmus/<name>.fmu")
 _BUNDLED_FMU_REF = SCENARIO_DIR.parent / "fmus"
+# the folders of our builds under it: native FMI 2.0, native FMI 3.0, pythonfmu
+OUR_FMU_SUBDIRS = ("", "fmi3", "python")
 
 
 TOO_DEEP = "nested too deeply to read (arrays or inline tables within each other)"
@@ -109,20 +111,21 @@ def parse_overrides(items: list[str] | None) -> dict[str, Any]:
 
 def resolve_fmu(base: Path, ref: str) -> Path:
     """The FMU file of ``fmu = ref`` in a scenario in folder ``base``. One of our models
-    named where the bundled scenarios point (``../fmus/<name>.fmu``, or ``python/`` under
-    it) is the one in FMU_DIR, which is elsewhere for an installed package."""
+    named where the bundled scenarios point (``../fmus/<name>.fmu``, or ``python/`` or
+    ``fmi3/`` under it) is the one in FMU_DIR, which is elsewhere for an installed package."""
     fmu = (base / ref).resolve()
     ref_dir = _BUNDLED_FMU_REF.resolve()
-    if fmu.stem in REGISTRY and fmu.parent in (ref_dir, ref_dir / "python"):
+    if fmu.stem in REGISTRY and fmu.parent in [ref_dir / sub for sub in OUR_FMU_SUBDIRS]:
         return FMU_DIR.resolve() / fmu.relative_to(ref_dir)
     return fmu
 
 
 def our_fmu(spec: Any, base: Path) -> Path | None:
     """The FMU path of a component table if it names one of our models under FMU_DIR
-    (native where the model has a C file) or FMU_DIR/python/ (pythonfmu)."""
+    (native FMI 2.0 where the model has a C file), FMU_DIR/fmi3/ (native FMI 3.0) or
+    FMU_DIR/python/ (pythonfmu)."""
     if not isinstance(spec, dict) or "component" in spec or not isinstance(spec.get("fmu"), str):
         return None
     fmu = resolve_fmu(base, spec["fmu"])
-    ours = fmu.parent in (FMU_DIR.resolve(), (FMU_DIR / "python").resolve())
+    ours = fmu.parent in [(FMU_DIR / sub).resolve() for sub in OUR_FMU_SUBDIRS]
     return fmu if ours and fmu.stem in REGISTRY else None
