@@ -17,8 +17,9 @@ behaviour all come from the component's port declaration (``components.contract`
 - An exception in a step is logged with its traceback through the FMI logger and the step
   returns ``False``, which pythonfmu reports as ``fmi2Discard`` (the instance stays valid,
   so a careless host cannot crash on a second call).
-- FMU state = every variable value + the component's explicit state + time, pickled for
-  serialisation (pythonfmu's default only saves registered variables, as JSON).
+- FMU state = every variable value + the component's explicit state + time, serialised
+  as checked, versioned JSON (``state_codec``; never pickle: a state may come from a file),
+  where pythonfmu's default only saves registered variables.
 - No FMU writes to stdout: all messages go through the FMI logger.
 """
 
@@ -27,7 +28,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
-import pickle
 import sys
 import traceback
 from typing import Any, ClassVar
@@ -39,7 +39,7 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from components.contract import Component, Kind, Port, Type, copy_state
-from components.fmu import description
+from components.fmu import description, state_codec
 from components.fmu.description import GENERATOR, guid_for, model_description, start_values
 
 # re-exported for callers that knew them here
@@ -323,6 +323,11 @@ class ComponentSlave(Fmi2Slave):
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         if "error" in state:
             raise ValueError(f"cannot restore the FMU state: {state['error']}")
+        vals = state["vals"]
+        if not isinstance(vals, list) or len(vals) != len(self._vals) or \
+                not isinstance(state.get("time"), float | int):
+            raise ValueError("cannot restore the FMU state: not one of "
+                             f"{self.component_cls.fmu_name}")
         self._vals[:] = state["vals"]
         self.state = copy_state(state["state"])
         self.params = copy_state(state["params"])
@@ -337,18 +342,17 @@ class ComponentSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
         try:
-            return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+            return state_codec.dumps(state)
         except Exception as e:
-            return pickle.dumps({"error": f"serialisation failed: {e!r}"})
+            return state_codec.dumps({"error": f"serialisation failed: {e!r}"})
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
         try:
-            state = pickle.loads(data)  # noqa: S301 - the host's own serialised state
+            state = state_codec.loads(data)  # JSON, checked: nothing in it is run
         except Exception as e:
-            return {"error": f"not a serialised {GENERATOR} state: {e!r}"}
-        if not isinstance(state, dict) or not ({"vals", "state"} <= state.keys()
-                                               or "error" in state):
+            return {"error": f"not a serialised {GENERATOR} state: {e}"}
+        if not ({"vals", "state"} <= state.keys() or "error" in state):
             return {"error": f"not a serialised {GENERATOR} state"}
         return state
 

@@ -58,6 +58,7 @@ from orchestrator.cosim.fmi2_api import (
 from orchestrator.cosim.fmu_state import FmuState, FmuStates
 from orchestrator.cosim.fmu_values import FmuValues
 from orchestrator.cosim.model_info import (
+    ModelInfoError,
     check_runnable,
     check_supported,
     dependencies_from,
@@ -73,7 +74,7 @@ _perf_ns = time.perf_counter_ns
 _INT_CALLS = {"Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 
 
-def _load_library(folder: Path, model_identifier: str) -> ctypes.CDLL:
+def _load_library(folder: Path, model_identifier: str, fmu: Path) -> ctypes.CDLL:
     """The FMU's shared library, loaded as fmpy loads it (from its own folder, as some
     libraries expect to find their dependencies), without fmpy's wrappers of every
     function: the unit binds the ones it calls (``_bind``)."""
@@ -85,6 +86,8 @@ def _load_library(folder: Path, model_identifier: str) -> ctypes.CDLL:
     os.chdir(library_dir)
     try:
         return ctypes.CDLL(str(path))
+    except OSError as exc:  # not a library, or one for another machine
+        raise ModelInfoError(f"{fmu}: cannot load {path.name}: {exc}") from None
     finally:
         os.chdir(cwd)
 
@@ -144,7 +147,7 @@ class FmuUnit(FmuValues, FmuStates, Unit):
             self.can_serialize_state = bool(cs.canSerializeFMUstate)
             self.variables = variables_from(md)
             self.dependencies = dependencies_from(md)
-            self._dll = _load_library(self.unzip_dir, cs.modelIdentifier)
+            self._dll = _load_library(self.unzip_dir, cs.modelIdentifier, self.fmu_path)
             self._fn = self._bind(self._dll)
             self._fast = {k: f for k, f in self._fn.items() if k not in LIFECYCLE}
         except BaseException:
@@ -160,7 +163,8 @@ class FmuUnit(FmuValues, FmuStates, Unit):
             except AttributeError:
                 if fname in OPTIONAL:
                     continue
-                raise
+                raise ModelInfoError(f"{self.fmu_path}: the FMU does not export {fname}, "
+                                     "which FMI 2.0 requires and this master calls") from None
             fns[fname] = ctypes.CFUNCTYPE(restype, *argtypes)(addr)
         return fns
 

@@ -173,7 +173,7 @@ def from_fmu(path: str | Path) -> ModelInfo:
     path = Path(path)
     if not path.exists():
         raise ModelInfoError(f"FMU not found: {path}")
-    st = path.stat()
+    st = path.stat()  # of a regular file, else refused by _from_fmu
     key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
     if key not in _READ:
         _READ[key] = _from_fmu(path)
@@ -185,8 +185,13 @@ def from_fmu(path: str | Path) -> ModelInfo:
 def _from_fmu(path: Path) -> ModelInfo:
     import fmpy
 
-    if not zipfile.is_zipfile(path):
-        raise ModelInfoError(f"not an FMU (not a zip archive): {path}")
+    from orchestrator.cosim.archive import check_binary, open_archive, read_xml
+
+    with open_archive(path) as z:  # a regular file; members and sizes checked
+        if "modelDescription.xml" not in z.NameToInfo:
+            raise ModelInfoError(f"cannot read modelDescription.xml of {path}: "
+                                 "there is no modelDescription.xml in the archive")
+        read_xml(z, "modelDescription.xml", path)
     _check_version(_fmi_version(path), path.name)
     try:
         md = fmpy.read_model_description(str(path), validate=False)
@@ -194,6 +199,7 @@ def _from_fmu(path: Path) -> ModelInfo:
         raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
     check_supported(md, path.name)
     check_runnable(_zip_has(path), md, path.name)
+    check_binary(path, md)
     variables = variables_from(md)
     ranges = {}
     for sv in md.modelVariables:

@@ -8,11 +8,14 @@ file, a stray one, a folder not owned by this user or writable by others) is rep
 fresh extraction, written into a temporary folder beside it and renamed into place, so
 parallel runs never see half a folder. A process that drives the same FMU twice gets a
 private copy for the second instance, as before the cache (a shared library is loaded once
-per path, and a model's globals would be shared).
+per path, and a model's globals would be shared). An SSP archive is cached the same way
+(:func:`unpacked_archive`), in ``$XDG_CACHE_HOME/znn-cosim/ssp/``. Members and sizes are
+checked by ``archive.py`` before anything is written.
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import shutil
@@ -20,6 +23,8 @@ import stat
 import tempfile
 import zipfile
 from pathlib import Path
+
+from orchestrator.cosim.archive import extract, open_archive, regular_file
 
 _IN_USE: dict[Path, int] = {}  # cache folder -> live units using it in this process
 # folders this process verified or wrote, with the inode, change time and size of every
@@ -92,51 +97,67 @@ def remove(folder: Path) -> None:
 
 
 def _extract(archive: zipfile.ZipFile, dest: Path) -> None:
-    root = dest.resolve()
-    for info in archive.infolist():
-        target = (dest / info.filename).resolve()
-        if root != target and root not in target.parents:  # no member outside the folder
-            raise zipfile.BadZipFile(f"member {info.filename!r} leaves the folder")
-    archive.extractall(dest)
+    extract(archive, dest, archive.filename)  # members and sizes checked (archive.py)
 
 
 def unpacked(fmu: Path) -> tuple[Path, bool]:
     """(folder, shared): the verified cache folder of ``fmu`` (shared = True; release it
     with :func:`release`), or a private temporary copy (shared = False) when this process
     uses the cache folder already or the cache is not writable."""
-    fmu = Path(fmu)
-    data = fmu.read_bytes()
-    digest = hashlib.sha256(data).hexdigest()
-    folder = cache_root() / digest
-    with zipfile.ZipFile(fmu) as archive:
+    fmu = regular_file(fmu, "FMU")
+    folder = cache_root() / _sha256(fmu).hex()
+    with open_archive(fmu) as archive:
         if _IN_USE.get(folder):
             return _private_copy(archive), False
         try:
-            known = _still_verified(folder)
-            if not known and not verifies(folder, archive):
-                root = folder.parent
-                root.mkdir(parents=True, exist_ok=True, mode=0o700)
-                tmp = Path(tempfile.mkdtemp(prefix=f".{digest[:16]}.", dir=root))
-                try:
-                    _extract(archive, tmp)
-                    _read_only(tmp)
-                    remove(folder)  # one that did not verify
-                    try:
-                        os.rename(tmp, folder)
-                    except OSError:  # another process renamed its copy first
-                        if not verifies(folder, archive):
-                            raise
-                finally:
-                    remove(tmp)
+            _fill(archive, folder)
         except OSError:
             return _private_copy(archive), False
-    if not known:
-        try:
-            _VERIFIED[folder] = _identity(folder)
-        except OSError:
-            _VERIFIED.pop(folder, None)
     _IN_USE[folder] = _IN_USE.get(folder, 0) + 1
     return folder, True
+
+
+def unpacked_archive(path: Path, kind: str = "SSP") -> Path:
+    """The verified, read-only per-user cache folder of archive ``path`` (an SSP's:
+    ``$XDG_CACHE_HOME/znn-cosim/ssp/<sha256>``); when the cache is not writable, a private
+    temporary copy removed at exit."""
+    path = regular_file(path, kind)
+    folder = cache_root().parent / kind.lower() / _sha256(path).hex()
+    with open_archive(path, kind) as archive:
+        try:
+            _fill(archive, folder)
+        except OSError:
+            tmp = _private_copy(archive)
+            atexit.register(shutil.rmtree, tmp, True)
+            return tmp
+    return folder
+
+
+def _fill(archive: zipfile.ZipFile, folder: Path) -> None:
+    """Make ``folder`` a verified copy of ``archive``: kept when it verifies, else
+    extracted anew beside it and renamed into place. OSError when the cache is not
+    writable."""
+    if _still_verified(folder):
+        return
+    if not verifies(folder, archive):
+        root = folder.parent
+        root.mkdir(parents=True, exist_ok=True, mode=0o700)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name[:16]}.", dir=root))
+        try:
+            _extract(archive, tmp)
+            _read_only(tmp)
+            remove(folder)  # one that did not verify
+            try:
+                os.rename(tmp, folder)
+            except OSError:  # another process renamed its copy first
+                if not verifies(folder, archive):
+                    raise
+        finally:
+            remove(tmp)
+    try:
+        _VERIFIED[folder] = _identity(folder)
+    except OSError:
+        _VERIFIED.pop(folder, None)
 
 
 def _identity(folder: Path) -> tuple:

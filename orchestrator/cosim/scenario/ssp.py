@@ -23,21 +23,20 @@ What the other tools' readers need, so each runs the archive as it is (docs/desi
   the system's Annotations) and the algorithm and step for libcosim (a
   ``com.opensimulationplatform`` annotation in the DefaultExperiment).
 
-In (:func:`ssp_to_toml`): the archive is unpacked into a cache folder keyed by its hash and
+In (:func:`ssp_to_toml`): the archive is unpacked (members and sizes checked) into a per-user
+cache folder verified by content; a component's or binding's source must stay inside it. It is
 turned into the scenario document the TOML loader reads (FMU paths absolute), so an archive
 goes through the same :func:`check_scenario` with the same messages.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import re
 import shutil
 import tempfile
 import zipfile
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 from orchestrator.cosim.scenario.model import Scenario, ScenarioError
@@ -240,24 +239,30 @@ def _finish_ssd(ssd_path: Path, step: float) -> None:
 
 # --- in -------------------------------------------------------------------------------------
 def unpack(path: Path) -> Path:
-    """The archive unpacked into a cache folder named by its SHA-256 (kept: the FMUs must
-    outlive the run, and the same archive is not unpacked twice)."""
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-    folder = Path(tempfile.gettempdir()) / "znn-cosim-ssp" / digest
-    if folder.exists():
-        return folder
-    tmp = folder.with_name(f"{folder.name}.{os.getpid()}")
+    """The archive's verified per-user cache folder (``unpacked.py``: kept, the FMUs must
+    outlive the run; checked by content, never trusted by name)."""
+    from orchestrator.cosim.archive import ArchiveError, regular_file
+    from orchestrator.cosim.unpacked import unpacked_archive
+
     try:
-        with zipfile.ZipFile(path) as z:
-            z.extractall(tmp)
-    except (zipfile.BadZipFile, OSError) as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise ScenarioError([f"not an SSP archive (zip): {exc}"], str(path)) from exc
-    try:
-        tmp.rename(folder)  # atomic: sweep workers may unpack the same archive at once
-    except OSError:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return folder
+        if not zipfile.is_zipfile(regular_file(path, "SSP")):
+            raise ScenarioError(["not an SSP archive (zip)"], str(path))
+        return unpacked_archive(path, "SSP")
+    except ArchiveError as exc:  # its message names the archive: once is enough
+        raise ScenarioError([str(exc).removeprefix(f"{path}: ")], str(path)) from None
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise ScenarioError([f"not an SSP archive (zip): {exc}"], str(path)) from None
+
+
+def _inside(folder: Path, source: str, what: str, path: Path) -> Path:
+    """``folder/source`` when it stays inside the unpacked archive ``folder``; a source
+    that is absolute, a URI, or leaves it (``..``, a link) is refused."""
+    target = (folder / source).resolve()
+    if PurePosixPath(source).is_absolute() or ":" in source or \
+            not target.is_relative_to(folder.resolve()):
+        raise ScenarioError([f"{what}: source {source!r} is outside the archive; refused"],
+                            str(path))
+    return target
 
 
 def ssp_to_toml(path: str | Path) -> str:
@@ -265,12 +270,17 @@ def ssp_to_toml(path: str | Path) -> str:
     (a component's FMU, the step size) is left for the checks to report."""
     from pyssp_standard.ssd import SSD, Component
 
+    from orchestrator.cosim.archive import ArchiveError, check_xml_file
+
     path = Path(path)
     folder = unpack(path)
-    if not (folder / _SSD).exists():
+    if not (folder / _SSD).is_file():
         raise ScenarioError([f"the archive has no {_SSD}"], str(path))
     try:
+        check_xml_file(folder / _SSD, path)
         ssd = SSD(folder / _SSD)
+    except ArchiveError as exc:
+        raise ScenarioError([str(exc).removeprefix(f"{path}: ")], str(path)) from None
     except Exception as exc:  # lxml and pyssp raise various errors on a malformed file
         raise ScenarioError([f"{_SSD}: {exc}"], str(path)) from exc
     problems: list[str] = []
@@ -304,10 +314,11 @@ def ssp_to_toml(path: str | Path) -> str:
             problems.append(f"component {comp.name!r}: type {comp.component_type!r} is not "
                             f"an FMU ({FMU_MIME})")
         if comp.source:
-            table["fmu"] = str((folder / comp.source).resolve())
+            table["fmu"] = str(_inside(folder, comp.source, f"component {comp.name!r}",
+                                       path))
         params: dict[str, Any] = {}
         for binding in comp.parameter_bindings or []:
-            params.update(_binding_values(folder, comp.name, binding, problems))
+            params.update(_binding_values(folder, comp.name, binding, problems, path))
         if params:
             table["parameters"] = params
         doc["components"][comp.name] = table
@@ -324,14 +335,20 @@ def ssp_to_toml(path: str | Path) -> str:
     return dumps(doc)
 
 
-def _binding_values(folder, comp, binding, problems) -> dict[str, Any]:
+def _binding_values(folder, comp, binding, problems, path) -> dict[str, Any]:
     from pyssp_standard import SSV
+
+    from orchestrator.cosim.archive import check_xml_file
 
     if binding.ssv is not None:
         parameters = binding.ssv.parameters
     elif binding.source:
         try:
-            parameters = SSV(folder / binding.source).parameters
+            ssv = _inside(folder, binding.source, f"component {comp!r}", path)
+            check_xml_file(ssv, path)
+            parameters = SSV(ssv).parameters
+        except ScenarioError:
+            raise
         except Exception as exc:
             problems.append(f"component {comp!r}: parameter values {binding.source}: {exc}")
             return {}
