@@ -64,7 +64,9 @@ def write_fake_fmu(path: Path, name: str, variables: list[dict], *, version: str
         if binary:
             import fmpy
 
-            z.writestr(f"binaries/{fmpy.platform}/{name}{fmpy.sharedLibraryExtension}", b"")
+            # an ELF header only (the checks read no further): not loadable
+            z.writestr(f"binaries/{fmpy.platform}/{name}{fmpy.sharedLibraryExtension}",
+                       b"\x7fELF\x02\x01\x01" + bytes(57))
     return path
 
 

@@ -85,6 +85,7 @@ class ModelInfo(VariableQueries):
     description: str = ""
     can_get_state: bool = True
     ranges: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    generation_tool: str = ""  # the modelDescription's; "" for a component class
 
     def ports(self, causality: str | None = None) -> dict[str, list[str]]:
         """Port name -> flat names (``Pa`` -> ``Pa[1]``..), optionally of one causality."""
@@ -200,6 +201,7 @@ def _from_fmu(path: Path) -> ModelInfo:
     check_supported(md, path.name)
     check_runnable(_zip_has(path), md, path.name)
     check_binary(path, md)
+    _check_unique(md, path)
     variables = variables_from(md)
     ranges = {}
     for sv in md.modelVariables:
@@ -210,4 +212,16 @@ def _from_fmu(path: Path) -> ModelInfo:
     deps = dependencies_from(md)
     return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
                      description=md.description or "",
-                     can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges)
+                     can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges,
+                     generation_tool=md.generationTool or "")
+
+
+def _check_unique(md, path: Path) -> None:
+    """Refuse two variables of one name (FMI 2.0 §2.2.7: names are unique)."""
+    seen: dict[str, int] = {}
+    for sv in md.modelVariables:
+        if sv.name in seen:
+            raise ModelInfoError(f"{path}: variable {sv.name!r} is declared twice (value "
+                                 f"references {seen[sv.name]} and {sv.valueReference}); "
+                                 "variable names must be unique")
+        seen[sv.name] = sv.valueReference

@@ -17,7 +17,14 @@ from orchestrator.studies.sweep import SweepSpec, bundle_cases, run_cases, run_o
 distributed = pytest.importorskip("distributed")
 
 STOP = 0.2  # s
-BUNDLES = Path(tempfile.gettempdir()) / "znn-cosim-bundles"
+
+
+def shipped(path) -> bool:
+    """Inside a private bundle folder of a worker process (not the project's files)."""
+    from orchestrator.studies.sweep.cases import BUNDLE_PREFIX
+
+    tmp = Path(tempfile.gettempdir())
+    return any(p.name.startswith(BUNDLE_PREFIX) and p.parent == tmp for p in Path(path).parents)
 
 
 def numbers(rows):
@@ -38,10 +45,11 @@ def test_bundle_unpacks_the_scenario_with_its_own_fmus(spec):
     assert names == ["CabinRobot.fmu", "CausalZnnController.fmu", "Disturbance.fmu",
                      "Path.fmu"]
     path = case.bundle.unpack()
-    assert path.is_relative_to(BUNDLES) and case.bundle.unpack() == path
+    assert shipped(path) and case.bundle.unpack() == path
+    assert path.parents[1].stat().st_mode & 0o777 == 0o700  # private to this user
     sc = load_scenario(path, build=False)
     for comp in sc.components.values():
-        assert comp.fmu.is_relative_to(BUNDLES.resolve())
+        assert comp.fmu.is_relative_to(path.parents[1].resolve())
         assert comp.fmu.read_bytes() == (FMU_DIR / comp.fmu.name).read_bytes()
 
 
@@ -59,7 +67,7 @@ def test_dask_local_cluster_gives_the_process_pool_table(spec, cluster):
     assert all(r.ok for r in remote), [r.message for r in remote]
     assert numbers(table(remote)) == numbers(table(local))
     # the workers ran the shipped copies, not the project's files
-    assert all(Path(r.summary["scenario"]).is_relative_to(BUNDLES) for r in remote)
+    assert all(shipped(r.summary["scenario"]) for r in remote)
     assert len({r.summary["position_rmse_mm"] for r in remote}) == 4
 
 

@@ -274,10 +274,24 @@ def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
             if var.type == "Real" and ((lo is not None and v < lo) or (hi is not None and v > hi)):
                 problems.append(f"{comp}.{n} = {v} is out of range [{lo}, {hi}]")
             flat[n] = v
-    cls = REGISTRY.get(info.model_name)
+    cls = our_model(info)
     if cls is not None and causality == "parameter":
         problems.extend(f"{comp}.{msg}" for msg in _component_range_problems(cls, info, flat))
     return flat
+
+
+def our_model(info):
+    """The component class of a model of ours, else None. An FMU is ours when our build
+    wrote it (its generationTool) and its variables are those of the component of its
+    model name: a foreign FMU that only shares a model name gets no range checks of ours."""
+    cls = REGISTRY.get(info.model_name)
+    if cls is None or info.source.startswith("component:"):
+        return cls
+    if not info.generation_tool.startswith("znn-cosim components.fmu."):  # adapter, native
+        return None
+    mine = {n: (v.causality, v.type) for n, v in from_component(cls).variables.items()}
+    theirs = {n: (v.causality, v.type) for n, v in info.variables.items()}
+    return cls if mine == theirs else None
 
 
 def _component_range_problems(cls, info, flat) -> list[str]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import shutil
 import time
 import tomllib
@@ -64,33 +63,39 @@ class Bundle:
     fmus: tuple[tuple[str, bytes], ...]
 
     def unpack(self) -> Path:
-        """Write the bundle into a folder named by its hash (once per worker) and return
-        the scenario file's path there; the FMUs sit where its relative paths point."""
+        """Write the bundle into a private folder of this process (once per process,
+        removed when it exits) and return the scenario file's path there; the FMUs sit
+        where its relative paths point. Never a shared folder: another user could plant
+        files in one."""
         import hashlib
         import tempfile
+        from multiprocessing.util import Finalize
 
         h = hashlib.sha256(self.text.encode())
         for rel, data in self.fmus:
             h.update(rel.encode() + hashlib.sha256(data).digest())
-        root = Path(tempfile.gettempdir()) / "znn-cosim-bundles" / h.hexdigest()[:16]
-        scenario = root / "scenario" / self.filename
-        if scenario.exists():
-            return scenario
-        tmp = root.with_name(f"{root.name}.{os.getpid()}")
+        key = h.hexdigest()
+        if key in _UNPACKED and _UNPACKED[key].is_file():
+            return _UNPACKED[key]
+        root = Path(tempfile.mkdtemp(prefix=BUNDLE_PREFIX))  # mode 0700, ours
+        # run at exit of this process, also a pool or Dask worker (atexit is not)
+        Finalize(None, shutil.rmtree, args=(str(root), True), exitpriority=0)
         for rel, data in self.fmus:
-            target = (tmp / "scenario" / rel).resolve()
-            if not target.is_relative_to(tmp.resolve()):
+            target = (root / "scenario" / rel).resolve()
+            if not target.is_relative_to(root.resolve()):
                 raise ScenarioError([f"fmu = {rel!r} points outside the scenario's folder: "
                                      "cannot ship it to a worker"], self.filename)
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_bytes(data)
-        (tmp / "scenario").mkdir(parents=True, exist_ok=True)
-        (tmp / "scenario" / self.filename).write_text(self.text)
-        try:
-            tmp.rename(root)  # atomic: two processes of one worker may race here
-        except OSError:
-            shutil.rmtree(tmp, ignore_errors=True)
+        scenario = root / "scenario" / self.filename
+        scenario.parent.mkdir(parents=True, exist_ok=True)
+        scenario.write_text(self.text)
+        _UNPACKED[key] = scenario
         return scenario
+
+
+BUNDLE_PREFIX = "znn-cosim-bundle-"  # of each process's private bundle folders
+_UNPACKED: dict[str, Path] = {}  # bundle hash -> its scenario file in this process
 
 
 def bundle_cases(cases: Sequence[Case]) -> list[Case]:
