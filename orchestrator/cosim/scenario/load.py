@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import stat
 import sys
 import tomllib
 from pathlib import Path
@@ -47,12 +49,23 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
     return check_scenario(text, path, overrides, stop_time, inprocess, step)
 
 
+MAX_TEXT = 16 << 20  # bytes a scenario or spec file may have
+
+
 def read_text(path: Path, what: str = "file") -> str:
     """The UTF-8 text of ``path``; ScenarioError if it is a folder, unreadable or binary."""
     if path.is_dir():
         raise ScenarioError([f"{path} is a folder, not a {what} file"], str(path))
     try:
-        return path.read_text(encoding="utf-8")
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):  # a FIFO would block, /dev/zero never end
+            raise ScenarioError([f"not a regular file: a {what} is a TOML text file"],
+                                str(path))
+        if st.st_size > MAX_TEXT:
+            raise ScenarioError([f"{st.st_size:,} bytes, above the {MAX_TEXT:,} a {what} "
+                                 "may have"], str(path))
+        with open(path, "rb") as f:
+            return f.read(MAX_TEXT + 1)[:MAX_TEXT].decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError([f"not a UTF-8 text file (byte {exc.start}: {exc.reason}); "
                              f"a {what} is TOML text"], str(path)) from None
