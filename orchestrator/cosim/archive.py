@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 import stat
 import zipfile
+import zlib
 from pathlib import Path, PurePosixPath
 
 from orchestrator.cosim.model_info import ModelInfoError
@@ -92,8 +93,11 @@ def check(archive: zipfile.ZipFile, path) -> list[zipfile.ZipInfo]:
     members = archive.infolist()
     if len(members) > limit("ZNN_COSIM_MAX_ENTRIES"):
         raise _too_big(path, "the archive", "ZNN_COSIM_MAX_ENTRIES", len(members))
+    seen: set[str] = set()
     for info in members:
-        bad = member_problem(info)
+        key = info.filename.rstrip("/")
+        bad = member_problem(info) or ("appears twice" if key in seen else None)
+        seen.add(key)
         if bad:
             raise ArchiveError(f"{path}: member {info.filename!r} {bad}; refused")
     total = sum(i.file_size for i in members)
@@ -144,21 +148,32 @@ def extract(archive: zipfile.ZipFile, dest: Path, path) -> None:
     cap = limit("ZNN_COSIM_MAX_UNPACKED_MB")
     written = 0
     for info in check(archive, path):
-        target = dest.joinpath(*PurePosixPath(info.filename).parts)
-        if info.is_dir():
-            target.mkdir(parents=True, exist_ok=True)
-            continue
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
-        with archive.open(info) as src, os.fdopen(fd, "wb") as out:
-            size = 0
-            while chunk := src.read(1 << 20):
-                size += len(chunk)
-                written += len(chunk)
-                if size > info.file_size or written > cap:
-                    raise _too_big(path, f"member {info.filename!r}",
-                                   "ZNN_COSIM_MAX_UNPACKED_MB", written)
-                out.write(chunk)
+        try:
+            written = _extract_one(archive, info, dest, path, written, cap)
+        except (zipfile.BadZipFile, zlib.error, EOFError, FileExistsError,
+                NotADirectoryError, IsADirectoryError) as exc:  # the archive's fault
+            raise ArchiveError(f"{path}: member {info.filename!r} cannot be unpacked: "
+                               f"{exc}") from None
+
+
+def _extract_one(archive, info, dest: Path, path, written: int, cap: int) -> int:
+    """Write one member; the bytes written so far, after it."""
+    target = dest.joinpath(*PurePosixPath(info.filename).parts)
+    if info.is_dir():
+        target.mkdir(parents=True, exist_ok=True)
+        return written
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+    with archive.open(info) as src, os.fdopen(fd, "wb") as out:
+        size = 0
+        while chunk := src.read(1 << 20):
+            size += len(chunk)
+            written += len(chunk)
+            if size > info.file_size or written > cap:
+                raise _too_big(path, f"member {info.filename!r}",
+                               "ZNN_COSIM_MAX_UNPACKED_MB", written)
+            out.write(chunk)
+    return written
 
 
 # the first bytes of a shared library of each platform fmpy names

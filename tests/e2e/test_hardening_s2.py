@@ -95,11 +95,6 @@ def scenario(tmp_path: Path, fmu: str, extra: str = "") -> Path:
     return path
 
 
-def ours_in_tmp(since: set[str]) -> set[str]:
-    tmp = Path(tempfile.gettempdir())
-    return {p.name for p in tmp.iterdir() if re.match(r"znn[-_]", p.name)} - since
-
-
 # --- SSP archives ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def exported_ssp(tmp_path_factory, project_fmus) -> Path:
@@ -362,10 +357,13 @@ def test_no_pickle_or_eval_in_the_sources():
 
 # --- leftovers ------------------------------------------------------------------------------
 def test_runs_leave_no_temp_folder(tmp_path, project_fmus):
-    before = ours_in_tmp(set())
+    # a temp folder of the runs' own, so other processes on the machine do not count
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {"TMPDIR": str(tmp), "XDG_CACHE_HOME": str(tmp_path / "cache")}
     sc = scenario(tmp_path, str(project_fmus / "Path.fmu"))
-    assert cli("run", str(sc), "--out", str(tmp_path / "ok")).returncode == 0
+    assert cli("run", str(sc), "--out", str(tmp_path / "ok"), env=env).returncode == 0
     bad = scenario(tmp_path, str(project_fmus / "Path.fmu"),
                    "[components.path.parameters]\nshape = \"nonsense\"\n")
-    assert cli("run", str(bad), "--out", str(tmp_path / "bad")).returncode != 0
-    assert ours_in_tmp(before) == set()
+    assert cli("run", str(bad), "--out", str(tmp_path / "bad"), env=env).returncode != 0
+    assert sorted(p.name for p in tmp.iterdir()) == []
