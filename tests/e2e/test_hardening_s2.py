@@ -367,3 +367,22 @@ def test_runs_leave_no_temp_folder(tmp_path, project_fmus):
                    "[components.path.parameters]\nshape = \"nonsense\"\n")
     assert cli("run", str(bad), "--out", str(tmp_path / "bad"), env=env).returncode != 0
     assert sorted(p.name for p in tmp.iterdir()) == []
+
+
+# --- the scheduler's connect time is bounded ------------------------------------------------
+def test_a_closed_scheduler_port_is_an_input_error_quickly(tmp_path, project_fmus):
+    import socket
+
+    pytest.importorskip("distributed")
+    with socket.socket() as s:  # a port nobody listens on: bound, never listening
+        s.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+        spec = tmp_path / "spec.toml"
+        spec.write_text('scenario = "paper_circle"\nstop_time = 0.01\n'
+                        '[axes]\n"controller.gamma" = [1.0]\n')
+        t0 = time.perf_counter()
+        proc = cli("sweep", str(spec), "--out", str(tmp_path / "o"), "-q", "--scheduler",
+                   address, "--connect-timeout", "1", timeout=120)
+        elapsed = time.perf_counter() - t0
+    assert_input_error(proc, address, "within 1 s")
+    assert elapsed < 20, elapsed

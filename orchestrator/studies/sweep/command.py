@@ -43,7 +43,8 @@ def cmd_sweep(args) -> int:
     cases = spec.expand(out)
     check_cases(cases)  # a misspelled name fails here, before any run
     if args.scheduler:
-        results = run_on_dask(cases, args.scheduler, progress=not args.quiet)
+        results = run_on_dask(cases, args.scheduler, progress=not args.quiet,
+                              connect_timeout=args.connect_timeout)
     else:
         results = run_cases(cases, workers=args.workers, progress=not args.quiet)
     rows = table(results)
@@ -58,18 +59,29 @@ def cmd_sweep(args) -> int:
     return 1 if failed else 0
 
 
-def run_on_dask(cases: Sequence[Case], address: str, progress: bool = True) -> list[CaseResult]:
+def run_on_dask(cases: Sequence[Case], address: str, progress: bool = True,
+                connect_timeout: float = 5.0) -> list[CaseResult]:
     """Run the cases on the Dask distributed cluster whose scheduler is at ``address``
     (``tcp://host:8786``) through its concurrent.futures executor, each case carrying its
     scenario and FMUs. The workers need this package installed (``pip install
-    'znn-cosim[dask]'``), not the FMUs or the scenario files."""
+    'znn-cosim[dask]'``), not the FMUs or the scenario files. A scheduler that does not
+    answer within ``connect_timeout`` (s) is an input error naming the address."""
     try:
         from distributed import Client
     except ImportError as exc:
         raise ScenarioError(["--scheduler needs Dask distributed: pip install "
                              "'znn-cosim[dask]'"], "--scheduler") from exc
+    if not connect_timeout > 0:
+        raise ScenarioError([f"--connect-timeout {connect_timeout}: must be > 0 s"],
+                            "--connect-timeout")
     build_fmus_once(cases)
-    with Client(address) as client:
+    try:
+        client = Client(address, timeout=connect_timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ScenarioError([f"no Dask scheduler answers at {address} within "
+                             f"{connect_timeout:g} s ({type(exc).__name__}: {exc}); raise "
+                             "--connect-timeout for a slow network"], "--scheduler") from None
+    with client:
         return run_cases(bundle_cases(cases), executor=client.get_executor(), progress=progress)
 
 
@@ -95,5 +107,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the cases on a Dask distributed cluster (e.g. tcp://host:8786; "
                         "needs pip install 'znn-cosim[dask]'); the FMUs travel with the cases")
+    p.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
+                   help="seconds to wait for the --scheduler to answer (default: 5)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
