@@ -1,8 +1,34 @@
-"""Shared fixtures: the FMUs, built once per session (kept between sessions while unchanged)."""
+"""Shared fixtures: the FMUs, built once per session (kept between sessions while unchanged).
+
+The session runs with a temp folder of its own (``TMPDIR``, inherited by every subprocess),
+so that at its end any temp folder of ours left in it is found and fails the session,
+without counting other processes on the machine."""
 
 from __future__ import annotations
 
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
 import pytest
+
+# the prefixes of every temp file or folder the project and its tests make
+OURS = re.compile(r"^(znn[-_]|\.?znn)")
+SESSION_TMP = Path(tempfile.mkdtemp(prefix="pytest-znn-session-"))
+os.environ["TMPDIR"] = str(SESSION_TMP)
+tempfile.tempdir = None  # gettempdir() reads TMPDIR again
+
+
+def pytest_sessionfinish(session, exitstatus):
+    left = sorted(p.name for p in SESSION_TMP.iterdir() if OURS.match(p.name))
+    if left:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+        print(f"\nerror: temp folders of ours left behind in {SESSION_TMP}: "
+              + ", ".join(left))
+    elif exitstatus == pytest.ExitCode.OK:  # kept on a failure, for its tmp_path folders
+        shutil.rmtree(SESSION_TMP, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -355,20 +355,6 @@ def test_no_pickle_or_eval_in_the_sources():
     assert hits == []
 
 
-# --- leftovers ------------------------------------------------------------------------------
-def test_runs_leave_no_temp_folder(tmp_path, project_fmus):
-    # a temp folder of the runs' own, so other processes on the machine do not count
-    tmp = tmp_path / "tmp"
-    tmp.mkdir()
-    env = {"TMPDIR": str(tmp), "XDG_CACHE_HOME": str(tmp_path / "cache")}
-    sc = scenario(tmp_path, str(project_fmus / "Path.fmu"))
-    assert cli("run", str(sc), "--out", str(tmp_path / "ok"), env=env).returncode == 0
-    bad = scenario(tmp_path, str(project_fmus / "Path.fmu"),
-                   "[components.path.parameters]\nshape = \"nonsense\"\n")
-    assert cli("run", str(bad), "--out", str(tmp_path / "bad"), env=env).returncode != 0
-    assert sorted(p.name for p in tmp.iterdir()) == []
-
-
 # --- the scheduler's connect time is bounded ------------------------------------------------
 def test_a_closed_scheduler_port_is_an_input_error_quickly(tmp_path, project_fmus):
     import socket
