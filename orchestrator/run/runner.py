@@ -334,7 +334,13 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
                        setup_s=dict(sim.setup_times), executor=master.executor.name,
                        executor_reason=master.executor_reason)
         if folder is not None:
-            (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+            try:
+                (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+            except OSError as exc:  # a full disk: the run's own error, if any, goes up
+                exc.filename = exc.filename or str(folder / "summary.json")
+                (folder / "summary.json").unlink(missing_ok=True)  # not half a summary
+                if error is None and late is None:
+                    raise
     if late is not None:
         raise late
     return RunResult(summary, folder, error)

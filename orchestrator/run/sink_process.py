@@ -55,6 +55,14 @@ def _portable(exc: BaseException) -> BaseException:
         return SinkError(f"{type(exc).__name__}: {exc}")
 
 
+def _named(exc: BaseException, sink) -> BaseException:
+    """An OSError without a file name (a full disk, an I/O error) named after the sink's
+    file, so the message says which file failed."""
+    if isinstance(exc, OSError) and exc.filename is None and getattr(sink, "path", None):
+        exc.filename = str(sink.path)
+    return exc
+
+
 def _batch_rows(width: int) -> int:
     return max(1, min(BATCH_ROWS, BATCH_BYTES // (8 * max(width, 1))))
 
@@ -135,7 +143,7 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
                 for s in opened:
                     s.write(first_pending, block)
             except BaseException as exc:  # noqa: BLE001 - reported to the parent
-                failed = _portable(exc)
+                failed = _portable(_named(exc, s))
                 tell(("write", failed))
         read += n_pending
         n_pending = 0
@@ -172,7 +180,7 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
         try:
             s.close(error)
         except BaseException as exc:  # noqa: BLE001 - reported to the parent
-            closing = closing or _portable(exc)
+            closing = closing or _portable(_named(exc, s))
     tell(("close", closing))
 
 

@@ -372,3 +372,50 @@ def test_a_closed_scheduler_port_is_an_input_error_quickly(tmp_path, project_fmu
         elapsed = time.perf_counter() - t0
     assert_input_error(proc, address, "within 1 s")
     assert elapsed < 20, elapsed
+
+
+# --- disk full ------------------------------------------------------------------------------
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 5 MB tmpfs (root only; skipped with the reason elsewhere)."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=5m", "tmpfs", str(mnt)],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {proc.stderr.strip() or 'not root'}")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_ends_the_run_with_exit_1_naming_the_file(small_disk, tmp_path,
+                                                            project_fmus):
+    import signal
+
+    from orchestrator.run.recover import mcap_complete
+    from orchestrator.run.runner import LOCK_NAME
+
+    out = small_disk / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out",
+                             str(out), "-q", "--stop-time", "2000", "--every", "20"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # the master and its writer child
+        proc.communicate()
+        pytest.fail("the run hung on a full disk")
+    assert proc.returncode == 1, err
+    assert "No space left on device" in err and str(out / "run.") in err, err
+    assert "Traceback" not in err
+    assert not (out / LOCK_NAME).exists()
+    assert not (out / "summary.json").exists()  # not half a summary
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    rec = cli("recover", str(copy))
+    assert rec.returncode == 0, rec.stderr
+    assert mcap_complete(copy / "run.mcap") > 0  # readable up to its last complete chunk
+    assert (copy / "summary.json").is_file()

@@ -39,6 +39,7 @@ from orchestrator.run.recording import RunInfo, SignalGroup, logged_rows, skippe
 from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layout
 
 APPLICATION_ID = "znn_cosim"
+CLOSE_FLUSH_S = 30.0  # s the last flush may take; a healthy one takes milliseconds
 
 
 def series_name(name: str, unit: str) -> str:
@@ -355,7 +356,8 @@ class RerunSink:
                     static=True)
             status = "ok" if error is None else f"error: {error}"
             rec.log("/metadata/status", rr.TextDocument(status), static=True)
-            rec.flush()
+            # bounded: rerun 0.41 waits for ever on a file writer that died (disk full)
+            rec.flush(timeout_sec=CLOSE_FLUSH_S)
         finally:
             self.closed = True
             rec.disconnect()
