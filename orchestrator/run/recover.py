@@ -288,6 +288,20 @@ def _exclusive(folder: Path):
         os.close(fd)  # releases the lock
 
 
+def recover_holds(folder: Path) -> bool:
+    """Whether a recover is working on ``folder`` now (it holds the folder's flock)."""
+    import fcntl
+
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)  # a lock taken here goes with it
+    return False
+
+
 def recover(folder: Path) -> list[str]:
     """Complete the files of ``folder``; returns one line per file done. RecoverRefused
     (nothing changed) for a live run's folder, one another recover holds, or a file we did

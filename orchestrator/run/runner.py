@@ -154,7 +154,12 @@ class RunFolder:
                 from None
         self.lock = path / LOCK_NAME
         self._take_lock(overwrite, where)
-        try:
+        from orchestrator.run.recover import recover_holds
+
+        try:  # after the lock: a recover starting now sees it and refuses
+            if recover_holds(path):
+                raise ScenarioError([f"{path}: a recover is working on it; run again when "
+                                     "it ends, or give another --out"], where)
             others = sorted(p.name for p in path.iterdir() if p.name != LOCK_NAME)
             if others and not overwrite:
                 shown = ", ".join(others[:5]) + (", ..." if len(others) > 5 else "")

@@ -419,3 +419,68 @@ def test_a_full_disk_ends_the_run_with_exit_1_naming_the_file(small_disk, tmp_pa
     assert rec.returncode == 0, rec.stderr
     assert mcap_complete(copy / "run.mcap") > 0  # readable up to its last complete chunk
     assert (copy / "summary.json").is_file()
+
+
+# --- locks and processes --------------------------------------------------------------------
+def test_run_overwrite_refuses_a_folder_a_recover_holds(tmp_path, project_fmus):
+    import fcntl
+
+    out = tmp_path / "run"
+    sc = scenario(tmp_path, str(project_fmus / "Path.fmu"))
+    assert cli("run", str(sc), "--out", str(out), "-q").returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    fd = os.open(out, os.O_RDONLY)  # what a recover at work holds
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        proc = cli("run", str(sc), "--out", str(out), "-q", "--overwrite")
+    finally:
+        os.close(fd)
+    assert_input_error(proc, str(out), "a recover is working on it")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert cli("run", str(sc), "--out", str(out), "-q", "--overwrite").returncode == 0
+
+
+def _children(pid: int) -> set[int]:
+    found = set()
+    for task in Path(f"/proc/{pid}/task").glob("*/children"):
+        found |= {int(c) for c in task.read_text().split()}
+    return found
+
+
+def test_a_killed_sweep_leaves_no_worker_running(tmp_path):
+    import signal
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "paper_circle"\nstop_time = 2000.0\ninprocess = true\n'
+                    '[axes]\n"controller.gamma" = [1.0, 2.0]\n')
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "sweep", str(spec),
+                             "--out", str(tmp_path / "o"), "-q", "--workers", "2"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers: set[int] = set()
+    try:
+        deadline = time.monotonic() + 60
+        while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            workers = _children(proc.pid)
+        assert len(workers) >= 2, "the workers did not start"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() and
+                                                  "Z" not in _state(w) for w in workers):
+            time.sleep(0.2)
+        alive = [w for w in workers if Path(f"/proc/{w}").exists() and "Z" not in _state(w)]
+        assert alive == [], "workers outlived the killed sweep"
+    finally:
+        for w in workers:
+            try:
+                os.kill(w, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return "Z"

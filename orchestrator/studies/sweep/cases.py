@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import time
 import tomllib
@@ -96,6 +97,20 @@ class Bundle:
 
 BUNDLE_PREFIX = "znn-cosim-bundle-"  # of each process's private bundle folders
 _UNPACKED: dict[str, Path] = {}  # bundle hash -> its scenario file in this process
+
+
+def _die_with_parent() -> None:
+    """In a pool worker: be killed when the sweep's process dies (Linux), so a killed
+    sweep leaves no worker running its cases on."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux with glibc
+        return
+    if os.getppid() == 1:  # the parent died before the call
+        os._exit(1)
 
 
 def bundle_cases(cases: Sequence[Case]) -> list[Case]:
@@ -208,7 +223,8 @@ def run_cases(cases: Sequence[Case], executor: Executor | None = None,
     build_fmus_once(cases)
     if own:
         # no more processes than cases: each extra one is a forked interpreter doing nothing
-        executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(cases))))
+        executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(cases))),
+                                       initializer=_die_with_parent)
     results: list[CaseResult | None] = [None] * len(cases)
     try:
         order = sorted(range(len(cases)), key=lambda i: -_cost(cases[i]))
