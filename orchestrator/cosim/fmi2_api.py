@@ -54,6 +54,9 @@ PROTOTYPES: dict[str, tuple[Any, tuple]] = {
     "fmi2DeSerializeFMUstate": (c_int, (_P, _P, c_size_t, _P)),
 }
 LIFECYCLE = frozenset({"fmi2Instantiate", "fmi2FreeInstance"})  # no status / no instance
+# Every function above not in OPTIONAL must be exported, else the FMU is refused (exit 2)
+# naming it. FMI 2.0 requires fmi2CancelStep too, but the master never calls it (no step
+# is asynchronous), so an FMU without it runs: refusing it would protect nothing.
 OPTIONAL = {"fmi2GetRealStatus", "fmi2GetBooleanStatus",  # without them: no termination
             "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
             "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate"}
