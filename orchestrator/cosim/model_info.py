@@ -101,6 +101,7 @@ class ModelInfo(VariableQueries):
     description: str = ""
     can_get_state: bool = True
     ranges: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    generation_tool: str = ""  # the modelDescription's; "" for a component class
 
     def ports(self, causality: str | None = None) -> dict[str, list[str]]:
         """Port name -> flat names (``Pa`` -> ``Pa[1]``..), optionally of one causality."""
@@ -207,7 +208,7 @@ def from_fmu(path: str | Path, structural: Mapping[int, int] | None = None) -> M
     path = Path(path)
     if not path.exists():
         raise ModelInfoError(f"FMU not found: {path}")
-    st = path.stat()
+    st = path.stat()  # of a regular file, else refused by _from_fmu
     sizes = tuple(sorted((int(k), int(v)) for k, v in (structural or {}).items()))
     key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, sizes)
     if key not in _READ:
@@ -220,8 +221,13 @@ def from_fmu(path: str | Path, structural: Mapping[int, int] | None = None) -> M
 def _from_fmu(path: Path, structural: Mapping[int, int]) -> ModelInfo:
     import fmpy
 
-    if not zipfile.is_zipfile(path):
-        raise ModelInfoError(f"not an FMU (not a zip archive): {path}")
+    from orchestrator.cosim.archive import check_binary, open_archive, read_xml
+
+    with open_archive(path) as z:  # a regular file; members and sizes checked
+        if "modelDescription.xml" not in z.NameToInfo:
+            raise ModelInfoError(f"cannot read modelDescription.xml of {path}: "
+                                 "there is no modelDescription.xml in the archive")
+        read_xml(z, "modelDescription.xml", path)
     _check_version(_fmi_version(path), path.name)
     try:
         md = fmpy.read_model_description(str(path), validate=False)
@@ -229,6 +235,8 @@ def _from_fmu(path: Path, structural: Mapping[int, int]) -> ModelInfo:
         raise ModelInfoError(f"cannot read modelDescription.xml of {path}: {exc}") from exc
     check_supported(md, path.name)
     check_runnable(_zip_has(path), md, path.name)
+    check_binary(path, md)
+    _check_unique(md, path)
     if is_fmi3(md):
         variables = variables3_from(md, structural)
         deps = dependencies3_from(md, variables)
@@ -250,4 +258,16 @@ def _from_fmu(path: Path, structural: Mapping[int, int]) -> ModelInfo:
                                None if hi is None else float(hi))
     return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
                      description=md.description or "",
-                     can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges)
+                     can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges,
+                     generation_tool=md.generationTool or "")
+
+
+def _check_unique(md, path: Path) -> None:
+    """Refuse two variables of one name (FMI 2.0 §2.2.7: names are unique)."""
+    seen: dict[str, int] = {}
+    for sv in md.modelVariables:
+        if sv.name in seen:
+            raise ModelInfoError(f"{path}: variable {sv.name!r} is declared twice (value "
+                                 f"references {seen[sv.name]} and {sv.valueReference}); "
+                                 "variable names must be unique")
+        seen[sv.name] = sv.valueReference

@@ -154,7 +154,12 @@ class RunFolder:
                 from None
         self.lock = path / LOCK_NAME
         self._take_lock(overwrite, where)
-        try:
+        from orchestrator.run.recover import recover_holds
+
+        try:  # after the lock: a recover starting now sees it and refuses
+            if recover_holds(path):
+                raise ScenarioError([f"{path}: a recover is working on it; run again when "
+                                     "it ends, or give another --out"], where)
             others = sorted(p.name for p in path.iterdir() if p.name != LOCK_NAME)
             if others and not overwrite:
                 shown = ", ".join(others[:5]) + (", ..." if len(others) > 5 else "")
@@ -334,7 +339,13 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
                        setup_s=dict(sim.setup_times), executor=master.executor.name,
                        executor_reason=master.executor_reason)
         if folder is not None:
-            (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+            try:
+                (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+            except OSError as exc:  # a full disk: the run's own error, if any, goes up
+                exc.filename = exc.filename or str(folder / "summary.json")
+                (folder / "summary.json").unlink(missing_ok=True)  # not half a summary
+                if error is None and late is None:
+                    raise
     if late is not None:
         raise late
     return RunResult(summary, folder, error)

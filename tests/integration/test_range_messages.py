@@ -131,3 +131,19 @@ def test_the_scenario_check_reports_a_range_once_in_the_fmus_words(project_fmus,
     cls = components.REGISTRY["ZnnController"]
     want = [f"controller.{m}" for m in cls().check(cls.make_params({"damping": -1.0}))]
     assert [p for p in info.value.problems if "damping" in p] == want
+
+
+def test_an_fmi3_build_of_ours_gets_the_same_range_message_as_its_fmi2_build(project_fmus):
+    """Our FMI 3.0 builds are ours too (their variables, less FMI 3's ``time``, are the
+    component's): an out-of-range parameter is reported in the component's words, once."""
+    from orchestrator.cosim.scenario import ScenarioError, load_scenario
+
+    got = {}
+    for name in ("paper_circle_causal", "paper_circle_causal_fmi3"):
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(name, {"plant.d": -1.0})
+        got[name] = [p for p in info.value.problems if "plant.d" in p]
+    cls = components.REGISTRY["CabinRobot"]
+    want = [f"plant.{m}" for m in cls().check(cls.make_params({"d": -1.0}))]
+    assert got["paper_circle_causal"] == want
+    assert got["paper_circle_causal_fmi3"] == want

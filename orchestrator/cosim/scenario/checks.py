@@ -265,7 +265,7 @@ def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
     ports = info.ports()
     flat: dict[str, Any] = {}
     plural = f"{causality}s"
-    own = REGISTRY.get(info.model_name) if causality == "parameter" else None
+    own = our_model(info) if causality == "parameter" else None
     for pname, value in params.items():
         names = info.port_names(pname)  # a port, or one element such as "J0[3]"
         if not names or _role(info.variables[names[0]]) != causality:
@@ -305,6 +305,21 @@ def _check_values(comp, info, params, causality, problems) -> dict[str, Any]:
     if cls is not None and causality == "parameter":
         problems.extend(f"{comp}.{msg}" for msg in _component_range_problems(cls, info, flat))
     return flat
+
+
+def our_model(info):
+    """The component class of a model of ours, else None. An FMU is ours when our build
+    wrote it (its generationTool) and its variables are those of the component of its
+    model name: a foreign FMU that only shares a model name gets no range checks of ours."""
+    cls = REGISTRY.get(info.model_name)
+    if cls is None or info.source.startswith("component:"):
+        return cls
+    if not info.generation_tool.startswith("znn-cosim components.fmu."):  # adapter, native
+        return None
+    mine = {n: (v.causality, v.type) for n, v in from_component(cls).variables.items()}
+    theirs = {n: (v.causality, v.type) for n, v in info.variables.items()
+              if v.causality != "independent"}  # FMI 3's time variable
+    return cls if mine == theirs else None
 
 
 def _component_range_problems(cls, info, flat) -> list[str]:
