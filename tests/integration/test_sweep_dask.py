@@ -4,11 +4,16 @@ the scenario and FMUs shipped to the workers inside the cases."""
 from __future__ import annotations
 
 import csv
+import shutil
+import subprocess
+import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
 
 from orchestrator.cli import main
 from orchestrator.cosim.scenario import FMU_DIR, load_scenario
@@ -51,6 +56,20 @@ def test_bundle_unpacks_the_scenario_with_its_own_fmus(spec):
     for comp in sc.components.values():
         assert comp.fmu.is_relative_to(path.parents[1].resolve())
         assert comp.fmu.read_bytes() == (FMU_DIR / comp.fmu.name).read_bytes()
+    # this process would remove it at its exit, which comes after the session's leftover check
+    shutil.rmtree(path.parents[1])
+
+
+def test_a_process_removes_its_bundle_folder_when_it_exits(spec):
+    code = ("from orchestrator.studies.sweep import SweepSpec, bundle_cases; "
+            "[case, *_] = bundle_cases(SweepSpec(scenario='paper_circle_causal', "
+            "stop_time=0.2).expand()); print(case.bundle.unpack())")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    path = Path(proc.stdout.strip())
+    assert shipped(path), path
+    assert not path.parents[1].exists()  # written, then removed at the child's exit
 
 
 @pytest.fixture(scope="module")
