@@ -17,26 +17,48 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from orchestrator.studies.sweep import DEFAULT_WORKERS, run_cases, table, write_table
+from orchestrator.studies.sweep import DEFAULT_WORKERS, table, write_table
+from orchestrator.studies.sweep.cases import (
+    build_fmus_once,
+    case_pool,
+    check_workers,
+    gather,
+    submit_cases,
+)
 
 
 def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
               workers: int = DEFAULT_WORKERS, progress: bool = True,
               command: str = "znn-cosim paper") -> dict:
-    """Run everything, write every file into ``out``; returns {"failed": [...], "wall_time_s"}."""
+    """Run everything, write every file into ``out``; returns {"failed": [...], "wall_time_s"}.
+
+    The runs the figures draw go first; the figures are then drawn in this process while
+    the workers run the rest (matplotlib is imported here meanwhile, never in a worker)."""
     from orchestrator.studies.paper.cases import all_cases
     from orchestrator.studies.paper.claims import claims_json, evaluate_claims
-    from orchestrator.studies.paper.figures import write_figures
     from orchestrator.studies.paper.report import ReportProvenance, write_report
     from orchestrator.studies.paper.tables import by_name, write_tables
 
     wall = time.perf_counter()
-    results = run_cases(all_cases(quick, inprocess), workers=workers, progress=progress)
-    out.mkdir(parents=True, exist_ok=True)
+    cases = all_cases(quick, inprocess)
+    check_workers(workers, "workers")
+    build_fmus_once(cases)
+    drawn = [c for c in cases if c.series]
+    pool = case_pool(workers, len(cases))
+    try:
+        first = submit_cases(drawn, pool)
+        from orchestrator.studies.paper.figures import write_figures
+        head = gather(first, progress)
+        rest = submit_cases([c for c in cases if not c.series], pool)
+        out.mkdir(parents=True, exist_ok=True)
+        figures = write_figures(by_name(head), out)
+        by_case = {r.case.name: r for r in head + gather(rest, progress)}
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    results = [by_case[c.name] for c in cases]
     write_table(table(results), out, "runs")
     runs = by_name(results)
     texts = write_tables(runs, out)
-    figures = write_figures(runs, out, workers)
     claims = evaluate_claims(runs)
     (out / "claims.json").write_text(json.dumps(claims_json(claims), indent=1) + "\n")
     failed = [r.case.name for r in results if not r.ok]

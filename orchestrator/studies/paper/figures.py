@@ -19,6 +19,12 @@ from orchestrator.studies.sweep import CaseResult  # noqa: E402
 
 DPI = 100
 COLORS = {"laf": "tab:blue", "psaf": "tab:red"}
+# Fixed margins, what ``tight_layout`` gives for these figures (the widest of them): it
+# draws every figure once more to measure it, a third of the figures' time.
+MARGINS_3D = {"left": 0.013, "right": 0.987, "bottom": 0.098, "top": 0.886, "wspace": 0.384,
+              "hspace": 0.406}
+MARGINS_2X2 = {"left": 0.071, "right": 0.986, "bottom": 0.09, "top": 0.895, "wspace": 0.167,
+               "hspace": 0.171}
 
 
 def errors(run: CaseResult) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -32,6 +38,7 @@ def errors(run: CaseResult) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 def _layout(title: str):
     """A 3D axis spanning the left column and a 2 x 2 block of plots on the right."""
     fig = plt.figure(figsize=(12, 6))
+    fig.subplots_adjust(**MARGINS_3D)
     grid = fig.add_gridspec(2, 3, width_ratios=(1.2, 1, 1))
     ax3d = fig.add_subplot(grid[:, 0], projection="3d")
     panels = [fig.add_subplot(grid[r, c]) for r in (0, 1) for c in (1, 2)]
@@ -50,7 +57,6 @@ def _path3d(ax, runs: Sequence[tuple[str, CaseResult]]) -> None:
 
 
 def _finish(fig, path: Path) -> Path:
-    fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
@@ -87,6 +93,7 @@ def single_run(run: CaseResult, title: str, path: Path) -> Path:
 def gamma_comparison(runs: Mapping[str, CaseResult], path: Path) -> Path:
     """Fig. 10: error norms for gamma = 1, 3, 5, 10, LAF (top) and PSAF (bottom)."""
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    fig.subplots_adjust(**MARGINS_2X2)
     for row, activation in zip(axes, ACTIVATIONS, strict=True):
         for gamma in GAMMAS:
             run = runs.get(case_name("main", "circle", activation, gamma, "none"))

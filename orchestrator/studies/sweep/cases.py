@@ -11,7 +11,7 @@ import time
 import tomllib
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -202,21 +202,38 @@ def run_cases(cases: Sequence[Case], executor: Executor | None = None,
         check_workers(workers, "workers")
     build_fmus_once(cases)
     if own:
-        # no more processes than cases: each extra one is a forked interpreter doing nothing
-        executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(cases))))
-    results: list[CaseResult | None] = [None] * len(cases)
+        executor = case_pool(workers, len(cases))
     try:
-        order = sorted(range(len(cases)), key=lambda i: -_cost(cases[i]))
-        futures = {executor.submit(run_case, cases[i]): i for i in order}
-        for fut in _progress(as_completed(futures), len(futures), progress):
-            i = futures[fut]
-            try:
-                results[i] = fut.result()
-            except Exception as exc:  # the worker itself died, or the case did not pickle
-                results[i] = _failed(cases[i], exc, time.perf_counter())
+        return gather(submit_cases(cases, executor), progress)
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
+
+
+def case_pool(workers: int, n_cases: int) -> ProcessPoolExecutor:
+    """A local pool for ``n_cases`` runs: no more processes than runs (each extra one is a
+    forked interpreter doing nothing)."""
+    return ProcessPoolExecutor(max_workers=max(1, min(workers, n_cases)))
+
+
+def submit_cases(cases: Sequence[Case], executor: Executor) -> list[tuple[Case, Future]]:
+    """Submit every case, the longest first; (case, future) in the order of ``cases``."""
+    order = sorted(range(len(cases)), key=lambda i: -_cost(cases[i]))
+    futures = {i: executor.submit(run_case, cases[i]) for i in order}
+    return [(cases[i], futures[i]) for i in range(len(cases))]
+
+
+def gather(submitted: Sequence[tuple[Case, Future]], progress: bool = True
+           ) -> list[CaseResult]:
+    """The results of :func:`submit_cases`, in its order, as they finish."""
+    index = {fut: i for i, (_, fut) in enumerate(submitted)}
+    results: list[CaseResult | None] = [None] * len(submitted)
+    for fut in _progress(as_completed(index), len(index), progress):
+        i = index[fut]
+        try:
+            results[i] = fut.result()
+        except Exception as exc:  # the worker itself died, or the case did not pickle
+            results[i] = _failed(submitted[i][0], exc, time.perf_counter())
     return results
 
 
