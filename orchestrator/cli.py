@@ -23,6 +23,22 @@ EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
 
 def cmd_run(args) -> int:
+    # the writer process first: it imports the sinks' libraries while this one sets up
+    from orchestrator.run.sink_process import SinkProcess, fork_is_worth_it
+
+    writer = None
+    if not (args.no_rerun and args.no_mcap) and fork_is_worth_it():
+        writer = SinkProcess()
+        writer.start(warm=(*(() if args.no_rerun else ("orchestrator.run.sinks.rerun_sink",)),
+                           *(() if args.no_mcap else ("orchestrator.run.sinks.mcap_sink",))))
+    try:
+        return _run(args, writer)
+    finally:
+        if writer is not None:
+            writer.abandon()  # when the run never opened it
+
+
+def _run(args, writer) -> int:
     from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
     from orchestrator.cosim.units import UnitError
     from orchestrator.run.runner import (
@@ -77,7 +93,7 @@ def cmd_run(args) -> int:
                     raise Interrupted(pending[0])
                 started = True
                 result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet,
-                                 made_in_child=True)
+                                 writer=writer)
             except Interrupted as exc:
                 terminated = exc.signum == signal.SIGTERM
                 word = "terminated" if terminated else "interrupted"

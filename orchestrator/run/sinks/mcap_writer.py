@@ -15,7 +15,6 @@ from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
     Channel,
-    Chunk,
     ChunkIndex,
     DataEnd,
     Footer,
@@ -140,16 +139,16 @@ class ChunkedMcapWriter:
         else:
             packed = raw
         compression = self.compression if self.compression in ("zstd", "lz4") else ""
-        chunk = Chunk(compression=compression, data=packed, message_start_time=t_lo,
-                      message_end_time=t_hi, uncompressed_crc=zlib.crc32(raw),
-                      uncompressed_size=len(raw))
-        rb = RecordBuilder()
-        chunk.write(rb)
-        chunk_bytes = rb.end()
+        # the Chunk record (as mcap.records.Chunk writes it), its data not copied again
+        name = compression.encode()
+        chunk_head = struct.pack(f"<BQQQQII{len(name)}sQ", Opcode.CHUNK,
+                                 40 + len(name) + len(packed), t_lo, t_hi, len(raw),
+                                 zlib.crc32(raw), len(name), name, len(packed))
+        chunk_length = len(chunk_head) + len(packed)
         chunk_start = self.stream.tell()
         index_parts = []
         index_offsets = {}
-        pos = chunk_start + len(chunk_bytes)
+        pos = chunk_start + chunk_length
         pairs = np.empty((n, 2), dtype="<u8")
         pairs[:, 0] = times
         pairs[:, 1] = offsets
@@ -162,11 +161,13 @@ class ChunkedMcapWriter:
             index_parts.append(rec)
             self.counts[cid] += len(entries) // 16
         index_bytes = b"".join(index_parts)
-        self.stream.write(chunk_bytes + index_bytes)
+        self.stream.write(chunk_head)
+        self.stream.write(packed)
+        self.stream.write(index_bytes)
         self.stream.flush()
         self.chunk_indexes.append(ChunkIndex(
             message_start_time=t_lo, message_end_time=t_hi, chunk_start_offset=chunk_start,
-            chunk_length=len(chunk_bytes), message_index_offsets=index_offsets,
+            chunk_length=chunk_length, message_index_offsets=index_offsets,
             message_index_length=len(index_bytes), compression=compression,
             compressed_size=len(packed), uncompressed_size=len(raw)))
         self.n_messages += n
