@@ -23,22 +23,24 @@ EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
 
 def cmd_run(args) -> int:
-    # the writer process first: it imports the sinks' libraries while this one sets up
+    # the writer processes first, one per sink: each imports its sink's libraries (Rerun's
+    # take 0.35 s) while this one sets up, and the two encode at once
     from orchestrator.run.sink_process import SinkProcess, fork_is_worth_it
 
-    writer = None
-    if not (args.no_rerun and args.no_mcap) and fork_is_worth_it():
-        writer = SinkProcess()
-        writer.start(warm=(*(() if args.no_rerun else ("orchestrator.run.sinks.rerun_sink",)),
-                           *(() if args.no_mcap else ("orchestrator.run.sinks.mcap_sink",))))
+    writers: dict[str, SinkProcess] = {}
+    if fork_is_worth_it():
+        for kind, off in (("rerun", args.no_rerun), ("mcap", args.no_mcap)):
+            if not off:
+                writers[kind] = SinkProcess()
+                writers[kind].start(warm=(f"orchestrator.run.sinks.{kind}_sink",))
     try:
-        return _run(args, writer)
+        return _run(args, writers)
     finally:
-        if writer is not None:
-            writer.abandon()  # when the run never opened it
+        for w in writers.values():
+            w.abandon()  # those the run never opened
 
 
-def _run(args, writer) -> int:
+def _run(args, writers) -> int:
     from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
     from orchestrator.cosim.units import UnitError
     from orchestrator.run.runner import (
@@ -93,7 +95,7 @@ def _run(args, writer) -> int:
                     raise Interrupted(pending[0])
                 started = True
                 result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet,
-                                 writer=writer)
+                                 writers=writers)
             except Interrupted as exc:
                 terminated = exc.signum == signal.SIGTERM
                 word = "terminated" if terminated else "interrupted"

@@ -245,21 +245,25 @@ def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
 
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
             every: int = 1, progress: bool = False,
-            writer_process: bool | None = None, writer: SinkProcess | None = None
-            ) -> RunResult:
+            writer_process: bool | None = None,
+            writers: dict[str, SinkProcess] | None = None) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
     (the result carries the error), re-raises KeyboardInterrupt after closing everything.
     ``writer_process``: the sinks run in a forked child (``orchestrator.run.sink_process``);
-    by default where :func:`fork_is_worth_it`. ``writer``: such a child already started
-    (:meth:`SinkProcess.start`, for a process of one run): it makes the sinks, so this
-    process never imports their libraries; the caller abandons it if it is not used."""
+    by default where :func:`fork_is_worth_it`. ``writers``: such children already started
+    (:meth:`SinkProcess.start`, for a process of one run), ``"rerun"`` and ``"mcap"``,
+    one per sink: each makes its sink, so this process never imports their libraries; the
+    caller abandons those the run does not use."""
     sc = sim.scenario
     master = sim.master
     sinks: list = []
     if folder is not None and (rerun or mcap):
-        if writer is not None:
-            writer.sinks = partial(make_sinks, folder, rerun, mcap, every)
-            sinks = [writer]
+        if writers:
+            for kind, on in (("rerun", rerun), ("mcap", mcap)):
+                if on and kind in writers:
+                    writers[kind].sinks = partial(make_sinks, folder, kind == "rerun",
+                                                  kind == "mcap", every)
+                    sinks.append(writers[kind])
         elif writer_process if writer_process is not None else fork_is_worth_it():
             sinks = [SinkProcess(make_sinks(folder, rerun, mcap, every))]
         else:
