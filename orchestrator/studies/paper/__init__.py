@@ -32,10 +32,11 @@ def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
               command: str = "znn-cosim paper") -> dict:
     """Run everything, write every file into ``out``; returns {"failed": [...], "wall_time_s"}.
 
-    The runs the figures draw go first; the figures are then drawn in this process while
-    the workers run the rest (matplotlib is imported here meanwhile, never in a worker)."""
+    The runs the figures draw go first; then one worker draws the figures while the others
+    run the rest, so none waits at the end (and this process never imports matplotlib)."""
     from orchestrator.studies.paper.cases import all_cases
     from orchestrator.studies.paper.claims import claims_json, evaluate_claims
+    from orchestrator.studies.paper.figures import write_figures
     from orchestrator.studies.paper.report import ReportProvenance, write_report
     from orchestrator.studies.paper.tables import by_name, write_tables
 
@@ -46,12 +47,12 @@ def reproduce(out: Path, quick: bool = False, inprocess: bool = False,
     drawn = [c for c in cases if c.series]
     pool = case_pool(workers, len(cases))
     try:
-        first = submit_cases(drawn, pool)
-        from orchestrator.studies.paper.figures import write_figures
-        head = gather(first, progress)
-        rest = submit_cases([c for c in cases if not c.series], pool)
+        head = gather(submit_cases(drawn, pool), progress)
         out.mkdir(parents=True, exist_ok=True)
-        figures = write_figures(by_name(head), out)
+        # one worker draws them all (each worker that draws imports matplotlib, 0.9 s)
+        drawing = pool.submit(write_figures, by_name(head), out)
+        rest = submit_cases([c for c in cases if not c.series], pool)
+        figures = drawing.result()
         by_case = {r.case.name: r for r in head + gather(rest, progress)}
     finally:
         pool.shutdown(wait=True, cancel_futures=True)

@@ -1,6 +1,8 @@
 """Figures in the spirit of the paper's Figs. 8-13, from the decimated series of the runs.
 
-Position in mm, orientation in rad, time in s. Matplotlib with the Agg backend (no display).
+Position in mm, orientation in rad, time in s. Matplotlib with the Agg backend (no display),
+imported on the first figure drawn: ``znn-cosim paper`` draws them in one of its worker
+processes, and its own process never needs it.
 """
 
 from __future__ import annotations
@@ -8,14 +10,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-
-from orchestrator.studies.paper.cases import ACTIVATIONS, GAMMAS, TABLE3_GAMMA, case_name  # noqa: E402
-from orchestrator.studies.sweep import CaseResult  # noqa: E402
+from orchestrator.studies.paper.cases import ACTIVATIONS, GAMMAS, TABLE3_GAMMA, case_name
+from orchestrator.studies.sweep import CaseResult
 
 DPI = 100
 COLORS = {"laf": "tab:blue", "psaf": "tab:red"}
@@ -25,6 +23,15 @@ MARGINS_3D = {"left": 0.013, "right": 0.987, "bottom": 0.098, "top": 0.886, "wsp
               "hspace": 0.406}
 MARGINS_2X2 = {"left": 0.071, "right": 0.986, "bottom": 0.09, "top": 0.895, "wspace": 0.167,
                "hspace": 0.171}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")  # before pyplot
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def errors(run: CaseResult) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -37,7 +44,7 @@ def errors(run: CaseResult) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
 def _layout(title: str):
     """A 3D axis spanning the left column and a 2 x 2 block of plots on the right."""
-    fig = plt.figure(figsize=(12, 6))
+    fig = _pyplot().figure(figsize=(12, 6))
     fig.subplots_adjust(**MARGINS_3D)
     grid = fig.add_gridspec(2, 3, width_ratios=(1.2, 1, 1))
     ax3d = fig.add_subplot(grid[:, 0], projection="3d")
@@ -58,7 +65,7 @@ def _path3d(ax, runs: Sequence[tuple[str, CaseResult]]) -> None:
 
 def _finish(fig, path: Path) -> Path:
     fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
 
 
@@ -92,7 +99,7 @@ def single_run(run: CaseResult, title: str, path: Path) -> Path:
 
 def gamma_comparison(runs: Mapping[str, CaseResult], path: Path) -> Path:
     """Fig. 10: error norms for gamma = 1, 3, 5, 10, LAF (top) and PSAF (bottom)."""
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    fig, axes = _pyplot().subplots(2, 2, figsize=(11, 6.5), sharex=True)
     fig.subplots_adjust(**MARGINS_2X2)
     for row, activation in zip(axes, ACTIVATIONS, strict=True):
         for gamma in GAMMAS:
@@ -144,31 +151,20 @@ def activation_comparison(runs: Mapping[str, CaseResult], noise: str, title: str
     return _finish(fig, path)
 
 
-def write_figures(runs: Mapping[str, CaseResult], out: Path, workers: int = 1) -> list[Path]:
-    """fig08..fig13 PNGs; a figure whose runs failed is skipped. With ``workers`` > 1
-    they are drawn in that many processes at once (each figure is independent)."""
-    jobs: list[tuple] = []
+def write_figures(runs: Mapping[str, CaseResult], out: Path) -> list[Path]:
+    """fig08..fig13 PNGs; a figure whose runs failed is skipped."""
+    paths = []
     for number, shape in ((8, "circle"), (9, "clover")):
         run = runs.get(case_name("main", shape, "laf", TABLE3_GAMMA, "none"))
         if run is not None and run.ok:
-            jobs.append((single_run, run,
-                         f"{shape.capitalize()} path, LAF, γ = {TABLE3_GAMMA:g}, no noise "
-                         f"(cf. paper Fig. {number})", out / f"fig{number:02d}_{shape}_laf.png"))
+            paths.append(single_run(
+                run, f"{shape.capitalize()} path, LAF, γ = {TABLE3_GAMMA:g}, no noise "
+                f"(cf. paper Fig. {number})", out / f"fig{number:02d}_{shape}_laf.png"))
     gamma_runs = {k: r for k, r in runs.items() if k.startswith("main")}
-    jobs.append((gamma_comparison, gamma_runs, out / "fig10_gamma.png"))
+    paths.append(gamma_comparison(gamma_runs, out / "fig10_gamma.png"))
     for number, noise, what in ((11, "none", "no noise"), (12, "sinusoidal", "sinusoidal noise"),
                                 (13, "abrupt", "abrupt noise")):
-        jobs.append((activation_comparison, gamma_runs, noise,
-                     f"Circle path, γ = {TABLE3_GAMMA:g}, {what}: LAF vs PSAF "
-                     f"(cf. paper Fig. {number})", out / f"fig{number}_{noise}.png"))
-    if workers <= 1:
-        return [fn(*args) for fn, *args in jobs]
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-        return list(pool.map(_draw, jobs))
-
-
-def _draw(job: tuple) -> Path:
-    fn, *args = job
-    return fn(*args)
+        paths.append(activation_comparison(
+            gamma_runs, noise, f"Circle path, γ = {TABLE3_GAMMA:g}, {what}: LAF vs PSAF "
+            f"(cf. paper Fig. {number})", out / f"fig{number}_{noise}.png"))
+    return paths
