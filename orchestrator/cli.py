@@ -23,24 +23,6 @@ EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
 
 def cmd_run(args) -> int:
-    # the writer processes first, one per sink: each imports its sink's libraries (Rerun's
-    # take 0.35 s) while this one sets up, and the two encode at once
-    from orchestrator.run.sink_process import SinkProcess, fork_is_worth_it
-
-    writers: dict[str, SinkProcess] = {}
-    if fork_is_worth_it():
-        for kind, off in (("rerun", args.no_rerun), ("mcap", args.no_mcap)):
-            if not off:
-                writers[kind] = SinkProcess()
-                writers[kind].start(warm=(f"orchestrator.run.sinks.{kind}_sink",))
-    try:
-        return _run(args, writers)
-    finally:
-        for w in writers.values():
-            w.abandon()  # those the run never opened
-
-
-def _run(args, writers) -> int:
     from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
     from orchestrator.cosim.units import UnitError
     from orchestrator.run.runner import (
@@ -95,7 +77,7 @@ def _run(args, writers) -> int:
                     raise Interrupted(pending[0])
                 started = True
                 result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet,
-                                 writers=writers)
+                                 made_in_child=True)
             except Interrupted as exc:
                 terminated = exc.signum == signal.SIGTERM
                 word = "terminated" if terminated else "interrupted"

@@ -11,6 +11,7 @@ import hashlib
 import json
 import os
 import signal
+import sys
 import threading
 import time
 from contextlib import contextmanager
@@ -28,7 +29,7 @@ from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
 from orchestrator.run.signals import NOTED
-from orchestrator.run.sink_process import SinkProcess, fork_is_worth_it
+from orchestrator.run.sink_process import SinkProcess
 
 # run folders: the project's logs/, or logs/ in the working folder for an installed package
 LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
@@ -245,27 +246,21 @@ def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
 
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
             every: int = 1, progress: bool = False,
-            writer_process: bool | None = None,
-            writers: dict[str, SinkProcess] | None = None) -> RunResult:
+            writer_process: bool | None = None, made_in_child: bool = False) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
     (the result carries the error), re-raises KeyboardInterrupt after closing everything.
     ``writer_process``: the sinks run in a forked child (``orchestrator.run.sink_process``);
-    by default where :func:`fork_is_worth_it`. ``writers``: such children already started
-    (:meth:`SinkProcess.start`, for a process of one run), ``"rerun"`` and ``"mcap"``,
-    one per sink: each makes its sink, so this process never imports their libraries; the
-    caller abandons those the run does not use."""
+    by default where :func:`fork_is_worth_it`. ``made_in_child``: the child makes them, so
+    this process never imports their libraries (for a process of one run: each child
+    imports them anew, where a child forked from a process that has them starts with
+    them)."""
     sc = sim.scenario
     master = sim.master
     sinks: list = []
     if folder is not None and (rerun or mcap):
-        if writers:
-            for kind, on in (("rerun", rerun), ("mcap", mcap)):
-                if on and kind in writers:
-                    writers[kind].sinks = partial(make_sinks, folder, kind == "rerun",
-                                                  kind == "mcap", every)
-                    sinks.append(writers[kind])
-        elif writer_process if writer_process is not None else fork_is_worth_it():
-            sinks = [SinkProcess(make_sinks(folder, rerun, mcap, every))]
+        if writer_process if writer_process is not None else fork_is_worth_it():
+            make = partial(make_sinks, folder, rerun, mcap, every)
+            sinks = [SinkProcess(make if made_in_child else make())]
         else:
             sinks = make_sinks(folder, rerun, mcap, every)
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
@@ -343,6 +338,15 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     if late is not None:
         raise late
     return RunResult(summary, folder, error)
+
+
+def fork_is_worth_it() -> bool:
+    """A writer process pays where there is a second core for it, and forking is safe only
+    from a process with one thread (a fork copies no other thread, nor the locks it held),
+    on Linux (macOS system libraries do not survive a fork without exec)."""
+    if not sys.platform.startswith("linux") or threading.active_count() != 1:
+        return False
+    return len(os.sched_getaffinity(0)) > 1
 
 
 def _describe(exc: BaseException) -> str:

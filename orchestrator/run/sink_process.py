@@ -15,10 +15,6 @@ starts in milliseconds with every module already imported. It only ever touches 
   in-process sink would (its own type when it pickles, else :class:`SinkError`).
 - The child joins the blocks into batches of :data:`BATCH_ROWS` ticks: Rerun costs 0.58x
   per tick at 2000 ticks per ``send_columns`` against 500.
-- :meth:`SinkProcess.start` forks the child before the run is known (a CLI run: before
-  the scenario loads), so the child imports the sinks' libraries (Rerun: 0.35 s) while the
-  parent sets up; ``open`` then sends it the sinks (pickled) and the run, into a ring
-  reserved at its largest size (pages are only touched as rows arrive).
 - If the parent dies (SIGKILL), the child reads end-of-file, writes what it has, and closes
   the sinks with the error :data:`KILLED`: the files are complete anyway. Ctrl-C and
   SIGTERM are the parent's to act on; the child ignores them.
@@ -31,8 +27,6 @@ import os
 import pickle
 import signal
 import struct
-import sys
-import threading
 import time
 from multiprocessing import Pipe
 
@@ -41,20 +35,11 @@ import numpy as np
 from orchestrator.run.recording import RunInfo
 
 _HEAD = struct.Struct("<Bqq")  # kind, first tick, rows
-_BLOCK, _STRINGS, _CLOSE, _OPEN = 1, 2, 3, 4
+_BLOCK, _STRINGS, _CLOSE = 1, 2, 3
 KILLED = "killed"   # the close error when the master vanished
 BATCH_ROWS = 2000   # ticks per write in the child (fewer for wide rows, see _batch_rows)
 BATCH_BYTES = 4 << 20
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
-
-
-def fork_is_worth_it() -> bool:
-    """A writer process pays where there is a second core for it, and forking is safe only
-    from a process with one thread (a fork copies no other thread, nor the locks it held),
-    on Linux (macOS system libraries do not survive a fork without exec)."""
-    if not sys.platform.startswith("linux") or threading.active_count() != 1:
-        return False
-    return len(os.sched_getaffinity(0)) > 1
 
 
 class SinkError(RuntimeError):
@@ -74,30 +59,14 @@ def _batch_rows(width: int) -> int:
     return max(1, min(BATCH_ROWS, BATCH_BYTES // (8 * max(width, 1))))
 
 
-def _ring_rows(width: int) -> int:
-    return 4 * _batch_rows(width)
-
-
-RING_CELLS = 4 * BATCH_BYTES // 8  # the largest ring of a row of up to BATCH_BYTES
-
-
 class _Ring:
     """``rows`` x ``width`` float64 in memory shared with the child, after the int64 count
-    of rows the child has written (it only grows). ``rows=0``: reserve the largest ring any
-    width needs, shaped by :meth:`shape` once the width is known."""
+    of rows the child has written (it only grows)."""
 
     def __init__(self, rows: int, width: int):
-        cells = rows * width or RING_CELLS
-        self._map = mmap.mmap(-1, 8 * (1 + cells))  # MAP_SHARED: kept across fork
-        self.done = np.frombuffer(self._map, dtype=np.int64, count=1)
-        if rows:
-            self.shape(rows, width)
-
-    def fits(self, rows: int, width: int) -> bool:
-        return 8 * (1 + rows * width) <= len(self._map)
-
-    def shape(self, rows: int, width: int) -> None:
         self.rows, self.width = rows, width
+        self._map = mmap.mmap(-1, 8 * (1 + rows * width))  # MAP_SHARED: kept across fork
+        self.done = np.frombuffer(self._map, dtype=np.int64, count=1)
         self.data = np.frombuffer(self._map, dtype=np.float64, count=rows * width,
                                   offset=8).reshape(rows, width)
 
@@ -116,7 +85,7 @@ class _Ring:
         return np.concatenate([self.data[i:], self.data[:i + n - self.rows]])
 
     def close(self) -> None:
-        self.done = self.data = None
+        del self.done, self.data
         self._map.close()
 
 
@@ -132,23 +101,6 @@ def _keep_freed_memory() -> None:
     libc.mallopt(M_MMAP_THRESHOLD, 32 << 20)   # glibc's largest
     libc.mallopt(M_TRIM_THRESHOLD, 1 << 30)
     libc.mallopt(M_TOP_PAD, 64 << 20)
-
-
-def _serve_later(conn, ring: _Ring, warm: tuple[str, ...]) -> None:
-    """A child forked by :meth:`SinkProcess.start`: import ``warm`` (modules), then wait for
-    the sinks and the run (or a close: no run after all)."""
-    import importlib
-    for name in warm:
-        importlib.import_module(name)
-    try:
-        kind, rows, _ = _HEAD.unpack(conn.recv_bytes())
-    except (EOFError, OSError):
-        return  # the parent is gone before the run
-    if kind != _OPEN:
-        return
-    sinks, info = pickle.loads(conn.recv_bytes())
-    ring.shape(rows, len(info.signals))
-    _serve(conn, ring, sinks, info)
 
 
 def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
@@ -228,45 +180,17 @@ class SinkProcess:
     """The Sink protocol (``orchestrator.run.recording``) for ``sinks`` run in a forked
     child: a list, or a function that makes it in the child (so the master's process never
     imports the sinks' libraries). ``open`` returns at once; an error opening (or making)
-    a sink is raised at the next call. :meth:`start` forks the child early; then ``sinks``
-    (set before ``open``) must pickle."""
+    a sink is raised at the next call."""
 
-    def __init__(self, sinks=None):
+    def __init__(self, sinks):
         self.sinks = sinks
         self._pid: int | None = None
-        self._opened = False
-        self._put = 0          # rows handed over
-
-    def start(self, warm: tuple[str, ...] = ()) -> None:
-        """Fork the child now, before the run is known; it imports the modules ``warm``
-        meanwhile. ``open`` sends it the sinks; :meth:`abandon` ends it without a run."""
-        self._ring = _Ring(0, 0)
-        self._fork(lambda conn: _serve_later(conn, self._ring, warm))
-
-    def abandon(self) -> None:
-        """End a child of :meth:`start` that gets no run."""
-        if self._pid is not None and not self._opened:
-            try:
-                self._send(_HEAD.pack(_CLOSE, 0, 0))
-            except SinkError:
-                pass
-            self._reap()
 
     def open(self, info: RunInfo) -> None:
         width = len(info.signals)
-        rows = _ring_rows(width)
+        self._ring = _Ring(4 * _batch_rows(width), width)
+        self._put = 0          # rows handed over
         self._failed: BaseException | None = None
-        if self._pid is not None and not self._ring.fits(rows, width):
-            self.abandon()  # wider than the reserved ring: a child of its own
-        if self._pid is not None:
-            self._ring.shape(rows, width)
-            self._send(_HEAD.pack(_OPEN, rows, 0), pickle.dumps((self.sinks, info)))
-        else:
-            self._ring = _Ring(rows, width)
-            self._fork(lambda conn: _serve(conn, self._ring, self.sinks, info))
-        self._opened = True
-
-    def _fork(self, serve) -> None:
         self._conn, child = Pipe()
         # no signal lands between fork and the child's SIG_IGN; the parent gets any after
         old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
@@ -279,7 +203,7 @@ class SinkProcess:
                         signal.signal(s, signal.SIG_IGN)
                     signal.pthread_sigmask(signal.SIG_SETMASK, old)
                     self._conn.close()
-                    serve(child)
+                    _serve(child, self._ring, self.sinks, info)
                     code = 0
                 finally:
                     os._exit(code)
@@ -287,15 +211,6 @@ class SinkProcess:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
         self._pid = pid
         child.close()
-
-    def _reap(self) -> None:
-        self._conn.close()
-        try:
-            os.waitpid(self._pid, 0)
-        except ChildProcessError:  # already reaped by _gone
-            pass
-        self._pid = None
-        self._ring.close()
 
     def write(self, first_tick: int, block) -> None:
         block = np.asarray(block, dtype=np.float64)
@@ -313,8 +228,6 @@ class SinkProcess:
         self._send(_HEAD.pack(_STRINGS, 0, 0), pickle.dumps(changes))
 
     def close(self, error: str | None) -> None:
-        if not self._opened:
-            self.abandon()
         if self._pid is None:
             return
         closing: BaseException | None = None
@@ -325,7 +238,13 @@ class SinkProcess:
                 pass  # the child is gone; _reply says so
             closing = self._reply("close")
         finally:
-            self._reap()
+            self._conn.close()
+            try:
+                os.waitpid(self._pid, 0)
+            except ChildProcessError:  # already reaped by _gone
+                pass
+            self._pid = None
+            self._ring.close()
         if error is None:  # a failed run's error is already on its way up
             self._raise(self._failed or closing)
 
@@ -388,4 +307,4 @@ class SinkProcess:
             raise exc
 
 
-__all__ = ["KILLED", "SinkError", "SinkProcess", "fork_is_worth_it"]
+__all__ = ["KILLED", "SinkError", "SinkProcess"]

@@ -85,19 +85,6 @@ def test_validate_reports_logs_that_do_not_fit_the_disk(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-def test_a_scenario_without_rerun_leaves_the_early_writer_unused(tmp_path):
-    """`run` forks a writer per sink before the scenario loads; the one its [logging]
-    turns off ends unused, and the other writes its file."""
-    text = (ROOT / "scenarios" / "paper_circle.toml").read_text()
-    sc = tmp_path / "mcap_only.toml"
-    sc.write_text(text.replace("rerun = true", "rerun = false").replace(
-        '"../fmus/', f'"{FMU_DIR}/'))
-    out = tmp_path / "run"
-    proc = cli("run", str(sc), "--stop-time", "0.2", "--out", str(out), "-q")
-    assert proc.returncode == 0, proc.stderr
-    assert (out / "run.mcap").stat().st_size > 0 and not (out / "run.rrd").exists()
-
-
 def test_set_overrides_reach_the_fmu(tmp_path):
     out = tmp_path / "laf"
     proc = cli("run", "--stop-time", "0.2", "--out", str(out), "--no-rerun", "--no-mcap",

@@ -141,44 +141,6 @@ def test_the_childs_death_is_a_clear_error_in_the_parent(tmp_path):
         sp2.close(None)
 
 
-def _reaped(pid: int) -> bool:
-    try:
-        os.waitpid(pid, os.WNOHANG)
-    except ChildProcessError:
-        return True
-    return False
-
-
-@pytest.mark.parametrize("width", [3, 600_000])  # 600 000: wider than the reserved ring
-def test_a_writer_started_early_gets_its_sinks_at_open(tmp_path, width):
-    """``start`` forks before the run is known; ``open`` hands the child its (pickled)
-    sinks, and every row still arrives bit for bit (a row too wide for the reserved ring
-    gets a child of its own)."""
-    sp = SinkProcess()
-    sp.start(warm=("json",))
-    early = sp._pid
-    sp.sinks = [Recorder(tmp_path)]
-    sp.open(info_of(width))
-    assert (sp._pid == early) == (width == 3)
-    data = np.random.default_rng(1).standard_normal((3, width))
-    sp.write(0, data[:2])
-    sp.write(2, data[2:])
-    sp.close(None)
-    assert rows_back(tmp_path, width).tobytes() == data.tobytes()
-    ev = events(tmp_path)
-    assert ev[0] == f"open {width}" and ev[1].startswith("write 0 ") and ev[-1] == "close None"
-    assert _reaped(early)
-
-
-def test_an_early_writer_without_a_run_just_ends(tmp_path):
-    sp = SinkProcess()
-    sp.start()
-    pid = sp._pid
-    sp.close(None)  # never opened (the scenario turned both sinks off): nothing raised
-    assert sp._pid is None and _reaped(pid)
-    sp.abandon()  # twice: nothing left to do
-
-
 CHILD = """
 import os, signal, sys
 import numpy as np
