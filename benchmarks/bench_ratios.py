@@ -37,6 +37,7 @@ from orchestrator.run.session import Simulation
 from orchestrator.studies.compare.foreign import load_ecospy
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
 CLI = [sys.executable, "-m", "orchestrator.cli"]
 
 
@@ -50,6 +51,16 @@ def machine() -> str:
     return (f"{cpu}, {len(os.sched_getaffinity(0))} cores, load average "
             f"{os.getloadavg()[0]:.2f}, {platform.system()} {platform.release()}, "
             f"Python {platform.python_version()}")
+
+
+def cache_bytecode() -> None:
+    """Compile the project's modules to bytecode, as an installed package has them: where
+    PYTHONDONTWRITEBYTECODE is set, every timed process would compile them from source
+    anew (about 0.1 s of CPU a run)."""
+    import compileall
+
+    for package in ("orchestrator", "components"):
+        compileall.compile_dir(ROOT / package, quiet=1)
 
 
 def whole(cmd: list[str]) -> tuple[float, float]:
@@ -124,6 +135,7 @@ def main() -> None:
     ap.add_argument("--scenario", default="paper_circle_causal")
     ap.add_argument("--paper", action="store_true", help="also time `znn-cosim paper`")
     args = ap.parse_args()
+    cache_bytecode()
     tmp = Path(tempfile.mkdtemp(prefix="znn_bench_"))
     try:
         ssp = tmp / "scenario.ssp"
