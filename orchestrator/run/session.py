@@ -239,9 +239,11 @@ class Simulation:
         return out
 
     @_open
-    def results(self) -> dict[str, np.ndarray]:
+    def results(self, copy: bool = True) -> dict[str, np.ndarray]:
         """Recorded signals keyed by ``component.port``; vectors are (ticks, size) arrays.
-        Only on a simulation loaded with ``keep_results=True``."""
+        Only on a simulation loaded with ``keep_results=True``. ``copy=False``: read-only
+        views of the history where a port's columns are consecutive (copying every port
+        of a 20 s run costs 30 ms), for a caller that only reads them."""
         m = self.master
         if not m.keep:
             raise HistoryNotKept(
@@ -249,7 +251,13 @@ class Simulation:
                 "load it with Simulation.load(..., keep_results=True) (8 bytes per signal "
                 f"and tick, {8 * len(m.plan.signals) * (m.n_steps + 1) / 1e6:.3g} MB here); "
                 "summary() and get() work without it")
-        return self._as_ports(m.times, m.results[: m.ticks_done])
+        if copy:
+            return self._as_ports(m.times, m.results[: m.ticks_done])
+        history = m.results[: m.ticks_done].view()
+        history.flags.writeable = False
+        columns = {k: (_as_slice(idx), scalar, dtype)
+                   for k, (idx, scalar, dtype) in self._columns.items()}
+        return self._as_ports(m.times, history, columns)
 
     @_open
     def summary(self) -> dict[str, Any]:
@@ -276,6 +284,11 @@ class Simulation:
 _DTYPES = {"Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_}  # else float64
 
 
+def _as_slice(idx: list[int]) -> list[int] | slice:
+    """``idx`` as a slice where it is a run of consecutive columns (indexing gives a view)."""
+    return slice(idx[0], idx[-1] + 1) if idx == list(range(idx[0], idx[-1] + 1)) else idx
+
+
 class _SummaryTap:
     """Feeds each recorded tick, once, to the simulation's running summary: the blocks the
     master flushes, and on :meth:`catch_up` the ticks still waiting in its window."""
@@ -284,8 +297,11 @@ class _SummaryTap:
         self.sim = sim
         self.done = 0  # ticks summarised
         # by port only what the tracking figures read (copying every port out of every
-        # block cost ~1 us per tick of a native run); the rest from the raw rows
-        self.columns = {k: v for k, v in sim._columns.items() if sim._summary.wanted(k)}
+        # block cost ~1 us per tick of a native run); the rest from the raw rows. A port
+        # on consecutive columns is a view of the block (the figures keep no reference)
+        self.columns = {k: (_as_slice(idx), scalar, dtype)
+                        for k, (idx, scalar, dtype) in sim._columns.items()
+                        if sim._summary.wanted(k)}
 
     def write(self, first_tick: int, block: np.ndarray) -> None:
         skip = self.done - first_tick

@@ -64,6 +64,22 @@ def test_step_by_step_equals_a_whole_run(both):
         np.testing.assert_array_equal(sim.results()["plant.q"], whole["plant.q"])
 
 
+def test_results_without_copies_are_the_same_values_read_only():
+    """``results(copy=False)`` (what a sweep's metrics read) gives every port bit for bit as
+    ``results()``, and a view of the history cannot be written through."""
+    with Simulation.load("paper_circle", stop_time=0.05, keep_results=True) as sim:
+        sim.run()
+        copied, viewed = sim.results(), sim.results(copy=False)
+    assert copied.keys() == viewed.keys()
+    for key, v in copied.items():
+        assert v.dtype == viewed[key].dtype and v.shape == viewed[key].shape, key
+        assert v.tobytes() == viewed[key].tobytes(), key
+    with pytest.raises(ValueError, match="read-only"):
+        viewed["plant.Pa"][0, 0] = 1.0
+    copied["plant.Pa"][0, 0] = 1.0  # a copy: the history is untouched
+    assert viewed["plant.Pa"][0, 0] != 1.0
+
+
 def test_set_an_unconnected_input_changes_the_run():
     with Simulation.load("paper_circle", stop_time=0.2, keep_results=True) as sim:
         sim.set("plant.attitude", [0.0, 0.0, 0.05])  # rad, base yaw

@@ -159,7 +159,7 @@ def run_case(case: Case) -> CaseResult:
         # the workers already use every core: no writer process besides each
         result = execute(sim, folder, rerun=logging["rerun"], mcap=logging["mcap"],
                          every=logging["every"], writer_process=False)
-        results = sim.results()
+        results = sim.results(copy=False)  # read by the metrics, the series copied
         summary = dict(result.summary)
         if case.metrics and sim.master.ticks_done:
             summary.update(resolve(case.metrics)(results))
