@@ -32,6 +32,7 @@ from multiprocessing import Pipe
 
 import numpy as np
 
+from orchestrator.run.memory import keep_freed_memory
 from orchestrator.run.recording import RunInfo
 
 _HEAD = struct.Struct("<Bqq")  # kind, first tick, rows
@@ -89,23 +90,9 @@ class _Ring:
         self._map.close()
 
 
-def _keep_freed_memory() -> None:
-    """glibc hands large blocks back to the kernel on free, so every batch's buffers fault
-    their pages in anew (30 000 faults a run, a quarter of the child's CPU): keep them."""
-    import ctypes
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:  # not glibc
-        return
-    M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3
-    libc.mallopt(M_MMAP_THRESHOLD, 32 << 20)   # glibc's largest
-    libc.mallopt(M_TRIM_THRESHOLD, 1 << 30)
-    libc.mallopt(M_TOP_PAD, 64 << 20)
-
-
 def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
     """The child: open the sinks, then write what arrives until close or end-of-file."""
-    _keep_freed_memory()
+    keep_freed_memory()
 
     def tell(reply) -> None:
         try:

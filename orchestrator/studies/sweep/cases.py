@@ -213,7 +213,10 @@ def run_cases(cases: Sequence[Case], executor: Executor | None = None,
 def case_pool(workers: int, n_cases: int) -> ProcessPoolExecutor:
     """A local pool for ``n_cases`` runs: no more processes than runs (each extra one is a
     forked interpreter doing nothing)."""
-    return ProcessPoolExecutor(max_workers=max(1, min(workers, n_cases)))
+    from orchestrator.run.memory import keep_freed_memory
+
+    return ProcessPoolExecutor(max_workers=max(1, min(workers, n_cases)),
+                               initializer=keep_freed_memory)
 
 
 def submit_cases(cases: Sequence[Case], executor: Executor) -> list[tuple[Case, Future]]:
