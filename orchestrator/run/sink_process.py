@@ -9,10 +9,12 @@ starts in milliseconds with every module already imported. It only ever touches 
 - Data: a ring of rows in an anonymous shared mapping, with the count of rows the child
   is done with at its head. The parent waits only when the ring is full.
 - Control, parent -> child, over a socket pair: ``(kind, first_tick, rows)`` headers; a
-  String change and the close carry a pickle.
-- Replies, child -> parent: ``(what, None)`` or ``(what, exception)`` for ``open``,
+  String change and the close carry JSON.
+- Replies, child -> parent, JSON: ``[what, null]`` or ``[what, exception]`` for ``open``,
   ``write`` and ``close``. The parent raises a sink's exception at its next call, as an
-  in-process sink would (its own type when it pickles, else :class:`SinkError`).
+  in-process sink would: an OSError with its errno and file, a built-in exception as its
+  own type, any other as a :class:`SinkError` with its type's name. Nothing on the pipe is
+  unpickled: no message can make either process run code.
 - The child joins the blocks into batches of :data:`BATCH_ROWS` ticks: Rerun costs 0.58x
   per tick at 2000 ticks per ``send_columns`` against 500.
 - If the parent dies (SIGKILL), the child reads end-of-file, writes what it has, and closes
@@ -22,9 +24,10 @@ starts in milliseconds with every module already imported. It only ever touches 
 
 from __future__ import annotations
 
+import builtins
+import json
 import mmap
 import os
-import pickle
 import signal
 import struct
 import time
@@ -47,13 +50,35 @@ class SinkError(RuntimeError):
     """A sink failed in the writer process, or the process itself ended."""
 
 
-def _portable(exc: BaseException) -> BaseException:
-    """``exc`` itself if it survives pickling, else a SinkError with its type and text."""
-    try:
-        pickle.loads(pickle.dumps(exc))
-        return exc
-    except Exception:  # noqa: BLE001 - any unpicklable exception
-        return SinkError(f"{type(exc).__name__}: {exc}")
+def _exception_to_json(exc: BaseException | None):
+    """What the parent needs to raise ``exc`` again: its type's name and text, and for an
+    OSError its errno, message and file."""
+    if exc is None:
+        return None
+    if isinstance(exc, OSError):
+        return {"type": "OSError", "errno": exc.errno, "strerror": exc.strerror,
+                "filename": None if exc.filename is None else str(exc.filename),
+                "text": str(exc)}
+    return {"type": type(exc).__name__, "builtin": type(exc).__module__ == "builtins",
+            "text": str(exc)}
+
+
+def _exception_from_json(d) -> BaseException | None:
+    """The exception of :func:`_exception_to_json`: OSError (its subclass by errno), a
+    built-in exception type by name, else a SinkError naming the type."""
+    if d is None:
+        return None
+    if d["type"] == "OSError":
+        if d["errno"] is None:
+            return OSError(d["text"])
+        return OSError(d["errno"], d["strerror"], d["filename"])
+    cls = getattr(builtins, d["type"], None) if d.get("builtin") else None
+    if isinstance(cls, type) and issubclass(cls, Exception) and cls is not SinkError:
+        try:
+            return cls(d["text"])
+        except Exception:  # noqa: BLE001 - a type that takes other arguments
+            pass
+    return SinkError(f"{d['type']}: {d['text']}" if d["type"] != "SinkError" else d["text"])
 
 
 def _named(exc: BaseException, sink) -> BaseException:
@@ -102,9 +127,9 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
     """The child: open the sinks, then write what arrives until close or end-of-file."""
     keep_freed_memory()
 
-    def tell(reply) -> None:
+    def tell(what: str, exc: BaseException | None) -> None:
         try:
-            conn.send(reply)
+            conn.send_bytes(json.dumps([what, _exception_to_json(exc)]).encode())
         except OSError:  # the parent is gone: go on, and finish the files
             pass
 
@@ -117,8 +142,8 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
             s.open(info)
             opened.append(s)
     except BaseException as exc:  # noqa: BLE001 - reported to the parent
-        failed = _portable(exc)
-    tell(("open", failed))
+        failed = exc
+    tell("open", failed)
     batch = _batch_rows(ring.width)
     first_pending, n_pending, read = 0, 0, 0  # ticks; rows taken from the ring so far
 
@@ -130,8 +155,8 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
                 for s in opened:
                     s.write(first_pending, block)
             except BaseException as exc:  # noqa: BLE001 - reported to the parent
-                failed = _portable(_named(exc, s))
-                tell(("write", failed))
+                failed = _named(exc, s)
+                tell("write", failed)
         read += n_pending
         n_pending = 0
         ring.done[0] = read
@@ -149,14 +174,14 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
                     write_pending()
             elif kind == _STRINGS:
                 write_pending()  # the strings belong after the rows before them
-                changes = pickle.loads(conn.recv_bytes())
+                changes = json.loads(conn.recv_bytes())
                 if failed is None:
                     for s in opened:
                         if hasattr(s, "write_strings"):
                             s.write_strings(changes)
             else:
                 write_pending()
-                error = pickle.loads(conn.recv_bytes())
+                error = json.loads(conn.recv_bytes())
                 break
     except Exception:  # noqa: BLE001 - the parent is gone (or its messages broke off):
         write_pending()  # finish the files with what arrived
@@ -167,8 +192,8 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
         try:
             s.close(error)
         except BaseException as exc:  # noqa: BLE001 - reported to the parent
-            closing = closing or _portable(_named(exc, s))
-    tell(("close", closing))
+            closing = closing or _named(exc, s)
+    tell("close", closing)
 
 
 class SinkProcess:
@@ -220,7 +245,7 @@ class SinkProcess:
 
     def write_strings(self, changes) -> None:
         self._check()
-        self._send(_HEAD.pack(_STRINGS, 0, 0), pickle.dumps(changes))
+        self._send(_HEAD.pack(_STRINGS, 0, 0), json.dumps(changes, default=int).encode())
 
     def close(self, error: str | None) -> None:
         if self._pid is None:
@@ -228,7 +253,7 @@ class SinkProcess:
         closing: BaseException | None = None
         try:
             try:
-                self._send(_HEAD.pack(_CLOSE, 0, 0), pickle.dumps(error))
+                self._send(_HEAD.pack(_CLOSE, 0, 0), json.dumps(error).encode())
             except SinkError:
                 pass  # the child is gone; _reply says so
             closing = self._reply("close")
@@ -260,12 +285,16 @@ class SinkProcess:
         """Wait for the child's answer to ``what``; an error reported on the way is kept."""
         while True:
             try:
-                kind, exc = self._conn.recv()
+                kind, exc = self._receive()
             except (EOFError, OSError):
                 return self._gone(what)
             if kind == what:
                 return exc
             self._failed = self._failed or exc
+
+    def _receive(self) -> tuple[str, BaseException | None]:
+        what, exc = json.loads(self._conn.recv_bytes())
+        return what, _exception_from_json(exc)
 
     def _gone(self, what: str) -> SinkError:
         code = None
@@ -286,7 +315,7 @@ class SinkProcess:
         """Raise an error the child reported (waiting up to ``wait`` s for a message)."""
         while self._failed is None and self._conn.poll(wait):
             try:
-                kind, exc = self._conn.recv()
+                kind, exc = self._receive()
             except (EOFError, OSError):
                 self._failed = self._gone("the run ended")
                 break

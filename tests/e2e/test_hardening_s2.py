@@ -350,8 +350,7 @@ def test_no_pickle_or_eval_in_the_sources():
     bad = re.compile(r"\b(pickle\.loads?|marshal\.loads?|shelve\.|yaml\.load\(|eval\(|exec\()")
     hits = [f"{p.relative_to(ROOT)}:{i}" for folder in ("components", "orchestrator")
             for p in (ROOT / folder).rglob("*.py")
-            for i, line in enumerate(p.read_text().splitlines(), 1) if bad.search(line)
-            and p.name != "sink_process.py"]  # its own child's pipe (see tests/README.md)
+            for i, line in enumerate(p.read_text().splitlines(), 1) if bad.search(line)]
     assert hits == []
 
 

@@ -192,3 +192,39 @@ def test_no_fork_from_a_process_with_threads():
     assert out.returncode == 0, out.stderr
     can = sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1
     assert out.stdout.split() == [str(can), "False"]
+
+
+class FailingSink(Recorder):
+    """Fails at its first write with the exception it is given."""
+
+    def __init__(self, folder: Path, exc: BaseException):
+        super().__init__(folder)
+        self.exc = exc
+
+    def write(self, first_tick: int, block) -> None:
+        raise self.exc
+
+
+class SinkOwnError(Exception):
+    pass
+
+
+@pytest.mark.parametrize(("exc", "kind", "text"), [
+    (OSError(28, "No space left on device"), OSError, r"\[Errno 28\] No space left on device: "),
+    (FileNotFoundError(2, "No such file or directory", "/x/y"), FileNotFoundError, r"/x/y"),
+    (ValueError("bad value 3"), ValueError, r"^bad value 3$"),
+    (SinkOwnError("its own words"), SinkError, r"^SinkOwnError: its own words$"),
+])
+def test_a_sinks_exception_crosses_the_pipe_as_data(tmp_path, exc, kind, text):
+    """The child reports a sink's exception as JSON (never a pickle): the parent raises an
+    OSError with its errno (the sink's file named when the error had none), a built-in type
+    as itself, and any other type as a SinkError that names it."""
+    sink = FailingSink(tmp_path, exc)
+    sink.path = tmp_path / "rows.bin"  # the file a nameless OSError is named after
+    sp = SinkProcess([sink])
+    sp.open(info_of(3))
+    sp.write(0, np.zeros((10, 3)))
+    with pytest.raises(kind, match=text) as raised:
+        sp.close(None)  # the child writes what it has, fails, and says so
+    if kind is OSError and raised.value.errno == 28:
+        assert raised.value.filename == str(sink.path)
