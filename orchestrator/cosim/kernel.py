@@ -24,6 +24,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import shutil
 import subprocess
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -116,8 +117,9 @@ def library() -> ctypes.CDLL:
                                         " ".join(cc).encode()])).hexdigest()
     folder = cache_dir() / digest
     path = folder / "kernel.so"
-    if path.is_file() and not (_private(folder) and _private(path)):
-        folder = Path(tempfile.mkdtemp(prefix="znn_kernel_"))  # not ours alone: build anew
+    throwaway = path.is_file() and not (_private(folder) and _private(path))
+    if throwaway:  # not ours alone: build anew, in a folder removed once the library loads
+        folder = Path(tempfile.mkdtemp(prefix="znn_kernel_"))
         path = folder / "kernel.so"
     if not path.is_file():
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
@@ -138,6 +140,9 @@ def library() -> ctypes.CDLL:
         lib = ctypes.CDLL(str(path))
     except OSError as exc:
         raise KernelUnavailable(f"cannot load {path}: {exc}") from exc
+    finally:
+        if throwaway:  # a loaded library stays mapped after its file is gone
+            shutil.rmtree(folder, ignore_errors=True)
     lib.znn_run_block.restype = c_int32
     lib.znn_run_block.argtypes = [POINTER(_Plan), c_int64, c_int64, c_void_p, c_void_p,
                                   c_double, c_double, c_void_p, c_void_p, c_int64,

@@ -483,3 +483,24 @@ def _state(pid: int) -> str:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except (OSError, IndexError):
         return "Z"
+
+
+# --- a kernel built outside a cache that is not ours alone leaves nothing behind ---------------
+def test_a_kernel_cache_others_can_write_is_not_used_and_its_stand_in_is_removed(tmp_path):
+    cache, tmp = tmp_path / "cache", tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "TMPDIR": str(tmp)}
+    code = ("from orchestrator.cosim import kernel; lib = kernel.library(); "
+            "print(lib._name)")
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=120, cwd=ROOT)
+    assert first.returncode == 0, first.stderr
+    cached = Path(first.stdout.strip())
+    assert cached.is_relative_to(cache)
+    cached.chmod(0o666)  # anyone may replace it now: not to be loaded
+    second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                            text=True, timeout=120, cwd=ROOT)
+    assert second.returncode == 0, second.stderr
+    loaded = Path(second.stdout.strip())
+    assert loaded.is_relative_to(tmp) and loaded.name == "kernel.so"
+    assert list(tmp.iterdir()) == []  # its folder went once the library was loaded
