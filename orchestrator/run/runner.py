@@ -29,7 +29,7 @@ from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
 from orchestrator.run.signals import NOTED
-from orchestrator.run.sink_process import SinkProcess
+from orchestrator.run.sink_process import NamedErrors, SinkProcess
 
 # run folders: the project's logs/, or logs/ in the working folder for an installed package
 LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
@@ -267,7 +267,7 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
             make = partial(make_sinks, folder, rerun, mcap, every)
             sinks = [SinkProcess(make if made_in_child else make())]
         else:
-            sinks = make_sinks(folder, rerun, mcap, every)
+            sinks = [NamedErrors(s) for s in make_sinks(folder, rerun, mcap, every)]
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
                          fmu_sha256=fmu_hashes, package_version=package_version(),

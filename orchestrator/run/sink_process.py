@@ -89,6 +89,35 @@ def _named(exc: BaseException, sink) -> BaseException:
     return exc
 
 
+class NamedErrors:
+    """An in-process sink whose OSErrors name its file when they name none (a full disk),
+    as the writer child names them: the message says which file failed."""
+
+    def __init__(self, sink):
+        self.sink = sink
+
+    def open(self, info: RunInfo) -> None:
+        self._call(self.sink.open, info)
+
+    def write(self, first_tick: int, block) -> None:
+        self._call(self.sink.write, first_tick, block)
+
+    def close(self, error: str | None) -> None:
+        self._call(self.sink.close, error)
+
+    def __getattr__(self, name: str):  # write_strings where the sink has it, and the rest
+        attr = getattr(self.sink, name)
+        if name != "write_strings":
+            return attr
+        return lambda *args: self._call(attr, *args)
+
+    def _call(self, fn, *args) -> None:
+        try:
+            fn(*args)
+        except OSError as exc:
+            raise _named(exc, self.sink) from None
+
+
 def _batch_rows(width: int) -> int:
     return max(1, min(BATCH_ROWS, BATCH_BYTES // (8 * max(width, 1))))
 
@@ -331,4 +360,4 @@ class SinkProcess:
             raise exc
 
 
-__all__ = ["KILLED", "SinkError", "SinkProcess"]
+__all__ = ["KILLED", "NamedErrors", "SinkError", "SinkProcess"]

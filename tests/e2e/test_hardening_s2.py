@@ -389,15 +389,22 @@ def small_disk(tmp_path):
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
+@pytest.mark.parametrize("cores", ["all", "one"])
 def test_a_full_disk_ends_the_run_with_exit_1_naming_the_file(small_disk, tmp_path,
-                                                            project_fmus):
+                                                            project_fmus, cores):
+    """With a second core the sinks write in a child process; on one core, in the run's."""
     import signal
 
     from orchestrator.run.recover import mcap_complete
     from orchestrator.run.runner import LOCK_NAME
 
     out = small_disk / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out",
+    pin = []
+    if cores == "one":
+        if not shutil.which("taskset"):
+            pytest.skip("no taskset here to run on one core")
+        pin = ["taskset", "-c", "0"]
+    proc = subprocess.Popen([*pin, sys.executable, "-m", "orchestrator.cli", "run", "--out",
                              str(out), "-q", "--stop-time", "2000", "--every", "20"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -408,7 +415,8 @@ def test_a_full_disk_ends_the_run_with_exit_1_naming_the_file(small_disk, tmp_pa
         proc.communicate()
         pytest.fail("the run hung on a full disk")
     assert proc.returncode == 1, err
-    assert "No space left on device" in err and str(out / "run.") in err, err
+    [message] = [ln for ln in err.splitlines() if ln.startswith("error: ")]  # ours, not Rerun's
+    assert "No space left on device" in message and str(out / "run.") in message, err
     assert "Traceback" not in err
     assert not (out / LOCK_NAME).exists()
     assert not (out / "summary.json").exists()  # not half a summary
