@@ -43,6 +43,9 @@ _BLOCK, _STRINGS, _CLOSE = 1, 2, 3
 KILLED = "killed"   # the close error when the master vanished
 BATCH_ROWS = 2000   # ticks per write in the child (fewer for wide rows, see _batch_rows)
 BATCH_BYTES = 4 << 20
+# s the child may go without taking a row (ring full) or answering the close before the
+# parent kills it: a batch takes milliseconds, the sinks' last flush is bounded at 30 s
+STUCK_S = 60.0
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
@@ -266,8 +269,13 @@ class SinkProcess:
         step = self._ring.rows // 2
         for k in range(0, len(block), step):  # a block larger than the ring goes in parts
             part = block[k:k + step]
+            done, since = int(self._ring.done[0]), time.monotonic()
             while self._put + len(part) - int(self._ring.done[0]) > self._ring.rows:
                 self._check(wait=0.001)  # the child is behind: wait (or learn it failed)
+                if int(self._ring.done[0]) != done:
+                    done, since = int(self._ring.done[0]), time.monotonic()
+                elif time.monotonic() - since > STUCK_S:
+                    raise self._stuck("taking rows")
             self._check()
             self._ring.put(self._put, part)
             self._send(_HEAD.pack(_BLOCK, first_tick + k, len(part)), rows=len(part))
@@ -311,8 +319,12 @@ class SinkProcess:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def _reply(self, what: str) -> BaseException | None:
-        """Wait for the child's answer to ``what``; an error reported on the way is kept."""
+        """Wait for the child's answer to ``what`` (at most STUCK_S s, then it is killed);
+        an error reported on the way is kept."""
+        deadline = time.monotonic() + STUCK_S
         while True:
+            if not self._conn.poll(max(0.0, deadline - time.monotonic())):
+                return self._stuck(f"answering {what}")
             try:
                 kind, exc = self._receive()
             except (EOFError, OSError):
@@ -324,6 +336,17 @@ class SinkProcess:
     def _receive(self) -> tuple[str, BaseException | None]:
         what, exc = json.loads(self._conn.recv_bytes())
         return what, _exception_from_json(exc)
+
+    def _stuck(self, doing: str) -> SinkError:
+        """Kill a child that has stopped making progress (a sink blocked in its library,
+        e.g. on a dead file writer) and say so; the files are completed by recover."""
+        try:
+            os.kill(self._pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        return SinkError(f"the writer process stopped {doing} for {STUCK_S:g} s and was "
+                         "killed; its files may be unfinished: znn-cosim recover RUN_DIR "
+                         "completes them")
 
     def _gone(self, what: str) -> SinkError:
         code = None

@@ -228,3 +228,41 @@ def test_a_sinks_exception_crosses_the_pipe_as_data(tmp_path, exc, kind, text):
         sp.close(None)  # the child writes what it has, fails, and says so
     if kind is OSError and raised.value.errno == 28:
         assert raised.value.filename == str(sink.path)
+
+
+class BlockedSink(Recorder):
+    """Blocks for good in ``where`` ("write" or "close"), as a sink whose library waits on
+    a file writer that died."""
+
+    def __init__(self, folder: Path, where: str):
+        super().__init__(folder)
+        self.where = where
+
+    def write(self, first_tick: int, block) -> None:
+        if self.where == "write":
+            time.sleep(1e6)
+        super().write(first_tick, block)
+
+    def close(self, error) -> None:
+        if self.where == "close":
+            time.sleep(1e6)
+        super().close(error)
+
+
+@pytest.mark.parametrize("where", ["write", "close"])
+def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeypatch, where):
+    """A child that takes no rows (the ring full) or does not answer the close for
+    STUCK_S is killed, and the parent gets a SinkError that says so: nothing hangs."""
+    import orchestrator.run.sink_process as sink_process
+
+    monkeypatch.setattr(sink_process, "STUCK_S", 1.0)
+    sp = SinkProcess([BlockedSink(tmp_path, where)])
+    sp.open(info_of(3))
+    t0 = time.monotonic()
+    with pytest.raises(SinkError, match=r"stopped .* for 1 s and was killed.*recover"):
+        for k in range(0, 10**5, 2000):  # far more than the ring holds
+            sp.write(k, np.zeros((2000, 3)))
+        sp.close(None)
+    assert time.monotonic() - t0 < 30
+    sp.close("SinkError")  # the run's error; the child is reaped
+    assert sp._pid is None
