@@ -31,14 +31,29 @@ def pytest_sessionfinish(session, exitstatus):
         shutil.rmtree(SESSION_TMP, ignore_errors=True)
 
 
+def copy_builds(src: Path, dst: Path, subdirs=("",)) -> None:
+    """Copy the FMUs built in ``src`` (and its ``subdirs``) into ``dst``, each with its
+    source-hash file, so a build into ``dst`` finds them up to date and compiles nothing
+    that ``src`` already has. The build's own check decides: a stale copy is rebuilt."""
+    for sub in subdirs:
+        for fmu in (src / sub).glob("*.fmu"):
+            target = dst / sub / fmu.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            for f in (fmu, fmu.with_suffix(".sha256")):
+                if f.is_file():
+                    shutil.copy2(f, target.with_suffix(f.suffix))
+
+
 @pytest.fixture(scope="session")
-def fmu_dir(request, tmp_path_factory):
+def fmu_dir(request, tmp_path_factory, project_fmus):
     """Folder with every REGISTRY FMU (native where the model has a C file); rebuilt only
-    when the components' sources change."""
+    when the components' sources change (the project's up-to-date builds are copied in
+    first: one compile of each model per session)."""
     from components.fmu.build import ensure_built
 
     cache = getattr(request.config, "cache", None)
     out = cache.mkdir("znn_fmus") if cache is not None else tmp_path_factory.mktemp("fmus")
+    copy_builds(project_fmus, out)
     ensure_built(out_dir=out)
     return out
 

@@ -390,7 +390,15 @@ def test_a_connection_past_a_port_end_gives_the_valid_range(tmp_path):
                        "(q has q[1]..q[6])")
 
 
-def test_build_prints_each_fmu_once(fmu_dir):
+def test_build_prints_each_fmu_once(fmu_dir, python_fmu_dir, project_fmus, tmp_path):
+    from components.fmu.build import ensure_built
+    from tests.conftest import copy_builds
+
+    ensure_built(out_dir=project_fmus / "fmi3", flavour="fmi3")
+    out = tmp_path / "fmus"  # this session's builds copied in: the build compiles nothing
+    copy_builds(fmu_dir, out, ("", "python"))
+    copy_builds(project_fmus, out, ("fmi3",))
+    fmu_dir = out
     proc = cli("build", "--out", str(fmu_dir))
     assert proc.returncode == 0, proc.stderr
     from components import REGISTRY

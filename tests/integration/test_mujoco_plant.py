@@ -275,13 +275,21 @@ HIDE_MUJOCO = "import sys; sys.modules['mujoco'] = None; from orchestrator.cli i
     (["build", "--no-python"], 0,
      "MujocoCabinRobot: skipped: MujocoCabinRobot needs MuJoCo: pip install 'znn-cosim[mujoco]'"),
 ])
-def test_without_mujoco_build_and_run_say_what_to_install(tmp_path, args, rc, text):
+def test_without_mujoco_build_and_run_say_what_to_install(tmp_path, args, rc, text,
+                                                          project_fmus):
     import subprocess
     import sys
 
+    from components.fmu.build import ensure_built
+    from tests.conftest import copy_builds
+
     if args[0] == "run":
         args = [*args, "--out", str(tmp_path / "run")]
-    else:
+    else:  # the other models' builds copied in: only MujocoCabinRobot's is in question
+        ensure_built(out_dir=project_fmus / "fmi3", flavour="fmi3")
+        copy_builds(project_fmus, tmp_path / "fmus", ("", "fmi3"))
+        for fmu in (tmp_path / "fmus").rglob("MujocoCabinRobot.*"):
+            fmu.unlink()
         args = [*args, "--out", str(tmp_path / "fmus")]
     code = HIDE_MUJOCO + f"raise SystemExit(main({args!r}))"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
