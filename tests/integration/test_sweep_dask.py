@@ -13,11 +13,11 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
 from orchestrator.cli import main
 from orchestrator.cosim.scenario import FMU_DIR, load_scenario
 from orchestrator.studies.sweep import SweepSpec, bundle_cases, run_cases, run_on_dask, table
+
+ROOT = Path(__file__).resolve().parents[2]
 
 distributed = pytest.importorskip("distributed")
 
