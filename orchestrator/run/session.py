@@ -228,16 +228,6 @@ class Simulation:
         return {k: (idx, len(idx) == 1 and "[" not in signals[idx[0]][1], dtypes[k])
                 for k, idx in cols.items()}
 
-    def _as_ports(self, times: np.ndarray, data: np.ndarray,
-                  columns: dict[str, tuple[list[int], bool, Any]] | None = None
-                  ) -> dict[str, np.ndarray]:
-        out: dict[str, np.ndarray] = {"time": times}
-        for key, (idx, scalar, dtype) in (self._columns if columns is None
-                                          else columns).items():
-            block = data[:, idx] if dtype is None else data[:, idx].astype(dtype)
-            out[key] = block[:, 0] if scalar else block
-        return out
-
     @_open
     def results(self, copy: bool = True) -> dict[str, np.ndarray]:
         """Recorded signals keyed by ``component.port``; vectors are (ticks, size) arrays.
@@ -252,17 +242,18 @@ class Simulation:
                 f"and tick, {8 * len(m.plan.signals) * (m.n_steps + 1) / 1e6:.3g} MB here); "
                 "summary() and get() work without it")
         if copy:
-            return self._as_ports(m.times, m.results[: m.ticks_done])
+            return _as_ports(m.times, m.results[: m.ticks_done], self._columns)
         history = m.results[: m.ticks_done].view()
         history.flags.writeable = False
         columns = {k: (_as_slice(idx), scalar, dtype)
                    for k, (idx, scalar, dtype) in self._columns.items()}
-        return self._as_ports(m.times, history, columns)
+        return _as_ports(m.times, history, columns)
 
     @_open
     def summary(self) -> dict[str, Any]:
         """Tracking figures (see :func:`summarize`) of the ticks recorded so far."""
-        self._tap.catch_up()  # not a flush: a failing sink must not stop the summary
+        # not a flush: a failing sink must not stop the summary
+        self._tap.catch_up(self.master)
         return self._summary.figures()
 
     def close(self) -> None:
@@ -287,6 +278,17 @@ _DTYPES = {"Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_,  #
            **dict.fromkeys(("Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64"), np.int64)}
 
 
+def _as_ports(times: np.ndarray, data: np.ndarray,
+              columns: dict[str, tuple[list[int] | slice, bool, Any]]) -> dict[str, np.ndarray]:
+    """Rows (ticks, signals) as ``{"time": times, "component.port": (ticks,) or (ticks,
+    size)}`` by ``columns`` (see ``Simulation._port_columns``)."""
+    out: dict[str, np.ndarray] = {"time": times}
+    for key, (idx, scalar, dtype) in columns.items():
+        block = data[:, idx] if dtype is None else data[:, idx].astype(dtype)
+        out[key] = block[:, 0] if scalar else block
+    return out
+
+
 def _as_slice(idx: list[int]) -> list[int] | slice:
     """``idx`` as a slice where it is a run of consecutive columns (indexing gives a view)."""
     return slice(idx[0], idx[-1] + 1) if idx == list(range(idx[0], idx[-1] + 1)) else idx
@@ -294,10 +296,15 @@ def _as_slice(idx: list[int]) -> list[int] | slice:
 
 class _SummaryTap:
     """Feeds each recorded tick, once, to the simulation's running summary: the blocks the
-    master flushes, and on :meth:`catch_up` the ticks still waiting in its window."""
+    master flushes, and on :meth:`catch_up` the ticks still waiting in its window.
+
+    It holds neither the simulation nor the master (the master holds it): without that
+    cycle a finished run's history (25 MB for 20 s) is freed when its last reference
+    goes, and the next run reuses its pages instead of faulting in fresh ones."""
 
     def __init__(self, sim: Simulation):
-        self.sim = sim
+        self.summary = sim._summary
+        self.start, self.step_size = sim.master.start, sim.master.step_size  # s
         self.done = 0  # ticks summarised
         # by port only what the tracking figures read (copying every port out of every
         # block cost ~1 us per tick of a native run); the rest from the raw rows. A port
@@ -312,15 +319,13 @@ class _SummaryTap:
             return
         block = block[max(skip, 0):]
         first_tick = max(first_tick, self.done)
-        m = self.sim.master
-        times = m.start + (first_tick + np.arange(len(block))) * m.step_size
-        self.sim._summary.add(self.sim._as_ports(times, block, self.columns), rows=block)
+        times = self.start + (first_tick + np.arange(len(block))) * self.step_size
+        self.summary.add(_as_ports(times, block, self.columns), rows=block)
         self.done = first_tick + len(block)
 
-    def catch_up(self) -> None:
-        m = self.sim.master
-        if m.ticks_done > self.done:
-            self.write(self.done, m.rows(self.done, m.ticks_done))
+    def catch_up(self, master: Master) -> None:
+        if master.ticks_done > self.done:
+            self.write(self.done, master.rows(self.done, master.ticks_done))
 
 
 __all__ = ["HistoryNotKept", "Simulation", "UnitError", "summarize", "make_unit"]

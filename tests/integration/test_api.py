@@ -80,6 +80,24 @@ def test_results_without_copies_are_the_same_values_read_only():
     assert viewed["plant.Pa"][0, 0] != 1.0
 
 
+def test_a_finished_run_is_freed_without_the_garbage_collector():
+    """No reference cycle holds a simulation or its master: a sweep worker's next run
+    reuses the last run's history pages only if they are freed when it ends."""
+    import gc
+    import weakref
+
+    gc.disable()
+    try:
+        with Simulation.load("paper_circle", stop_time=0.05, keep_results=True) as sim:
+            sim.run()
+            assert sim.summary()["samples"] == 51
+        refs = [weakref.ref(sim), weakref.ref(sim.master)]
+        del sim
+        assert [r() for r in refs] == [None, None]
+    finally:
+        gc.enable()
+
+
 def test_set_an_unconnected_input_changes_the_run():
     with Simulation.load("paper_circle", stop_time=0.2, keep_results=True) as sim:
         sim.set("plant.attitude", [0.0, 0.0, 0.05])  # rad, base yaw
