@@ -26,10 +26,16 @@ def rmse(norms: np.ndarray) -> float:
     return float(np.sqrt(np.mean(norms**2)))
 
 
+def row_norms(x: np.ndarray) -> np.ndarray:
+    """|x| of each row of ``x`` (n, k): what ``np.linalg.norm(x, axis=1)`` computes for a
+    real array, bit for bit, without its checks (the summary calls it on every block)."""
+    return np.sqrt(np.add.reduce(x * x, axis=1))
+
+
 def pose_error_norms(e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-sample |position error| (mm) and |orientation error| (rad) of pose errors
     ``e`` (n, 5) in m, m, m, rad, rad."""
-    return np.linalg.norm(e[:, :3], axis=1) * 1e3, np.linalg.norm(e[:, 3:5], axis=1)
+    return row_norms(e[:, :3]) * 1e3, row_norms(e[:, 3:5])
 
 
 def error_figures(ep: np.ndarray, eo: np.ndarray) -> dict[str, float]:
@@ -96,7 +102,8 @@ class RunningSummary:
         if not len(t):
             return
         if rows is not None:
-            lo, hi = np.nanmin(rows, axis=0), np.nanmax(rows, axis=0)
+            # np.nanmin/nanmax of a float array, without their checks and warnings
+            lo, hi = np.fmin.reduce(rows, axis=0), np.fmax.reduce(rows, axis=0)
             if self._rows is None:
                 self._rows = [lo, hi, rows[-1].copy()]
             else:
@@ -137,12 +144,12 @@ class RunningSummary:
             self._has.add("r0")
             if self._r0_first is None:
                 self._r0_first = np.array(r0[0], dtype=float)
-            d = float(np.linalg.norm(r0 - self._r0_first, axis=1).max() * 1e3)
+            d = float(row_norms(r0 - self._r0_first).max() * 1e3)
             self._r0_max = max(self._r0_max, d)
         sat = self._role(results, "saturated")
         if sat is not None:
             self._has.add("sat")
-            self._sat += int(np.sum(sat > 0.5))
+            self._sat += int(np.count_nonzero(sat > 0.5))
 
     def _role(self, results: dict[str, np.ndarray], role: str):
         if self.roles is None:

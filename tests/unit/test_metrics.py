@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.run.metrics import find_port, rmse, summarize, transient_figures
+from orchestrator.run.metrics import (
+    RunningSummary,
+    find_port,
+    rmse,
+    row_norms,
+    summarize,
+    transient_figures,
+)
 
 
 def _results(n=5, h=1.0):
@@ -53,3 +60,32 @@ def test_transient_figures_split_at_the_window():
     assert out["position_rmse_after_transient_mm"] == pytest.approx(math.sqrt((9 + 16 + 25) / 3))
     assert out["position_max_after_transient_mm"] == pytest.approx(5.0)
     assert "position_rmse_after_transient_mm" not in transient_figures(_results(), 10.0)
+
+
+@pytest.mark.parametrize("n", [1, 7, 500, 20001])
+def test_row_norms_are_numpys_norms_bit_for_bit(n):
+    """The summary's row norms equal np.linalg.norm(axis=1) in every bit, on the strided
+    column blocks of a history row (the tables must not move by one ulp)."""
+    rows = np.random.default_rng(n).normal(scale=1e-3, size=(n, 158))
+    for block in (rows[:, 10:13], rows[:, 13:15], rows[:, 100:103] - rows[0, 100:103]):
+        assert row_norms(block).tobytes() == np.linalg.norm(block, axis=1).tobytes()
+
+
+def test_signal_figures_from_raw_rows_skip_nan_like_nanmin():
+    """min/max per row column over several blocks: NaN skipped (as np.nanmin/nanmax),
+    an all-NaN column stays NaN, the final value is the last row's."""
+    rows = np.random.default_rng(1).normal(size=(1000, 4))
+    rows[5::300, 0] = rows[600, 1] = np.nan  # column 0: a NaN in every block
+    rows[:, 3] = np.nan
+    cols = {f"u.p{j}": ([j], True, None) for j in range(4)}
+    acc = RunningSummary(columns=cols, roles={})
+    for lo in range(0, 1000, 300):
+        block = rows[lo:lo + 300]
+        acc.add({"time": np.arange(lo, lo + len(block)) * 1e-3}, rows=block)
+    figs = acc.signal_figures()
+    with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning):
+        lo_all, hi_all = np.nanmin(rows, axis=0), np.nanmax(rows, axis=0)
+    for j in range(3):
+        assert figs[f"u.p{j}"]["min"] == lo_all[j] and figs[f"u.p{j}"]["max"] == hi_all[j]
+        assert figs[f"u.p{j}"]["final"] == rows[-1, j]
+    assert math.isnan(figs["u.p3"]["min"]) and math.isnan(figs["u.p3"]["max"])
