@@ -17,7 +17,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from functools import partial
+from functools import cache, partial
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -84,6 +84,7 @@ class RunResult:
         return self.error is None
 
 
+@cache  # the installed metadata, read once a process (1 ms: once a run of a sweep)
 def package_version() -> str:
     try:
         return metadata.version("znn-cosim")

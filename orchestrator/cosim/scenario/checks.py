@@ -3,6 +3,7 @@ and the port, gathered into one :class:`ScenarioError`. Nothing here builds or l
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from pathlib import Path
@@ -316,10 +317,15 @@ def our_model(info):
         return cls
     if not info.generation_tool.startswith("znn-cosim components.fmu."):  # adapter, native
         return None
-    mine = {n: (v.causality, v.type) for n, v in from_component(cls).variables.items()}
     theirs = {n: (v.causality, v.type) for n, v in info.variables.items()
               if v.causality != "independent"}  # FMI 3's time variable
-    return cls if mine == theirs else None
+    return cls if _signature(cls) == theirs else None
+
+
+@functools.cache  # a class's ports are fixed; every run of a sweep checks its FMUs anew
+def _signature(cls) -> dict[str, tuple[str, str]]:
+    """Flat variable name -> (causality, type) of one of our component classes (read only)."""
+    return {n: (v.causality, v.type) for n, v in from_component(cls).variables.items()}
 
 
 def _component_range_problems(cls, info, flat) -> list[str]:
