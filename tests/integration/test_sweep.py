@@ -94,3 +94,30 @@ def test_bundled_sweep_spec_expands_to_table_2():
     cases = spec.expand()
     assert len(cases) == 8
     assert {c.overrides["controller.gamma"] for c in cases} == {1.0, 3.0, 5.0, 10.0}
+
+
+def test_fmus_named_by_several_scenarios_are_checked_once_a_batch(monkeypatch):
+    """build_fmus_once checks each FMU once however many scenarios name it, every FMU
+    of every scenario is checked, and the next batch checks them all again (an FMU
+    changed in between is not taken for fresh)."""
+    import components.fmu.build as fmu_build
+    from orchestrator.studies.paper.cases import all_cases
+    from orchestrator.studies.sweep.cases import build_fmus_once
+
+    calls: list[str] = []
+    real = fmu_build.ensure_built
+
+    def ensure_built(names=None, *args, **kwargs):
+        calls.extend(names)
+        return real(names, *args, **kwargs)
+
+    monkeypatch.setattr(fmu_build, "ensure_built", ensure_built)
+    cases = all_cases()
+    assert len({c.scenario for c in cases}) > 1
+    build_fmus_once(cases)
+    assert sorted(calls) == sorted(set(calls))  # once each
+    assert set(calls) == {"Path", "CabinRobot", "Disturbance", "ZnnController",
+                          "CausalZnnController"}
+    first = list(calls)
+    build_fmus_once(cases)
+    assert sorted(calls[len(first):]) == sorted(first)  # a new batch checks again

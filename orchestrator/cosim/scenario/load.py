@@ -22,7 +22,8 @@ from orchestrator.cosim.scenario.model import (
 
 def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
                   stop_time: float | None = None, inprocess: bool = False,
-                  build: bool = True, step: float | None = None) -> Scenario:
+                  build: bool = True, step: float | None = None,
+                  built: set[Path] | None = None) -> Scenario:
     """Read and check a scenario file, TOML or an SSP archive (``.ssp``, see
     :mod:`orchestrator.cosim.scenario.ssp`); default: the bundled paper circle.
 
@@ -30,7 +31,7 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
     ``stop_time`` and ``step`` (s) replace the file's [simulation] values;
     ``inprocess`` steps our own models in-process instead of through their FMUs (the speed
     baseline); ``build`` first (re)builds our FMUs under ``fmus/`` that the file names,
-    when missing or stale (:func:`build_fmus`), then checks.
+    when missing or stale (:func:`build_fmus`), then checks; ``built``: see there.
     """
     path = Path(source) if source is not None else DEFAULT_SCENARIO
     if not path.exists() and (SCENARIO_DIR / path).exists():
@@ -45,7 +46,7 @@ def load_scenario(source: str | Path | None = None, overrides: dict[str, Any] | 
         return check_scenario(ssp_to_toml(path), path, overrides, stop_time, inprocess, step)
     text = read_text(path, "scenario")
     if build and not inprocess:
-        build_fmus(text, path.parent)
+        build_fmus(text, path.parent, built)
     return check_scenario(text, path, overrides, stop_time, inprocess, step)
 
 
@@ -73,11 +74,13 @@ def read_text(path: Path, what: str = "file") -> str:
         raise ScenarioError([f"cannot read {what}: {exc.strerror or exc}"], str(path)) from None
 
 
-def build_fmus(text: str, base: Path | None = None) -> None:
+def build_fmus(text: str, base: Path | None = None, built: set[Path] | None = None) -> None:
     """The step before the checks: build our FMUs under ``fmus/`` that scenario ``text``
     names (paths relative to ``base``, default the working folder) when missing or stale,
     with one line on stderr per FMU built (a first run compiles them). Anything malformed
-    is left to :func:`check_scenario` to report."""
+    is left to :func:`check_scenario` to report. ``built``: FMU paths already built or
+    found fresh by a caller loading several scenarios at once (skipped; those handled here
+    are added): each staleness check lists and stats the components package (20 ms)."""
     try:
         comps = tomllib.loads(text).get("components")
     except (tomllib.TOMLDecodeError, RecursionError):  # check_scenario reports it
@@ -85,7 +88,8 @@ def build_fmus(text: str, base: Path | None = None) -> None:
     if not isinstance(comps, dict):
         return
     base = base if base is not None else Path.cwd()
-    fmus = [f for f in (our_fmu(spec, base) for spec in comps.values()) if f]
+    fmus = [f for f in (our_fmu(spec, base) for spec in comps.values())
+            if f and (built is None or f not in built)]
     if fmus:
         from components.fmu.build import ensure_built
 
@@ -93,6 +97,8 @@ def build_fmus(text: str, base: Path | None = None) -> None:
             names = [f.stem for f in fmus if f.parent == folder]
             ensure_built(list(dict.fromkeys(names)), folder, log=_built_line,
                          flavour=_FLAVOURS[folder.relative_to(FMU_DIR.resolve()).as_posix()])
+        if built is not None:
+            built.update(fmus)
 
 
 # ensure_built's flavour for each folder of ours under FMU_DIR

@@ -285,10 +285,12 @@ _BUILT: set[str] = set()  # scenarios whose FMUs this process (or its parent) bu
 
 def build_fmus_once(cases: Sequence[Case]) -> None:
     """Build missing or stale FMUs in this process, so workers never build them at once
-    (a forked worker knows they are built and does not check again)."""
+    (a forked worker knows they are built and does not check again); each FMU is checked
+    once, however many of the scenarios name it."""
+    built: set[Path] = set()
     for scenario in sorted({c.scenario for c in cases if not c.inprocess}):
         try:
-            load_scenario(scenario)
+            load_scenario(scenario, built=built)
             _BUILT.add(scenario)
         except ScenarioError:
             pass  # the workers report it in the rows of this scenario
