@@ -267,5 +267,8 @@ def ensure_built(names: Iterable[str] | None = None, out_dir: str | Path = "fmus
     unknown = [n for n in names if n not in components.REGISTRY]
     if unknown:
         raise KeyError(f"unknown FMU model(s) {unknown}; known: {list(components.REGISTRY)}")
-    return {n: build_model(components.REGISTRY[n], out_dir, log=log, flavour=flavour)
-            for n in names}
+    from components.fmu.native.build import one_batch
+
+    with one_batch():
+        return {n: build_model(components.REGISTRY[n], out_dir, log=log, flavour=flavour)
+                for n in names}

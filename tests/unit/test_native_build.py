@@ -73,3 +73,21 @@ def test_source_hash_changes_with_the_model_file(monkeypatch, tmp_path):
     copy.write_text(build.model_source(DesiredPath).read_text() + "\n/* changed */\n")
     monkeypatch.setattr(build, "model_source", lambda cls: copy)
     assert build.source_hash(DesiredPath, ["linux64"]) != before
+
+
+def test_the_package_is_listed_once_per_batch_and_anew_for_the_next(monkeypatch, tmp_path):
+    """ensure_built lists the components package once for all the models it checks; the
+    next batch (or a call outside one) sees a file added since."""
+    package = tmp_path / "components"
+    native = package / "fmu" / "native"
+    native.mkdir(parents=True)
+    (package / "a.py").write_text("")
+    monkeypatch.setattr(build, "NATIVE_DIR", native)
+    added = package / "b.h"
+    with build.one_batch():
+        first = build._package_files()
+        added.write_text("")
+        assert build._package_files() == first == [package / "a.py"]
+    with build.one_batch():
+        assert added in build._package_files()
+    assert build._package_files() == [package / "a.py", added]

@@ -45,6 +45,7 @@ import sys
 import tempfile
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from xml.dom import minidom
@@ -359,6 +360,31 @@ def _inputs_key(component_cls: type[Component], platforms: Sequence[str],
             _extras_key(extra))
 
 
+_BATCH_PACKAGE_FILES: list[list[Path]] = []  # the package listing, for one batch at a time
+
+
+@contextmanager
+def one_batch():
+    """Within: the components package is listed once for every model checked, not once per
+    model (the listing is a moment's: a later batch lists it again)."""
+    _BATCH_PACKAGE_FILES.append([])
+    try:
+        yield
+    finally:
+        _BATCH_PACKAGE_FILES.pop()
+
+
+def _package_files() -> list[Path]:
+    """Every .py, .c and .h file of the components package, sorted."""
+    if _BATCH_PACKAGE_FILES and _BATCH_PACKAGE_FILES[-1]:
+        return _BATCH_PACKAGE_FILES[-1]
+    root = NATIVE_DIR.parents[1]  # components/
+    files = sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c", ".h"))
+    if _BATCH_PACKAGE_FILES:
+        _BATCH_PACKAGE_FILES[-1].extend(files)
+    return files
+
+
 def _tree_key(component_cls: type[Component], platforms: Sequence[str],
               extra: Extras = Extras(), version: int = 2) -> str | None:
     """A key that changes whenever anything the source hash depends on may have: the
@@ -372,8 +398,7 @@ def _tree_key(component_cls: type[Component], platforms: Sequence[str],
     if src is None:
         return None
     try:
-        root = NATIVE_DIR.parents[1]  # components/
-        files = sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c", ".h"))
+        files = list(_package_files())
         units = _units(src, version)  # the model's C file may lie elsewhere
         files += [*units, *_local_headers(units, {f"{component_cls.fmu_name}_ports.h",
                                                   "ports.h"}).values()]
