@@ -77,6 +77,24 @@ def _fmt(value: Any, typ: Type) -> str:
     return str(value)
 
 
+def add_units_categories_experiment(root: Element, units, log_categories: Mapping[str, str],
+                                    default_experiment) -> None:
+    """The UnitDefinitions (with each unit's SI base-unit exponents), LogCategories and
+    DefaultExperiment elements, the same in FMI 2.0 and 3.0, in the order both want."""
+    if units:
+        defs = SubElement(root, "UnitDefinitions")
+        for u in units:
+            unit_el = SubElement(defs, "Unit", {"name": u})
+            exps = base_unit(u)
+            if exps is not None:
+                SubElement(unit_el, "BaseUnit", {k: str(v) for k, v in exps.items()})
+    cats = SubElement(root, "LogCategories")
+    for name, text in log_categories.items():
+        SubElement(cats, "Category", {"name": name, "description": text})
+    if default_experiment:
+        SubElement(root, "DefaultExperiment", dict(default_experiment))
+
+
 def model_description(component: type[Component], guid: str, model_identifier: str,
                       log_categories: Mapping[str, str], *,
                       generation_tool: str = f"{GENERATOR} (PythonFMU)",
@@ -106,18 +124,7 @@ def model_description(component: type[Component], guid: str, model_identifier: s
         for name in source_files:
             SubElement(files, "File", {"name": name})
     units = sorted({u for p in component.ports if p.type is Type.REAL for u in p.units()})
-    if units:
-        defs = SubElement(root, "UnitDefinitions")
-        for u in units:
-            unit_el = SubElement(defs, "Unit", {"name": u})
-            exps = base_unit(u)
-            if exps is not None:
-                SubElement(unit_el, "BaseUnit", {k: str(v) for k, v in exps.items()})
-    cats = SubElement(root, "LogCategories")
-    for name, text in log_categories.items():
-        SubElement(cats, "Category", {"name": name, "description": text})
-    if default_experiment:
-        SubElement(root, "DefaultExperiment", dict(default_experiment))
+    add_units_categories_experiment(root, units, log_categories, default_experiment)
     variables = SubElement(root, "ModelVariables")
     index: dict[str, int] = {}
     for port, first in component.layout():

@@ -28,7 +28,7 @@ from components.contract import Component, Kind, Port, Type
 from components.fmu.description import (
     DEFAULT_EXPERIMENT,
     _fmt,
-    base_unit,
+    add_units_categories_experiment,
     causality,
     initial,
     start_values,
@@ -92,18 +92,7 @@ def model_description3(component: type[Component], token: str, model_identifier:
         "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
         "providesEvaluateDiscreteStates": "false"})
     units = sorted({u for p in component.ports if (u := variable_unit(p)) is not None} | {"s"})
-    if units:
-        defs = SubElement(root, "UnitDefinitions")
-        for u in units:
-            unit_el = SubElement(defs, "Unit", {"name": u})
-            exps = base_unit(u)
-            if exps is not None:
-                SubElement(unit_el, "BaseUnit", {k: str(v) for k, v in exps.items()})
-    cats = SubElement(root, "LogCategories")
-    for name, text in log_categories.items():
-        SubElement(cats, "Category", {"name": name, "description": text})
-    if default_experiment:
-        SubElement(root, "DefaultExperiment", dict(default_experiment))
+    add_units_categories_experiment(root, units, log_categories, default_experiment)
     variables = SubElement(root, "ModelVariables")
     SubElement(variables, "Float64", {
         "name": "time", "valueReference": str(time_reference(component)),

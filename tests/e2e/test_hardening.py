@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from orchestrator.run.runner import LOCK_NAME
+from tests.input_errors import assert_input_error
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -21,14 +22,6 @@ def cli(*args: str, timeout: float = 300, **kw) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT, **kw)
 
-
-def assert_input_error(proc: subprocess.CompletedProcess, *words: str) -> None:
-    """Exit 2, a message naming ``words``, and no traceback."""
-    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    assert proc.stderr.startswith("error: "), proc.stderr
-    for w in words:
-        assert w in proc.stderr, (w, proc.stderr)
 
 
 # --- the scenario file itself -------------------------------------------------------------

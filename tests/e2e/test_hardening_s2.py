@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.input_errors import assert_input_error
+
 ROOT = Path(__file__).resolve().parents[2]
 GIB = 1 << 30
 
@@ -29,14 +31,6 @@ def cli(*args: str, timeout: float = 300, env: dict | None = None) -> subprocess
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT,
                           env={**os.environ, **(env or {})})
 
-
-def assert_input_error(proc: subprocess.CompletedProcess, *words: str) -> None:
-    """Exit 2, one message naming ``words``, and no traceback."""
-    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    assert proc.stderr.startswith("error: "), proc.stderr
-    for w in words:
-        assert w in proc.stderr, (w, proc.stderr)
 
 
 @pytest.fixture
