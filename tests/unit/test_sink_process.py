@@ -266,3 +266,26 @@ def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeyp
     assert time.monotonic() - t0 < 30
     sp.close("SinkError")  # the run's error; the child is reaped
     assert sp._pid is None
+
+
+def test_an_in_process_sinks_oserror_names_its_file(tmp_path):
+    """Without a writer child (one core), a sink's OSError that names no file (a full disk)
+    is given the sink's file, as the child does; one that names a file keeps it."""
+    from orchestrator.run.sink_process import NamedErrors
+
+    sink = FailingSink(tmp_path, OSError(28, "No space left on device"))
+    sink.path = tmp_path / "run.mcap"
+    named = NamedErrors(sink)
+    named.open(info_of(3))
+    with pytest.raises(OSError, match=r"No space left on device: .*run\.mcap") as raised:
+        named.write(0, np.zeros((2, 3)))
+    assert raised.value.filename == str(sink.path)
+    named.close("failed")
+    other = NamedErrors(FailingSink(tmp_path, FileNotFoundError(2, "gone", "/x/y")))
+    other.sink.path = sink.path
+    other.open(info_of(3))
+    with pytest.raises(FileNotFoundError) as raised:
+        other.write(0, np.zeros((2, 3)))
+    assert raised.value.filename == "/x/y"
+    other.close("failed")
+    assert not hasattr(NamedErrors(object()), "write_strings")  # only where the sink has it
