@@ -23,13 +23,10 @@ What the other tools' readers need, so each runs the archive as it is (docs/desi
   the system's Annotations) and the algorithm and step for libcosim (a
   ``com.opensimulationplatform`` annotation in the DefaultExperiment).
 
-FMI 3 units (:func:`fmi3_notes`): SSP 1.0 knows FMI 2's types and scalar connectors only,
-so an FMI 3 array is exported as one connector per element (``Pa[1]``.., the master's flat
-names) and the FMI 3 types as the SSP 1.0 type that holds their values (Float32 as Real,
-Int8..UInt64 as Integer; Binary, like String, gets no connector). Our import reads such an
-archive back; the other tools cannot run it: FMPy's SSP simulation instantiates every
-FMU with its FMI 2 API (``FMU2Slave``) and libcosim runs FMI 1 and 2 only, so the export
-says so (``znn-cosim export`` prints the notes).
+FMI 3 units (:func:`fmi3_notes`): SSP 1.0 has FMI 2's types and scalar connectors only, so
+an FMI 3 array goes out as a connector per element (``Pa[1]``..) and each FMI 3 type as the
+SSP 1.0 type holding its values (Binary, like String, gets none). Our import reads it back;
+FMPy's SSP runner (FMI 2 API) and libcosim (FMI 1 and 2) cannot run it: export says so.
 
 In (:func:`ssp_to_toml`): the archive is unpacked (members and sizes checked) into a per-user
 cache folder verified by content; a component's or binding's source must stay inside it. It is
