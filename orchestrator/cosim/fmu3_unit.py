@@ -17,12 +17,10 @@ come through the one process-wide callback (``fmi3_api.LOG_MESSAGE``), dispatche
 from __future__ import annotations
 
 import ctypes
-import weakref
 from collections.abc import Mapping
 from ctypes import c_bool, c_double
 from typing import Any
 
-from orchestrator.cosim.fmi2_api import KEYS, UNITS
 from orchestrator.cosim.fmi3_api import (
     DISCARD,
     LIFECYCLE,
@@ -102,11 +100,7 @@ class Fmu3Unit(Fmu3Values, FmuUnit):
     # --- life cycle ----------------------------------------------------------------------
     def setup(self, start_time: float, parameters: Mapping[str, Any],
               stop_time: float | None = None, tolerance: float | None = None) -> None:
-        if self._c is not None or self._closed:
-            raise RuntimeError(f"{self.name}: setup() may be called once")
-        self.time = float(start_time)
-        self._log_key = next(KEYS)
-        UNITS[self._log_key] = weakref.ref(self)
+        self._begin_setup(start_time)
         md = self.model_description
         resources = str((self.unzip_dir / "resources").resolve()) + "/"
         self._c = self._instantiate(self.name.encode(), md.guid.encode(), resources.encode(),

@@ -299,13 +299,18 @@ class FmuUnit(FmuValues, FmuStates, Unit):
         return self._failed is not None
 
     # --- life cycle ----------------------------------------------------------------------
-    def setup(self, start_time: float, parameters: Mapping[str, Any],
-              stop_time: float | None = None, tolerance: float | None = None) -> None:
+    def _begin_setup(self, start_time: float) -> None:
+        """What setup does first in both FMI versions: once only, the start time (s), and
+        this unit's key for the log callback."""
         if self._c is not None or self._closed:
             raise RuntimeError(f"{self.name}: setup() may be called once")
         self.time = float(start_time)
         self._log_key = next(KEYS)
         UNITS[self._log_key] = weakref.ref(self)
+
+    def setup(self, start_time: float, parameters: Mapping[str, Any],
+              stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self._begin_setup(start_time)
         cb = fmi2CallbackFunctions()
         cb.logger = LOGGER
         cb.allocateMemory = ALLOCATE
