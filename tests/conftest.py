@@ -16,12 +16,20 @@ import pytest
 
 # the prefixes of every temp file or folder the project and its tests make
 OURS = re.compile(r"^(znn[-_]|\.?znn)")
-SESSION_TMP = Path(tempfile.mkdtemp(prefix="pytest-znn-session-"))
-os.environ["TMPDIR"] = str(SESSION_TMP)
+# pytest-xdist workers inherit the controller's folder, and the controller checks it once
+# every worker has finished (a worker's own exit status never reaches the session's)
+XDIST_WORKER = "PYTEST_XDIST_WORKER" in os.environ
+if XDIST_WORKER:
+    SESSION_TMP = Path(os.environ["TMPDIR"])
+else:
+    SESSION_TMP = Path(tempfile.mkdtemp(prefix="pytest-znn-session-"))
+    os.environ["TMPDIR"] = str(SESSION_TMP)
 tempfile.tempdir = None  # gettempdir() reads TMPDIR again
 
 
 def pytest_sessionfinish(session, exitstatus):
+    if XDIST_WORKER:
+        return
     left = sorted(p.name for p in SESSION_TMP.iterdir() if OURS.match(p.name))
     if left:
         session.exitstatus = pytest.ExitCode.TESTS_FAILED

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import components
 from components.contract import Component
-from components.fmu.stamp import HASH_FILE, keep_existing
+from components.fmu.stamp import HASH_FILE, build_lock, keep_existing
 
 BUNDLE = "znn_bundle"
 _PACKAGE_DIR = Path(components.__file__).resolve().parent
@@ -216,10 +216,15 @@ def build_model(component_cls: type[Component], out_dir: str | Path = "fmus",
     """``out_dir/<fmu_name>.fmu``: native (C) when the model has a C file and ``flavour`` is
     ``auto``, else pythonfmu (``flavour="python"``); ``flavour="fmi3"``: the native FMI 3.0
     build (a model without a C file has none: :class:`BuildError`)."""
-    from components.fmu.native.build import BuildError, build_native_fmu, has_native
-
     if flavour not in FLAVOURS:
         raise ValueError(f"flavour {flavour!r}: expected one of {', '.join(FLAVOURS)}")
+    with build_lock(Path(out_dir) / f"{component_cls.fmu_name}.fmu"):
+        return _build_model(component_cls, out_dir, force, log, platforms, flavour)
+
+
+def _build_model(component_cls, out_dir, force, log, platforms, flavour) -> Path:
+    from components.fmu.native.build import BuildError, build_native_fmu, has_native
+
     if flavour == "fmi3":
         if not has_native(component_cls):
             raise BuildError(f"{component_cls.fmu_name}: no FMI 3.0 build (it has no C file "

@@ -592,3 +592,20 @@ def test_state_and_error_paths_are_memory_safe(unzip, tmp_path):
     assert "Sanitizer" not in proc.stderr and "runtime error" not in proc.stderr
     refused = int(proc.stdout.split()[1])
     assert 19000 < refused < 20000  # a flipped bit in a value is a valid state
+
+
+def test_two_processes_building_one_fmu_build_it_once(tmp_path):
+    """Two runs (or test workers) on a fresh checkout: one builds, the other waits on the
+    build lock and finds the FMU up to date."""
+    import sys
+
+    script = ("import sys; from components.fmu.build import ensure_built; "
+              "ensure_built(['Path'], sys.argv[1], log=print)")
+    procs = [subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], text=True,
+                              stdout=subprocess.PIPE, cwd=FsPath(__file__).parents[2])
+             for _ in range(2)]
+    outputs = [p.communicate(timeout=120)[0] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outputs
+    assert sorted("built" in out for out in outputs) == [False, True], outputs
+    assert any("up to date" in out for out in outputs), outputs
+    assert zipfile.ZipFile(tmp_path / "Path.fmu").testzip() is None
