@@ -256,7 +256,7 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
     (the result carries the error), re-raises KeyboardInterrupt after closing everything.
     ``writer_process``: the sinks run in a forked child (``orchestrator.run.sink_process``);
-    by default where :func:`fork_is_worth_it`. ``made_in_child``: the child makes them, so
+    by default where :func:`fork_is_safe`. ``made_in_child``: the child makes them, so
     this process never imports their libraries (for a process of one run: each child
     imports them anew, where a child forked from a process that has them starts with
     them)."""
@@ -264,9 +264,9 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     master = sim.master
     sinks: list = []
     if folder is not None and (rerun or mcap):
-        if writer_process if writer_process is not None else fork_is_worth_it():
+        if writer_process if writer_process is not None else fork_is_safe():
             make = partial(make_sinks, folder, rerun, mcap, every)
-            sinks = [SinkProcess(make if made_in_child else make())]
+            sinks = [SinkProcess(make if made_in_child else make(), folder=folder)]
         else:
             sinks = [NamedErrors(s) for s in make_sinks(folder, rerun, mcap, every)]
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
@@ -352,13 +352,12 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     return RunResult(summary, folder, error)
 
 
-def fork_is_worth_it() -> bool:
-    """A writer process pays where there is a second core for it, and forking is safe only
-    from a process with one thread (a fork copies no other thread, nor the locks it held),
-    on Linux (macOS system libraries do not survive a fork without exec)."""
-    if not sys.platform.startswith("linux") or threading.active_count() != 1:
-        return False
-    return len(os.sched_getaffinity(0)) > 1
+def fork_is_safe() -> bool:
+    """Whether the sinks may run in a forked writer process: only from a process with one
+    thread (a fork copies no other thread, nor the locks it held), on Linux (macOS system
+    libraries do not survive a fork without exec). On one core too: a sink blocked for good
+    in its library (Rerun on a full disk) can be killed in a child, never in-process."""
+    return sys.platform.startswith("linux") and threading.active_count() == 1
 
 
 def _describe(exc: BaseException) -> str:

@@ -1,5 +1,7 @@
 """Sinks in a writer process: the master copies each block into shared memory and goes on,
-while a forked child encodes, compresses and writes it on another core.
+while a forked child encodes, compresses and writes it (on another core where there is
+one). A child that blocks for good inside a sink's library can be killed; an in-process
+sink could hang the run.
 
 In one process the sinks' Python work takes turns with the master loop on the GIL (a
 writer thread was never faster); a child has its own interpreter. It is forked, so it
@@ -25,6 +27,7 @@ starts in milliseconds with every module already imported. It only ever touches 
 from __future__ import annotations
 
 import builtins
+import errno
 import json
 import mmap
 import os
@@ -32,6 +35,7 @@ import signal
 import struct
 import time
 from multiprocessing import Pipe
+from pathlib import Path
 
 import numpy as np
 
@@ -228,14 +232,29 @@ def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
     tell("close", closing)
 
 
+def _full_disk(folder: Path | None) -> str:
+    """`` (FOLDER: No space left on device)`` when the disk under ``folder`` is full: the
+    likely cause of a stuck sink, which no file reported (else nothing)."""
+    if folder is None:
+        return ""
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return ""
+    if st.f_bavail * st.f_frsize >= 64 << 10:
+        return ""
+    return f" ({folder}: {os.strerror(errno.ENOSPC)})"
+
+
 class SinkProcess:
     """The Sink protocol (``orchestrator.run.recording``) for ``sinks`` run in a forked
     child: a list, or a function that makes it in the child (so the master's process never
     imports the sinks' libraries). ``open`` returns at once; an error opening (or making)
     a sink is raised at the next call."""
 
-    def __init__(self, sinks):
+    def __init__(self, sinks, folder: Path | None = None):
         self.sinks = sinks
+        self.folder = folder  # the sinks' folder: named when a stuck child is killed
         self._pid: int | None = None
 
     def open(self, info: RunInfo) -> None:
@@ -345,8 +364,8 @@ class SinkProcess:
         except ProcessLookupError:
             pass
         return SinkError(f"the writer process stopped {doing} for {STUCK_S:g} s and was "
-                         "killed; its files may be unfinished: znn-cosim recover RUN_DIR "
-                         "completes them")
+                         f"killed{_full_disk(self.folder)}; its files may be unfinished: "
+                         "znn-cosim recover RUN_DIR completes them")
 
     def _gone(self, what: str) -> SinkError:
         code = None

@@ -6,6 +6,7 @@ archives are built in each test from our real FMUs and a real exported SSP."""
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import shutil
@@ -61,9 +62,10 @@ def symlink_member(name: str, target: str) -> zipfile.ZipInfo:
     return info
 
 
-def add_bomb(path: Path, name: str, size: int = GIB) -> None:
+def add_bomb(path: Path, name: str, size: int = GIB, declared: int | None = None) -> None:
     """Append member ``name`` of ``size`` zero bytes, deflated to about size / 1000: the
-    1 MiB block after a full flush compresses the same every time, so it is repeated."""
+    1 MiB block after a full flush compresses the same every time, so it is repeated. Its
+    central directory says ``declared`` bytes (default: the truth)."""
     block = bytes(1 << 20)
     co = zlib.compressobj(9, zlib.DEFLATED, -15)
     unit = co.compress(block) + co.flush(zlib.Z_FULL_FLUSH)
@@ -74,7 +76,8 @@ def add_bomb(path: Path, name: str, size: int = GIB) -> None:
     with zipfile.ZipFile(path, "a") as z:
         info = zipfile.ZipInfo(name)
         z.writestr(info, raw)  # stored as written; the central directory says deflated
-        info.compress_type, info.file_size, info.CRC = zipfile.ZIP_DEFLATED, size, crc
+        info.compress_type, info.CRC = zipfile.ZIP_DEFLATED, crc
+        info.file_size = size if declared is None else declared
 
 
 def md_of(fmu: Path) -> str:
@@ -207,6 +210,28 @@ def test_an_fmu_zip_bomb_is_refused_before_writing(tmp_path, project_fmus, cache
             unpacked(bomb)  # the run's path: nothing written either
     assert not any(p.is_file() for p in (tmp_path / "cache").rglob("*")) \
         if (tmp_path / "cache").exists() else True
+
+
+def test_a_member_that_under_declares_its_size_stops_at_its_declared_size(tmp_path,
+                                                                       project_fmus, cache):
+    """A member whose central directory says 1000 bytes and whose data inflates to
+    64 MiB: the declared sizes pass, the extraction stops it (no more than its declared
+    size is written), and the run is an input error naming the archive and the member."""
+    from orchestrator.cosim.archive import ArchiveError
+    from orchestrator.cosim.unpacked import unpacked
+
+    liar = rebuild(project_fmus / "Path.fmu", tmp_path / "Path.fmu")
+    add_bomb(liar, "resources/zeros.bin", size=64 << 20, declared=1000)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+        with pytest.raises(ArchiveError, match=r"Path\.fmu: member 'resources/zeros\.bin'"):
+            unpacked(liar)
+    written = sum(p.stat().st_size for p in (tmp_path / "cache").rglob("*") if p.is_file()) \
+        if (tmp_path / "cache").exists() else 0
+    assert written < 1 << 20
+    sc = scenario(tmp_path, str(liar))
+    assert_input_error(cli("run", str(sc), "--out", str(tmp_path / "run"), "-q", env=cache),
+                       str(liar), "resources/zeros.bin")
 
 
 def test_too_many_members_and_the_limits_env(tmp_path, project_fmus, cache):
@@ -383,29 +408,37 @@ def small_disk(tmp_path):
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
+@pytest.mark.parametrize("cores", ["all", "one"])
 def test_a_full_disk_ends_the_run_with_exit_1_naming_the_file(small_disk, tmp_path,
-                                                            project_fmus):
-    """The sinks in the writer child (a second core; on one core they run in the run's own
-    process, where Rerun can still block for good on a full disk: an open finding)."""
+                                                            project_fmus, cores):
+    """On one core too the sinks run in the writer child, which the run kills if it blocks
+    for good (Rerun on a full disk can): then the message names the folder, else the
+    file the sink failed on."""
     import signal
 
     from orchestrator.run.recover import mcap_complete
     from orchestrator.run.runner import LOCK_NAME
 
+    pin = []
+    if cores == "one":
+        if shutil.which("taskset") is None:
+            pytest.skip("no taskset here to run on one core")
+        pin = ["taskset", "-c", str(min(os.sched_getaffinity(0)))]
     out = small_disk / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out",
+    proc = subprocess.Popen([*pin, sys.executable, "-m", "orchestrator.cli", "run", "--out",
                              str(out), "-q", "--stop-time", "2000", "--every", "20"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=180)  # the stuck bound is 60 s
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)  # the master and its writer child
         proc.communicate()
         pytest.fail("the run hung on a full disk")
     assert proc.returncode == 1, err
     [message] = [ln for ln in err.splitlines() if ln.startswith("error: ")]  # ours, not Rerun's
-    assert "No space left on device" in message and str(out / "run.") in message, err
+    assert "No space left on device" in message, err
+    assert str(out / "run.") in message or f"({out}: No space left" in message, err
     assert "Traceback" not in err
     assert not (out / LOCK_NAME).exists()
     assert not (out / "summary.json").exists()  # not half a summary
@@ -415,6 +448,31 @@ def test_a_full_disk_ends_the_run_with_exit_1_naming_the_file(small_disk, tmp_pa
     assert rec.returncode == 0, rec.stderr
     assert mcap_complete(copy / "run.mcap") > 0  # readable up to its last complete chunk
     assert (copy / "summary.json").is_file()
+
+
+def test_a_write_error_other_than_a_full_disk_ends_the_run_the_same_way(tmp_path,
+                                                                     project_fmus):
+    """EFBIG (a 4 MiB file-size limit, which the writer child inherits): exit 1, the error
+    names the file and the cause, the summary says so, and recover completes the files."""
+    import resource
+
+    from orchestrator.run.recover import mcap_complete
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4 << 20, 4 << 20))
+
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
+                           "-q", "--stop-time", "2000", "--every", "20"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=180, preexec_fn=limit)
+    assert proc.returncode == 1, proc.stderr
+    [message] = [ln for ln in proc.stderr.splitlines() if ln.startswith("error: ")]
+    assert "File too large" in message and str(out / "run.") in message, proc.stderr
+    assert "Traceback" not in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())  # small: under the limit
+    assert summary["status"] == "error" and "File too large" in summary["error"]
+    assert cli("recover", str(out)).returncode == 0
+    assert mcap_complete(out / "run.mcap") > 0
 
 
 # --- locks and processes --------------------------------------------------------------------

@@ -7,6 +7,7 @@ Ctrl-C, and its own death is a clear error in the parent."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -173,12 +174,12 @@ def test_a_killed_parent_leaves_complete_files(tmp_path):
 PROBE = """
 import sys, threading
 sys.path.insert(0, {root!r})
-from orchestrator.run.runner import fork_is_worth_it
-alone = fork_is_worth_it()
+from orchestrator.run.runner import fork_is_safe
+alone = fork_is_safe()
 stop = threading.Event()
 t = threading.Thread(target=stop.wait)
 t.start()
-print(alone, fork_is_worth_it())
+print(alone, fork_is_safe())
 stop.set()
 """
 
@@ -186,11 +187,12 @@ stop.set()
 def test_no_fork_from_a_process_with_threads():
     """A fork copies only the calling thread (and whatever locks the others held), so the
     runner keeps the sinks in process where another thread runs (Dask workers, a user's).
-    In a fresh process (as `znn-cosim run` is), with two cores on Linux, it forks."""
+    In a fresh process (as `znn-cosim run` is) on Linux it forks, on any number of cores:
+    a child stuck in a sink's library can be killed, an in-process sink cannot."""
     out = subprocess.run([sys.executable, "-c", PROBE.format(root=str(ROOT))],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    can = sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1
+    can = sys.platform.startswith("linux")
     assert out.stdout.split() == [str(can), "False"]
 
 
@@ -249,17 +251,27 @@ class BlockedSink(Recorder):
         super().close(error)
 
 
+@pytest.mark.parametrize("full", [False, True], ids=["disk-free", "disk-full"])
 @pytest.mark.parametrize("where", ["write", "close"])
-def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeypatch, where):
+def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeypatch, where,
+                                                              full):
     """A child that takes no rows (the ring full) or does not answer the close for
-    STUCK_S is killed, and the parent gets a SinkError that says so: nothing hangs."""
+    STUCK_S is killed, and the parent gets a SinkError that says so: nothing hangs. On a
+    full disk (no file said so) the message names the folder and the cause."""
     import orchestrator.run.sink_process as sink_process
 
     monkeypatch.setattr(sink_process, "STUCK_S", 1.0)
-    sp = SinkProcess([BlockedSink(tmp_path, where)])
+    real = os.statvfs
+    if full:  # the folder's file system, as a full one reports it
+        monkeypatch.setattr(sink_process.os, "statvfs", lambda path: os.statvfs_result(
+            (4096, 4096, 100, 0, 0, 100, 0, 0, 0, 255)) if str(path) == str(tmp_path)
+            else real(path))
+    sp = SinkProcess([BlockedSink(tmp_path, where)], folder=tmp_path)
     sp.open(info_of(3))
     t0 = time.monotonic()
-    with pytest.raises(SinkError, match=r"stopped .* for 1 s and was killed.*recover"):
+    cause = re.escape(f" ({tmp_path}: No space left on device);") if full else r";"
+    with pytest.raises(SinkError, match=r"stopped .* for 1 s and was killed" + cause
+                       + ".*recover"):
         for k in range(0, 10**5, 2000):  # far more than the ring holds
             sp.write(k, np.zeros((2000, 3)))
         sp.close(None)

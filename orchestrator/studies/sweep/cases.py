@@ -176,9 +176,8 @@ def run_case(case: Case) -> CaseResult:
         if folder is not None:
             folder.mkdir(parents=True, exist_ok=True)
         logging = sim.scenario.logging
-        # the workers already use every core: no writer process besides each
         result = execute(sim, folder, rerun=logging["rerun"], mcap=logging["mcap"],
-                         every=logging["every"], writer_process=False)
+                         every=logging["every"])
         results = sim.results(copy=False)  # read by the metrics, the series copied
         summary = dict(result.summary)
         if case.metrics and sim.master.ticks_done:
