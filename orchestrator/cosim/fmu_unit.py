@@ -63,6 +63,7 @@ from orchestrator.cosim.model_info import (
     check_runnable,
     check_supported,
     dependencies_from,
+    description_read,
     dir_has,
     status_name,
     variables_from,
@@ -96,11 +97,13 @@ def _load_library(folder: Path, md, fmu: Path) -> ctypes.CDLL:
 _DESCRIPTIONS: dict[Path, Any] = {}  # by verified cache folder: its content is its name
 
 
-def _model_description(folder: Path, cached: bool):
+def _model_description(folder: Path, cached: bool, fmu: Path):
+    """The description of ``fmu`` unpacked in ``folder`` (as the checks read it, if they did)."""
     if not cached:
         return read_model_description(str(folder / "modelDescription.xml"))
     if folder not in _DESCRIPTIONS:
-        _DESCRIPTIONS[folder] = read_model_description(str(folder / "modelDescription.xml"))
+        _DESCRIPTIONS[folder] = description_read(fmu) or read_model_description(
+            str(folder / "modelDescription.xml"))
     return _DESCRIPTIONS[folder]
 
 
@@ -147,7 +150,7 @@ class FmuUnit(FmuValues, FmuStates, Unit):
                 self.unzip_dir, self._cached = unpacked(self.fmu_path)
                 self._own_dir = not self._cached
                 self.unpack_s = (_perf_ns() - t0) * 1e-9
-            md = _model_description(self.unzip_dir, self._cached)
+            md = _model_description(self.unzip_dir, self._cached, self.fmu_path)
             check_supported(md, str(self.fmu_path))
             check_runnable(dir_has(self.unzip_dir), md, str(self.fmu_path))
             self.model_description = md
@@ -334,7 +337,6 @@ class FmuUnit(FmuValues, FmuStates, Unit):
         self._call("fmi2DoStep", t, h, 1)
         self.time = t + h
 
-    # --- state ---------------------------------------------------------------------------
     # --- teardown ------------------------------------------------------------------------
     def close(self) -> None:
         """Terminate (if healthy) and free the instance, unload, delete the unzip folder."""

@@ -196,7 +196,22 @@ def _fmi_version(path: Path) -> str | None:
     return None
 
 
-_READ: dict[tuple, ModelInfo] = {}  # per process, by file identity
+_READ: dict[tuple, tuple[ModelInfo, Any]] = {}  # per process, by file identity: (info, md)
+
+
+def _identity(path: Path, sizes: tuple = ()) -> tuple:
+    st = path.stat()  # of a regular file, else refused by _from_fmu
+    return (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, sizes)
+
+
+def description_read(path: Path):
+    """fmpy's model description of the FMU file ``path`` if :func:`from_fmu` has read
+    this very file in this process (its unit then need not parse it again), else None."""
+    try:
+        found = _READ.get(_identity(Path(path)))
+    except OSError:
+        return None
+    return None if found is None else found[1]
 
 
 def from_fmu(path: str | Path, structural: Mapping[int, int] | None = None) -> ModelInfo:
@@ -208,17 +223,16 @@ def from_fmu(path: str | Path, structural: Mapping[int, int] | None = None) -> M
     path = Path(path)
     if not path.exists():
         raise ModelInfoError(f"FMU not found: {path}")
-    st = path.stat()  # of a regular file, else refused by _from_fmu
     sizes = tuple(sorted((int(k), int(v)) for k, v in (structural or {}).items()))
-    key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, sizes)
+    key = _identity(path, sizes)
     if key not in _READ:
         _READ[key] = _from_fmu(path, dict(sizes))
-    info = _READ[key]  # a copy of its tables: a caller may edit them
+    info = _READ[key][0]  # a copy of its tables: a caller may edit them
     return replace(info, variables=dict(info.variables), dependencies=dict(info.dependencies),
                    ranges=dict(info.ranges))
 
 
-def _from_fmu(path: Path, structural: Mapping[int, int]) -> ModelInfo:
+def _from_fmu(path: Path, structural: Mapping[int, int]) -> tuple[ModelInfo, Any]:
     import fmpy
 
     from orchestrator.cosim.archive import check_binary, open_archive, read_xml
@@ -259,7 +273,7 @@ def _from_fmu(path: Path, structural: Mapping[int, int]) -> ModelInfo:
     return ModelInfo(md.modelName, variables, deps, source=str(path), fmi_version=md.fmiVersion,
                      description=md.description or "",
                      can_get_state=bool(md.coSimulation.canGetAndSetFMUstate), ranges=ranges,
-                     generation_tool=md.generationTool or "")
+                     generation_tool=md.generationTool or ""), md
 
 
 def _check_unique(md, path: Path) -> None:

@@ -3,20 +3,25 @@
 ``$XDG_CACHE_HOME/znn-cosim/unpacked/<sha256 of the .fmu>/`` holds the archive's files,
 read-only. A folder is used only when it verifies against the archive itself: the same
 member names and sizes, and each file's SHA-256 equal to that of the member it came from
-(the archive is trusted: its SHA-256 is the key). Anything else (a partial copy, an edited
-file, a stray one, a folder not owned by this user or writable by others) is replaced by a
-fresh extraction, written into a temporary folder beside it and renamed into place, so
-parallel runs never see half a folder. A process that drives the same FMU twice gets a
-private copy for the second instance, as before the cache (a shared library is loaded once
-per path, and a model's globals would be shared). An SSP archive is cached the same way
-(:func:`unpacked_archive`), in ``$XDG_CACHE_HOME/znn-cosim/ssp/``. Members and sizes are
-checked by ``archive.py`` before anything is written.
+(the archive is trusted: its SHA-256 is the key). A folder that verified keeps a stamp
+beside it (``<sha256>.verified``, this user's, not writable by others) with the inode,
+change time and size of each of its entries: while none of them changed, a later process
+does not hash it again (no write, chmod or replacement keeps a change time). Anything
+else (a partial copy, an edited file, a stray one, a folder not owned by this user or
+writable by others) is replaced by a fresh extraction, written into a temporary folder
+beside it and renamed into place, so parallel runs never see half a folder. A process
+that drives the same FMU twice gets a private copy for the second instance, as before the
+cache (a shared library is loaded once per path, and a model's globals would be shared).
+An SSP archive is cached the same way (:func:`unpacked_archive`), in
+``$XDG_CACHE_HOME/znn-cosim/ssp/``. Members and sizes are checked by ``archive.py`` before
+anything is written.
 """
 
 from __future__ import annotations
 
 import atexit
 import hashlib
+import json
 import os
 import shutil
 import stat
@@ -158,6 +163,8 @@ def _fill(archive: zipfile.ZipFile, folder: Path) -> None:
         _VERIFIED[folder] = _identity(folder)
     except OSError:
         _VERIFIED.pop(folder, None)
+        return
+    _write_stamp(folder, _VERIFIED[folder])
 
 
 def _identity(folder: Path) -> tuple:
@@ -172,10 +179,48 @@ def _identity(folder: Path) -> tuple:
 
 
 def _still_verified(folder: Path) -> bool:
+    """Verified by this process, or by an earlier one of this user's (its stamp), and not
+    changed since."""
     try:
-        return _VERIFIED.get(folder) == _identity(folder) and _private(folder)
+        now = _identity(folder)
+        if not _private(folder):
+            return False
+        if _VERIFIED.get(folder) != now and _stamped(folder) != now:
+            return False
     except OSError:
         return False
+    _VERIFIED[folder] = now
+    return True
+
+
+def _stamp(folder: Path) -> Path:
+    return folder.with_name(folder.name + ".verified")
+
+
+def _stamped(folder: Path) -> tuple | None:
+    """The identity a stamp of this user's recorded for ``folder`` (none from a file that
+    another user owns or may write)."""
+    stamp = _stamp(folder)
+    try:
+        st = stamp.lstat()
+        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.getuid() \
+                or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH) or st.st_size > 1 << 20:
+            return None
+        return tuple(tuple(e) for e in json.loads(stamp.read_text()))
+    except (OSError, ValueError, TypeError):
+        return None
+
+
+def _write_stamp(folder: Path, identity: tuple) -> None:
+    """Record that ``folder`` verified as it is now (renamed into place; best effort)."""
+    tmp = folder.with_name(f".{folder.name}.{os.getpid()}.verified")
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o600)
+        with os.fdopen(fd, "w") as f:
+            json.dump(identity, f)
+        os.replace(tmp, _stamp(folder))
+    except OSError:
+        tmp.unlink(missing_ok=True)
 
 
 def _private_copy(archive: zipfile.ZipFile) -> Path:

@@ -17,8 +17,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from functools import cache, partial
-from importlib import metadata
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,6 @@ from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
 from orchestrator.run.signals import NOTED
-from orchestrator.run.sink_process import NamedErrors, SinkProcess
 
 # run folders: the project's logs/, or logs/ in the working folder for an installed package
 LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
@@ -84,12 +82,12 @@ class RunResult:
         return self.error is None
 
 
-@cache  # the installed metadata, read once a process (1 ms: once a run of a sweep)
 def package_version() -> str:
-    try:
-        return metadata.version("znn-cosim")
-    except metadata.PackageNotFoundError:
-        return "unknown"
+    """The package's version (the one its metadata gives, single-sourced in
+    ``orchestrator.__version__``; importing the metadata machinery costs every run)."""
+    from orchestrator import __version__
+
+    return __version__
 
 
 def sha256(path: Path) -> str:
@@ -264,6 +262,8 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     master = sim.master
     sinks: list = []
     if folder is not None and (rerun or mcap):
+        from orchestrator.run.sink_process import NamedErrors, SinkProcess
+
         if writer_process if writer_process is not None else fork_is_safe():
             make = partial(make_sinks, folder, rerun, mcap, every)
             sinks = [SinkProcess(make if made_in_child else make(), folder=folder)]

@@ -48,6 +48,13 @@ def test_pip_install_then_run_from_another_folder(tmp_path):
     where = subprocess.run([str(py), "-c", "import orchestrator; print(orchestrator.__file__)"],
                            cwd=work, env=env, capture_output=True, text=True)
     assert where.stdout.startswith(str(venv_site)), where  # the installed copy runs
+    versions = subprocess.run(  # runs read the version without the metadata: the same one
+        [str(py), "-c", "from importlib.metadata import version; "
+         "from orchestrator.run.runner import package_version; "
+         "print(version('znn-cosim'), package_version())"],
+        cwd=work, env=env, capture_output=True, text=True)
+    installed, ours = versions.stdout.split()
+    assert installed == ours != "", versions
     proc = znn("run", "--stop-time", "0.05", "-q", "--no-rerun", "--no-mcap")
     assert proc.returncode == 0, proc.stderr
     assert "status                   ok" in proc.stdout

@@ -306,3 +306,32 @@ def test_many_instances_of_one_fmu(python_fmu_dir):
         module = next(m for k, m in sys.modules.items() if k.startswith("path_slave_"))
         counts.append(sys.getrefcount(module.__dict__))
     assert min(counts) >= counts[0] > 2
+
+
+def test_a_unit_reuses_the_description_the_checks_read(fmu_dir, tmp_path, monkeypatch):
+    """The scenario checks parse an FMU's modelDescription; its unit then takes that one
+    and parses nothing (the same file, unchanged). A changed file is parsed anew."""
+    import shutil
+
+    import orchestrator.cosim.fmu_unit as fmu_unit
+    from orchestrator.cosim import model_info
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    fmu = tmp_path / "Path.fmu"
+    shutil.copy2(fmu_dir / "Path.fmu", fmu)
+    info = model_info.from_fmu(fmu)
+    parsed = []
+    real = fmu_unit.read_model_description
+    monkeypatch.setattr(fmu_unit, "read_model_description",
+                        lambda *a, **k: parsed.append(a) or real(*a, **k))
+    unit = FmuUnit("path", fmu)
+    try:
+        assert parsed == [] and unit.model_name == info.model_name
+        assert set(unit.variables) == set(info.variables)
+    finally:
+        unit.close()
+    with zipfile.ZipFile(fmu, "a") as z:  # the same model, another file: parsed anew
+        z.writestr("documentation/extra.txt", "x")
+    unit = FmuUnit("path", fmu)
+    unit.close()
+    assert len(parsed) == 1

@@ -38,9 +38,12 @@ def test_unpacked_once_then_reused(archive):
     assert again == folder and again.stat().st_ino == inode  # not extracted anew
 
 
+@pytest.mark.parametrize("later", [False, True], ids=["this-process", "a-later-process"])
 @pytest.mark.parametrize("damage", ["edit", "extra", "missing", "writable"])
-def test_a_folder_that_does_not_verify_is_replaced(archive, damage):
+def test_a_folder_that_does_not_verify_is_replaced(archive, damage, later, monkeypatch):
     folder, _ = _use(archive)
+    if later:  # what it knows: only the stamp
+        monkeypatch.setattr(up, "_VERIFIED", {})
     for dirpath, _, _ in os.walk(folder):
         os.chmod(dirpath, 0o755)
     target = folder / "resources" / "a.txt"
@@ -85,3 +88,44 @@ def test_the_key_is_the_content(archive, tmp_path):
         z.writestr("modelDescription.xml", "<fmiModelDescription/>")
     folder2, _ = _use(other)
     assert folder2 != folder and Path(folder2).name != Path(folder).name
+
+
+def _count_verifies(monkeypatch) -> list:
+    calls = []
+    real = up.verifies
+    monkeypatch.setattr(up, "verifies", lambda *a: calls.append(a) or real(*a))
+    return calls
+
+
+def test_a_later_process_trusts_the_stamp_of_an_unchanged_folder(archive, monkeypatch):
+    """Verified once, by content; a later process (nothing in memory) checks only that no
+    entry changed, and hashes nothing."""
+    folder, _ = _use(archive)
+    assert up._stamp(folder).is_file()
+    monkeypatch.setattr(up, "_VERIFIED", {})
+    calls = _count_verifies(monkeypatch)
+    again, shared = _use(archive)
+    assert shared and again == folder and calls == []
+
+
+@pytest.mark.parametrize("stamp", ["writable by others", "garbage", "a link", "missing"])
+def test_a_stamp_that_cannot_be_trusted_means_hashing_again(archive, monkeypatch, tmp_path,
+                                                           stamp):
+    folder, _ = _use(archive)
+    path = up._stamp(folder)
+    if stamp == "writable by others":
+        os.chmod(path, 0o666)
+    elif stamp == "garbage":
+        path.write_text("[[1, 2")
+    elif stamp == "a link":
+        real = tmp_path / "elsewhere.json"
+        real.write_bytes(path.read_bytes())
+        path.unlink()
+        path.symlink_to(real)
+    else:
+        path.unlink()
+    monkeypatch.setattr(up, "_VERIFIED", {})
+    calls = _count_verifies(monkeypatch)
+    again, shared = _use(archive)
+    assert shared and again == folder and len(calls) == 1  # verified by content
+    assert up._stamped(folder) == up._identity(folder)  # and stamped anew

@@ -48,7 +48,6 @@ from collections.abc import Callable, Iterable, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from xml.dom import minidom
 from xml.etree.ElementTree import Element, tostring
 
 from components.contract import Component
@@ -239,6 +238,8 @@ def _description_root(component_cls: type[Component], guid: str, version: int = 
 
 
 def _pretty(root: Element) -> bytes:
+    from xml.dom import minidom  # only a build pretty-prints a description
+
     return minidom.parseString(tostring(root)).toprettyxml(indent="  ", encoding="UTF-8")
 
 
