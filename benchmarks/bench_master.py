@@ -1,20 +1,25 @@
 """Master overhead: FMU co-simulation vs in-process stepping of the same components.
 
 Runs the paper circle (4 components, no logging) through the same master loop, alternately
-through the four FMUs and in-process, and prints medians side by side with their ratio
-(docs/design.md §9 target: FMU / in-process <= 1.3), plus the master's own cost per
-communication point with do-nothing units, and one full paper run's wall time.
+through the four FMUs (with the C kernel, then the Python executor) and in-process (the
+Python executor: the kernel drives only FMUs), and prints medians side by side with their
+ratio (docs/design.md §9 target: FMU / in-process <= 1.3) and the executor of each row. Then
+the master's own cost per communication point with do-nothing units: in-process ones, and
+C FMUs under both executors.
 
-    python benchmarks/bench_master.py [--stop 2.0] [--repeats 5] [--full]
+    python benchmarks/bench_master.py [--stop 2.0] [--repeats 5]
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+from null_fmu import build_null_fmu, machine, master_alone_us
 
 from orchestrator.cosim.master import Connection, Master
 from orchestrator.cosim.units import Unit, Variable
@@ -62,18 +67,21 @@ class NullUnit(Unit):
         pass
 
 
-def timed_run(inprocess: bool, stop: float) -> float:
-    sim = Simulation.load("paper_circle", stop_time=stop, inprocess=inprocess)
+def timed_run(inprocess: bool, stop: float, executor: str = "auto") -> tuple[float, str]:
+    """(wall time of the run alone in s, the executor that ran it)."""
+    sim = Simulation.load("paper_circle", stop_time=stop, inprocess=inprocess,
+                          executor=executor)
     try:
         t0 = time.perf_counter()
         sim.run()
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, sim.master.executor.name
     finally:
         sim.close()
 
 
 def master_overhead_us(ticks: int = 20000) -> float:
-    """Per-tick cost of the master itself: 4 units, 8 port connections of 5-6 values."""
+    """Per-tick cost (us) of the master itself with 4 in-process do-nothing units in a ring,
+    6 values a link (the Python executor: the kernel drives only FMUs)."""
     units = [NullUnit(f"u{i}", 6) for i in range(4)]
     conns = [Connection(f"u{i}", f"y[{k}]", f"u{(i + 1) % 4}", f"u[{k}]")
              for i in range(4) for k in range(1, 7)]
@@ -89,27 +97,39 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=2.0, help="simulated time per run (s)")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--full", action="store_true", help="also time one 20 s paper run")
     args = ap.parse_args()
-    timed_run(False, 0.05)  # build FMUs / warm caches
-    fmu, inproc = [], []
-    for _ in range(args.repeats):  # alternate so drift hits both alike
-        fmu.append(timed_run(False, args.stop))
-        inproc.append(timed_run(True, args.stop))
+    rows = {"FMU co-simulation": (False, "auto"), "FMU, Python executor": (False, "python"),
+            "in-process": (True, "auto")}
+    for inprocess, executor in rows.values():
+        timed_run(inprocess, 0.05, executor)  # build FMUs / warm caches
+    times: dict[str, list[float]] = {k: [] for k in rows}
+    names: dict[str, str] = {}
+    for _ in range(args.repeats):  # interleaved so drift hits all alike
+        for label, (inprocess, executor) in rows.items():
+            wall, names[label] = timed_run(inprocess, args.stop, executor)
+            times[label].append(wall)
     steps = int(round(args.stop / 1e-3))
-    mf, mi = statistics.median(fmu), statistics.median(inproc)
-    ratios = [a / b for a, b in zip(fmu, inproc, strict=True)]
+    print(f"machine: {machine()}")
     print(f"paper circle, {args.stop} s at 1 ms ({steps} steps), no logging, "
           f"median of {args.repeats}:")
-    print(f"  {'':24}{'wall (s)':>10}{'us/step':>10}")
-    print(f"  {'FMU co-simulation':24}{mf:10.3f}{mf / steps * 1e6:10.1f}")
-    print(f"  {'in-process':24}{mi:10.3f}{mi / steps * 1e6:10.1f}")
-    print(f"  ratio FMU / in-process: median {statistics.median(ratios):.2f} "
-          f"(min {min(ratios):.2f}, max {max(ratios):.2f}; target <= 1.3)")
-    oh = [master_overhead_us() for _ in range(args.repeats)]
-    print(f"  master loop alone (do-nothing units): {statistics.median(oh):.1f} us/step")
-    if args.full:
-        print(f"  one 20 s paper run through FMUs, no logging: {timed_run(False, 20.0):.2f} s")
+    print(f"  {'':24}{'executor':>10}{'wall (s)':>10}{'us/step':>10}{'/ in-process':>14}")
+    base = statistics.median(times["in-process"])
+    for label, walls in times.items():
+        m = statistics.median(walls)
+        print(f"  {label:24}{names[label]:>10}{m:10.3f}{m / steps * 1e6:10.1f}"
+              f"{m / base:14.2f}")
+    paired = [a / b for a, b in zip(times["FMU co-simulation"], times["in-process"],
+                                    strict=True)]
+    print(f"  paired FMU / in-process: median {statistics.median(paired):.2f} "
+          f"(min {min(paired):.2f}, max {max(paired):.2f}; target <= 1.3)")
+    oh = statistics.median(master_overhead_us() for _ in range(args.repeats))
+    with tempfile.TemporaryDirectory(prefix="znn_bench_") as tmp:
+        null = build_null_fmu(Path(tmp))
+        alone = {e: statistics.median(master_alone_us(null, e) for _ in range(args.repeats))
+                 for e in ("kernel", "python")}
+    print("  master alone, 4 do-nothing units in a ring (us/step): "
+          f"in-process {oh:.2f} (Python executor); C FMUs {alone['kernel']:.2f} with the C "
+          f"kernel, {alone['python']:.2f} with the Python executor")
 
 
 if __name__ == "__main__":

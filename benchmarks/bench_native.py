@@ -5,11 +5,12 @@ master and prints medians side by side with their ratios (target: native at most
 in-process Python):
 
 - native: ``fmus/<Name>.fmu`` (the C FMU where the model has a C file; the table says
-  which components are native),
+  which components are native), with the C kernel and again with the Python executor,
 - pythonfmu: ``fmus/python/<Name>.fmu``,
 - in-process: the Python components stepped directly.
 
-Then the master's own cost per tick with do-nothing units (as benchmarks/bench_master.py),
+Each row names the executor that ran it. Then the master's own cost per tick with
+do-nothing units (in-process, and C FMUs under both executors, as bench_master.py),
 and, when ecospy is installed (``pip install ecospy tbb``), the same native FMUs driven by
 ecospy (a C++ master; its fixed-step algorithm is Jacobi, so its numbers differ from ours
 and only the wall time is compared).
@@ -21,15 +22,15 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import os
-import platform
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from bench_master import master_overhead_us
 from fmpy import read_model_description
+from null_fmu import build_null_fmu, machine, master_alone_us
 
 from components.fmu.build import PYTHON_SUBDIR, ensure_built
 from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, build_fmus, check_scenario
@@ -45,14 +46,19 @@ def scenario_text(flavour: str) -> str:
     return text
 
 
-def timed_run(flavour: str, stop: float) -> float:
+def timed_run(flavour: str, stop: float, executor: str = "auto") -> float:
     """Wall time (s) of the run alone: set-up and teardown are outside the timer."""
+    return timed_run_by(flavour, stop, executor)[0]
+
+
+def timed_run_by(flavour: str, stop: float, executor: str = "auto") -> tuple[float, str]:
+    """(wall time of the run alone in s, the executor that ran it)."""
     sc = check_scenario(scenario_text(flavour), SCENARIO, stop_time=stop,
                         inprocess=flavour == "inprocess")
-    with Simulation(sc) as sim:
+    with Simulation(sc, executor=executor) as sim:
         t0 = time.perf_counter()
         sim.run()
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, sim.master.executor.name
 
 
 def native_components() -> dict[str, bool]:
@@ -98,19 +104,6 @@ def ecospy_run(stop: float) -> float | None:
     return wall
 
 
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
-            f"Python {platform.python_version()}")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=20.0, help="simulated time per run (s)")
@@ -118,42 +111,55 @@ def main() -> None:
     ap.add_argument("--skip-python-fmu", action="store_true",
                     help="leave out the (slow) pythonfmu runs")
     args = ap.parse_args()
-    flavours = ["native", "inprocess"] + ([] if args.skip_python_fmu else ["python"])
+    # (label, flavour, executor)
+    rows = [("native FMUs", "native", "auto"), ("native, Python executor", "native", "python"),
+            ("in-process", "inprocess", "auto")]
+    if not args.skip_python_fmu:
+        rows.append(("pythonfmu FMUs", "python", "auto"))
     ensure_built(out_dir=FMU_DIR)
-    if "python" in flavours:
+    if not args.skip_python_fmu:
         ensure_built(out_dir=FMU_DIR / PYTHON_SUBDIR, flavour="python")
     build_fmus(scenario_text("native"), SCENARIO.parent)
-    for f in flavours:
-        timed_run(f, 0.05)  # warm caches
-    times: dict[str, list[float]] = {f: [] for f in flavours}
+    for _, flavour, executor in rows:
+        timed_run(flavour, 0.05, executor)  # warm caches
+    times: dict[str, list[float]] = {label: [] for label, _, _ in rows}
+    names: dict[str, str] = {}
     for _ in range(args.repeats):  # interleaved so drift hits all alike
-        for f in flavours:
-            times[f].append(timed_run(f, args.stop))
+        for label, flavour, executor in rows:
+            wall, names[label] = timed_run_by(flavour, args.stop, executor)
+            times[label].append(wall)
     steps = int(round(args.stop / 1e-3))
     print(f"machine: {machine()}")
     print("native components: " + ", ".join(f"{k}{'' if v else ' [pythonfmu]'}"
                                             for k, v in native_components().items()))
     print(f"paper circle, {args.stop:g} s at 1 ms ({steps} steps), no logging, "
           f"median of {args.repeats}:")
-    print(f"  {'':22}{'wall (s)':>10}{'us/step':>10}{'/ in-process':>14}{'paired':>10}")
-    med = {f: statistics.median(v) for f, v in times.items()}
-    label = {"native": "native FMUs", "python": "pythonfmu FMUs", "inprocess": "in-process"}
-    for f in flavours:
-        ratios = [a / b for a, b in zip(times[f], times["inprocess"], strict=True)]
-        print(f"  {label[f]:22}{med[f]:10.3f}{med[f] / steps * 1e6:10.1f}"
-              f"{med[f] / med['inprocess']:14.3f}{statistics.median(ratios):10.3f}")
+    print(f"  {'':25}{'executor':>10}{'wall (s)':>10}{'us/step':>10}{'/ in-process':>14}"
+          f"{'paired':>10}")
+    med = {k: statistics.median(v) for k, v in times.items()}
+    for label, _, _ in rows:
+        ratios = [a / b for a, b in zip(times[label], times["in-process"], strict=True)]
+        print(f"  {label:25}{names[label]:>10}{med[label]:10.3f}"
+              f"{med[label] / steps * 1e6:10.1f}{med[label] / med['in-process']:14.3f}"
+              f"{statistics.median(ratios):10.3f}")
     print("  (/ in-process: ratio of the medians; paired: median of the per-round ratios)")
     print("  target: native / in-process <= 0.1")
-    oh = [master_overhead_us() for _ in range(args.repeats)]
-    print(f"  master loop alone (4 do-nothing units, 24 values): "
-          f"{statistics.median(oh):.1f} us/tick")
+    oh = statistics.median(master_overhead_us() for _ in range(args.repeats))
+    with tempfile.TemporaryDirectory(prefix="znn_bench_") as tmp:
+        null = build_null_fmu(Path(tmp))
+        alone = {e: statistics.median(master_alone_us(null, e) for _ in range(args.repeats))
+                 for e in ("kernel", "python")}
+    print("  master alone, 4 do-nothing units in a ring (us/tick): "
+          f"in-process {oh:.2f} (Python executor); C FMUs {alone['kernel']:.2f} with the C "
+          f"kernel, {alone['python']:.2f} with the Python executor")
     eco = [ecospy_run(args.stop) for _ in range(args.repeats)]
     if eco[0] is None:
         print("  ecospy: not installed (pip install ecospy tbb)")
     else:
         m = statistics.median(eco)
         print(f"  ecospy (C++ master) on the native FMUs: {m:.3f} s, "
-              f"{m / steps * 1e6:.1f} us/step, {m / med['native']:.3f} x our master")
+              f"{m / steps * 1e6:.1f} us/step, {m / med['native FMUs']:.3f} x our "
+              f"master ({names['native FMUs']})")
 
 
 if __name__ == "__main__":

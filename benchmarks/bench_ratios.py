@@ -17,8 +17,6 @@ holds when the machine's speed drifts between rounds.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import resource
 import shutil
 import statistics
@@ -28,10 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from null_fmu import build_null_fmu
+from null_fmu import build_null_fmu, machine, master_alone_us
 
-from orchestrator.cosim.fmu_unit import FmuUnit
-from orchestrator.cosim.master import Connection, Master
 from orchestrator.cosim.scenario import load_scenario
 from orchestrator.run.session import Simulation
 from orchestrator.studies.compare.foreign import load_ecospy
@@ -39,18 +35,6 @@ from orchestrator.studies.compare.foreign import load_ecospy
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 CLI = [sys.executable, "-m", "orchestrator.cli"]
-
-
-def machine() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        info = dict(line.split(":", 1) for line in out.splitlines() if ":" in line)
-        cpu = info.get("Model name", "").strip()
-    except OSError:
-        cpu = platform.processor()
-    return (f"{cpu}, {len(os.sched_getaffinity(0))} cores, load average "
-            f"{os.getloadavg()[0]:.2f}, {platform.system()} {platform.release()}, "
-            f"Python {platform.python_version()}")
 
 
 def cache_bytecode() -> None:
@@ -110,23 +94,6 @@ def loop_ecospy(ecospy, scenario: str) -> float:
             wall = time.perf_counter() - t0
             sim.terminate()
     return wall
-
-
-def master_alone_us(fmu: Path, executor: str, ticks: int = 20000) -> float:
-    """Per-tick cost of the master with 4 do-nothing FMUs in a ring, 6 values a link."""
-    units = [FmuUnit(f"u{i}", fmu) for i in range(4)]
-    try:
-        for u in units:
-            u.setup(0.0, {})
-        conns = [Connection(f"u{i}", f"y[{k}]", f"u{(i + 1) % 4}", f"u[{k}]")
-                 for i in range(4) for k in range(1, 7)]
-        m = Master(units, conns, 0.0, ticks * 1e-3, 1e-3, keep=False, executor=executor)
-        t0 = time.perf_counter()
-        m.run()
-        return (time.perf_counter() - t0) / ticks * 1e6
-    finally:
-        for u in units:
-            u.close()
 
 
 def main() -> None:

@@ -3,19 +3,27 @@
 ``NullUnit.fmu``: ``y[1..n]`` Real outputs (no feedthrough), ``u[1..n]`` Real inputs; get
 and set copy values, doStep does nothing. Compiled with the native FMUs' compiler.
 
-    from null_fmu import build_null_fmu
+    from null_fmu import build_null_fmu, master_alone_us
     path = build_null_fmu(out_dir, n=6)
+    master_alone_us(path, "kernel")   # us per tick, 4 of them in a ring
+
+Also ``machine()``: the line naming the machine that every benchmark prints.
 """
 
 from __future__ import annotations
 
+import os
+import platform
 import subprocess
 import tempfile
+import time
 import uuid
 import zipfile
 from pathlib import Path
 
 from components.fmu.native.build import compiler, fmi_headers_dir, host_platform
+from orchestrator.cosim.fmu_unit import FmuUnit
+from orchestrator.cosim.master import Connection, Master
 
 C_SOURCE = r"""
 #include <stdlib.h>
@@ -139,3 +147,34 @@ def build_null_fmu(out_dir: Path, n: int = 6) -> Path:
             z.write(lib, f"binaries/{plat}/null_unit.so")
             z.write(src, "sources/null_unit.c")
     return fmu
+
+
+def master_alone_us(fmu: Path, executor: str, ticks: int = 20000) -> float:
+    """Per-tick cost (us) of the master with 4 do-nothing FMUs ``fmu`` in a ring, 6 values a
+    link, run by ``executor`` ("kernel" or "python")."""
+    units = [FmuUnit(f"u{i}", fmu) for i in range(4)]
+    try:
+        for u in units:
+            u.setup(0.0, {})
+        conns = [Connection(f"u{i}", f"y[{k}]", f"u{(i + 1) % 4}", f"u[{k}]")
+                 for i in range(4) for k in range(1, 7)]
+        m = Master(units, conns, 0.0, ticks * 1e-3, 1e-3, keep=False, executor=executor)
+        t0 = time.perf_counter()
+        m.run()
+        return (time.perf_counter() - t0) / ticks * 1e6
+    finally:
+        for u in units:
+            u.close()
+
+
+def machine() -> str:
+    """CPU, cores this process may use, load average, system and Python."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        info = dict(line.split(":", 1) for line in out.splitlines() if ":" in line)
+        cpu = info.get("Model name", "").strip()
+    except OSError:
+        cpu = platform.processor()
+    return (f"{cpu}, {len(os.sched_getaffinity(0))} cores, load average "
+            f"{os.getloadavg()[0]:.2f}, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}")
