@@ -93,6 +93,19 @@ def master_overhead_us(ticks: int = 20000) -> float:
     return (time.perf_counter() - t0) / ticks * 1e6
 
 
+def master_alone_line(repeats: int) -> str:
+    """The master's own cost per tick (medians of ``repeats``, us) with 4 do-nothing units
+    in a ring: in-process ones, and C FMUs under each executor."""
+    oh = statistics.median(master_overhead_us() for _ in range(repeats))
+    with tempfile.TemporaryDirectory(prefix="znn_bench_") as tmp:
+        null = build_null_fmu(Path(tmp))
+        alone = {e: statistics.median(master_alone_us(null, e) for _ in range(repeats))
+                 for e in ("kernel", "python")}
+    return ("  master alone, 4 do-nothing units in a ring (us/tick): "
+            f"in-process {oh:.2f} (Python executor); C FMUs {alone['kernel']:.2f} with the C "
+            f"kernel, {alone['python']:.2f} with the Python executor")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=2.0, help="simulated time per run (s)")
@@ -122,14 +135,7 @@ def main() -> None:
                                     strict=True)]
     print(f"  paired FMU / in-process: median {statistics.median(paired):.2f} "
           f"(min {min(paired):.2f}, max {max(paired):.2f}; target <= 1.3)")
-    oh = statistics.median(master_overhead_us() for _ in range(args.repeats))
-    with tempfile.TemporaryDirectory(prefix="znn_bench_") as tmp:
-        null = build_null_fmu(Path(tmp))
-        alone = {e: statistics.median(master_alone_us(null, e) for _ in range(args.repeats))
-                 for e in ("kernel", "python")}
-    print("  master alone, 4 do-nothing units in a ring (us/step): "
-          f"in-process {oh:.2f} (Python executor); C FMUs {alone['kernel']:.2f} with the C "
-          f"kernel, {alone['python']:.2f} with the Python executor")
+    print(master_alone_line(args.repeats))
 
 
 if __name__ == "__main__":

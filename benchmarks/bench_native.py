@@ -24,13 +24,12 @@ import argparse
 import ctypes
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-from bench_master import master_overhead_us
+from bench_master import master_alone_line
 from fmpy import read_model_description
-from null_fmu import build_null_fmu, machine, master_alone_us
+from null_fmu import machine
 
 from components.fmu.build import PYTHON_SUBDIR, ensure_built
 from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, build_fmus, check_scenario
@@ -144,14 +143,7 @@ def main() -> None:
               f"{statistics.median(ratios):10.3f}")
     print("  (/ in-process: ratio of the medians; paired: median of the per-round ratios)")
     print("  target: native / in-process <= 0.1")
-    oh = statistics.median(master_overhead_us() for _ in range(args.repeats))
-    with tempfile.TemporaryDirectory(prefix="znn_bench_") as tmp:
-        null = build_null_fmu(Path(tmp))
-        alone = {e: statistics.median(master_alone_us(null, e) for _ in range(args.repeats))
-                 for e in ("kernel", "python")}
-    print("  master alone, 4 do-nothing units in a ring (us/tick): "
-          f"in-process {oh:.2f} (Python executor); C FMUs {alone['kernel']:.2f} with the C "
-          f"kernel, {alone['python']:.2f} with the Python executor")
+    print(master_alone_line(args.repeats))
     eco = [ecospy_run(args.stop) for _ in range(args.repeats)]
     if eco[0] is None:
         print("  ecospy: not installed (pip install ecospy tbb)")
