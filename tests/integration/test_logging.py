@@ -481,11 +481,7 @@ def test_headless_screenshot(logged, tmp_path):
     and its legend lists every series there (hidden ones greyed)."""
     out, _, info = logged
     shot = tmp_path / "shot.png"
-    r = subprocess.run(["xvfb-run", "-a", str(RERUN), "--renderer", "vulkan",
-                        "--window-size", "1280x720", "--screenshot-to", str(shot),
-                        str(out / "run.rrd")], capture_output=True, text=True, env=ENV,
-                       timeout=120)
-    assert shot.exists(), r.stdout[-2000:] + r.stderr[-2000:]
+    _screenshot(out / "run.rrd", shot)
     assert shot.stat().st_size > 10_000
     chunks = rr.chunk.RrdReader(out / "run.rrd").stream().to_chunks()
     names = {c.entity_path: c.to_record_batch().column("SeriesLines:names").to_pylist()[0]
@@ -503,6 +499,35 @@ def test_headless_screenshot(logged, tmp_path):
         assert names[path] and all(n.endswith(f" [{unit}]") for n in names[path]), title
     assert names[panels[2][1]] == [f"e[{i}] [m]" for i in (1, 2, 3)]
     assert names[panels[3][1]] == ["e[4] [rad]", "e[5] [rad]"]
+
+
+def _screenshot(rrd: Path, shot: Path) -> np.ndarray:
+    """The viewer's first frame of ``rrd`` (1280x720), as RGB 0..255."""
+    import matplotlib.image as mpimg
+
+    r = subprocess.run(["xvfb-run", "-a", str(RERUN), "--renderer", "vulkan",
+                        "--window-size", "1280x720", "--screenshot-to", str(shot), str(rrd)],
+                       capture_output=True, text=True, env=ENV, timeout=120)
+    assert shot.exists(), r.stdout[-2000:] + r.stderr[-2000:]
+    return (mpimg.imread(shot)[..., :3] * 255).astype(int)
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
+def test_the_arm_is_drawn_at_the_end_of_a_cli_run(tmp_path, project_fmus):
+    """`znn-cosim run` (the sinks in the writer child, whose scene chunks once shrank at the
+    end of the run): the viewer opens at the last tick, and the 3D scene (the left 55 %)
+    shows the arm in its colour."""
+    from orchestrator.run.sinks.rerun_sink import ARM_RGB
+
+    out = tmp_path / "run"
+    run = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
+                          "-q", "--no-mcap"], cwd=ROOT, capture_output=True, text=True,
+                         env=ENV, timeout=300)
+    assert run.returncode == 0, run.stderr
+    image = _screenshot(out / "run.rrd", tmp_path / "shot.png")
+    scene = image[:, : image.shape[1] * 55 // 100]
+    arm = (np.abs(scene - np.array(ARM_RGB)).max(axis=-1) < 40).sum()
+    assert arm > 1000, f"{arm} pixels of the arm's colour in the scene"
 
 
 # --- replay -------------------------------------------------------------------------------

@@ -40,6 +40,11 @@ from .scene import EE_AXIS_LENGTH, PathTrace, base_box, scene_frames, scene_layo
 
 APPLICATION_ID = "znn_cosim"
 CLOSE_FLUSH_S = 30.0  # s the last flush may take; a healthy one takes milliseconds
+# 3D-scene frames per chunk, whatever the block size: the viewer (0.41) showed no arm at the
+# end of a recording whose scene chunks shrank from 100 frames to 25 (the writer child's
+# last batch goes block by block)
+SCENE_CHUNK_FRAMES = 25
+ARM_RGB = (230, 140, 40)  # the backbone's colour in the 3D scene
 
 
 def series_name(name: str, unit: str) -> str:
@@ -236,7 +241,7 @@ class RerunSink:
             rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             rec.log("/world/end_effector", rr.TransformAxes3D(EE_AXIS_LENGTH), static=True)
             # only the style is static: static strips would hide the logged ones
-            rec.log("/world/arm", rr.LineStrips3D.from_fields(colors=[[230, 140, 40]],
+            rec.log("/world/arm", rr.LineStrips3D.from_fields(colors=[ARM_RGB],
                                                               radii=[0.006]), static=True)
             if self.layout.bellows:
                 rec.log("/world/bellows", rr.LineStrips3D.from_fields(
@@ -297,10 +302,10 @@ class RerunSink:
                                                       fill_mode="solid"), static=True)
             self._box_done = True
         sel = logged_rows(self.info, first_tick, len(block), self.scene_every)
-        if len(sel):
-            ticks = first_tick + sel
-            fr = scene_frames(lay, block[sel])
-            idx = _timelines(info, ticks)
+        for k in range(0, len(sel), SCENE_CHUNK_FRAMES):
+            part = sel[k:k + SCENE_CHUNK_FRAMES]
+            fr = scene_frames(lay, block[part])
+            idx = _timelines(info, first_tick + part)
             rec.send_columns("/world/arm", indexes=idx, columns=[_StripColumn(fr.backbone)])
             if fr.bellows is not None:
                 rec.send_columns("/world/bellows", indexes=idx,
