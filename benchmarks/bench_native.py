@@ -21,19 +21,18 @@ and only the wall time is compared).
 from __future__ import annotations
 
 import argparse
-import ctypes
 import statistics
-import sys
 import time
-from pathlib import Path
 
 from bench_master import master_alone_line
 from fmpy import read_model_description
 from null_fmu import machine
+from peers import ecospy_loop
 
 from components.fmu.build import PYTHON_SUBDIR, ensure_built
 from orchestrator.cosim.scenario import FMU_DIR, PROJECT_ROOT, build_fmus, check_scenario
 from orchestrator.run.session import Simulation
+from orchestrator.studies.compare.foreign import load_ecospy
 
 SCENARIO = PROJECT_ROOT / "scenarios" / "paper_circle.toml"
 
@@ -71,36 +70,13 @@ def native_components() -> dict[str, bool]:
 
 def ecospy_run(stop: float) -> float | None:
     """Wall time (s) of ecospy stepping the native paper circle, or None without ecospy."""
-    lib = Path(sys.prefix) / "lib" / "libtbb.so.12"
-    try:
-        if lib.exists():
-            ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)  # ecospy needs it, unlisted
-        import ecospy
-    except (ImportError, OSError):
+    ecospy = load_ecospy()
+    if ecospy is None:
         return None
     sc = check_scenario(scenario_text("native"), SCENARIO, stop_time=stop)
-    params: dict[str, object] = {}
-    for name, spec in sc.components.items():
-        params.update({f"{name}::{k}": v for k, v in spec.parameters.items()})
-    if sc.calibration:  # the J(0) our run calibrates: ecospy has no calibration step
-        with Simulation(check_scenario(scenario_text("native"), SCENARIO,
-                                       stop_time=sc.step)) as sim:
-            ctrl = sc.calibration["controller"]
-            params.update({f"{ctrl}::J0[{i}]": float(v)
-                           for i, v in enumerate(sim.calibrated_J0.reshape(-1), 1)})
-    with ecospy.EcosSimulationStructure() as ss:
-        for name, spec in sc.components.items():
-            ss.add_model(name, str(spec.fmu))
-        for c in sc.connections:
-            ss.make_real_connection(f"{c.source}::{c.output}", f"{c.target}::{c.input}")
-        ss.add_parameter_set("scenario", params)
-        with ecospy.EcosSimulation(structure=ss, step_size=sc.step) as sim:
-            sim.init(sc.start, "scenario")
-            t0 = time.perf_counter()
-            sim.step(sc.n_steps)
-            wall = time.perf_counter() - t0
-            sim.terminate()
-    return wall
+    with Simulation(check_scenario(scenario_text("native"), SCENARIO,
+                                   stop_time=sc.step)) as sim:
+        return ecospy_loop(ecospy, sc, sim.calibrated_J0)
 
 
 def main() -> None:

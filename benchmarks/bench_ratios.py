@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 from null_fmu import build_null_fmu, machine, master_alone_us
+from peers import ecospy_loop
 
 from orchestrator.cosim.scenario import load_scenario
 from orchestrator.run.session import Simulation
@@ -74,26 +75,7 @@ def loop_ours(scenario: str) -> float:
 def loop_ecospy(ecospy, scenario: str) -> float:
     sc = load_scenario(scenario)
     with Simulation(load_scenario(scenario, stop_time=sc.step)) as sim:
-        j0 = sim.calibrated_J0  # ecospy has no calibration step: ours, as a parameter
-    params: dict[str, object] = {}
-    for name, spec in sc.components.items():
-        params.update({f"{name}::{k}": v for k, v in spec.parameters.items()})
-    if j0 is not None:
-        ctrl = sc.calibration["controller"]
-        params.update({f"{ctrl}::J0[{i}]": float(v) for i, v in enumerate(j0.reshape(-1), 1)})
-    with ecospy.EcosSimulationStructure() as ss:
-        for name, spec in sc.components.items():
-            ss.add_model(name, str(spec.fmu))
-        for c in sc.connections:
-            ss.make_real_connection(f"{c.source}::{c.output}", f"{c.target}::{c.input}")
-        ss.add_parameter_set("scenario", params)
-        with ecospy.EcosSimulation(structure=ss, step_size=sc.step) as sim:
-            sim.init(sc.start, "scenario")
-            t0 = time.perf_counter()
-            sim.step(sc.n_steps)
-            wall = time.perf_counter() - t0
-            sim.terminate()
-    return wall
+        return ecospy_loop(ecospy, sc, sim.calibrated_J0)
 
 
 def main() -> None:
