@@ -1,13 +1,14 @@
 /* What the controllers' C twins share (ZnnController, CausalZnnController,
- * BroydenController, ModelBasedController), as components/controllers.py does in Python:
- * the damped pseudo-inverse of J and J v (their parameter ranges are generated into the
- * ports header). Include after the model's generated ports header: it uses its VR_ and N_
+ * KalmanZnnController, BroydenController, ModelBasedController), as components/controllers.py
+ * does in Python: the damped pseudo-inverse of J, J v, and the estimating controllers'
+ * start (their parameter ranges are generated into the ports header). Include after the model's generated ports header: it uses its VR_ and N_
  * macros. No allocation. */
 #ifndef ZNN_CONTROLLERS_H
 #define ZNN_CONTROLLERS_H
 
 #include <float.h>
 #include <math.h>
+#include <string.h>
 
 #include "model.h"
 #include "py_check.h"
@@ -81,6 +82,16 @@ static void controller_damped_pinv(const double *J, double sigma_min, double dam
 static inline void controller_update_pinv(const ModelInstance *m, const double *J, double *P) {
     controller_damped_pinv(J, m->r[VR_sigma_min], m->r[VR_damping], P);
 }
+
+#ifdef VR_J0
+/* The start of every estimating controller: its n state doubles zeroed, the estimate J
+ * (at state offset at_J) = the parameter J0, and its damped pseudo-inverse (at at_pinv). */
+static inline void controller_start(ModelInstance *m, size_t n, size_t at_J, size_t at_pinv) {
+    memset(m->x, 0, sizeof(double) * n);
+    for (int k = 0; k < N_J; k++) m->x[at_J + k] = m->r[VR_J0 + k];
+    controller_update_pinv(m, m->x + at_J, m->x + at_pinv);
+}
+#endif
 
 static void controller_mat_vec(const double *J, const double *v, double out[NP]) {
     for (int i = 0; i < NP; i++) {

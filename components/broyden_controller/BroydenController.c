@@ -25,12 +25,7 @@ int model_check(ModelInstance *m) {
     return 0;
 }
 
-void model_init(ModelInstance *m) {
-    double *x = m->x;
-    memset(x, 0, sizeof(double) * X_N);
-    for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
-    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
-}
+void model_init(ModelInstance *m) { controller_start(m, X_N, X_J, X_PINV); }
 
 /* The law: qdot (m/s) from J^+ (6x5) and the inputs. */
 static void law(const ModelInstance *m, const double *P, double qdot[NQ]) {

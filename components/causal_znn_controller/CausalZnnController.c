@@ -32,12 +32,7 @@ int model_check(ModelInstance *m) {
     return 0;
 }
 
-void model_init(ModelInstance *m) {
-    double *x = m->x;
-    memset(x, 0, sizeof(double) * X_N);
-    for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
-    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
-}
+void model_init(ModelInstance *m) { controller_start(m, X_N, X_J, X_PINV); }
 
 /* Butterworth low-pass of filter_order poles, -3 dB at filter_cutoff (Hz), for the
  * sample period h (s): scipy.signal.butter(order, cutoff, output='sos', fs=1/h), up to

@@ -28,11 +28,8 @@ int model_check(ModelInstance *m) {
 }
 
 void model_init(ModelInstance *m) {
-    double *x = m->x;
-    memset(x, 0, sizeof(double) * X_N);
-    for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
-    for (int k = 0; k < NQ; k++) x[X_P + NQ * k + k] = m->r[VR_p0];
-    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
+    controller_start(m, X_N, X_J, X_PINV);
+    for (int k = 0; k < NQ; k++) m->x[X_P + NQ * k + k] = m->r[VR_p0];  /* P = p0 I */
 }
 
 /* 1 - exp(-h/T): the weight of the first-order low-pass ybar <- ybar + a (y - ybar) */

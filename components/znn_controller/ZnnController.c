@@ -19,13 +19,7 @@ int model_check(ModelInstance *m) {
     return 0;
 }
 
-void model_init(ModelInstance *m) {
-    double *x = m->x;
-    for (int k = 0; k < N_J; k++) x[X_J + k] = m->r[VR_J0 + k];
-    for (int k = 0; k < NQ; k++) x[X_QDOT_PREV + k] = 0.0;
-    x[X_H_PREV] = 0.0;
-    controller_update_pinv(m, m->x + X_J, m->x + X_PINV);
-}
+void model_init(ModelInstance *m) { controller_start(m, X_N, X_J, X_PINV); }
 
 void model_outputs(ModelInstance *m) {
     double *r = m->r;
