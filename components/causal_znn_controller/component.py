@@ -18,13 +18,12 @@ samples (k >= 2); ``eps`` is 0 at k = 0. See README.md.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from components.contract import Range, State, Type, param
-from components.znn.law import ZNN_PORTS, ZnnLaw
+from components.znn.law import ZnnLaw, sampled_znn_ports
 
 from .estimator import (
     backward_difference,
@@ -40,19 +39,14 @@ _DROPPED = ("Pa_dot", "Pa_ddot")  # the ideal-sensor inputs of the paper formula
 
 
 def _ports() -> tuple:
-    ports = []
-    for p in ZNN_PORTS:
-        if p.name in _DROPPED:
-            continue
-        if p.name == "q":
-            p = replace(p, description="Measured bellow lengths: their backward difference "
-                                       "is the applied bellow rate of Eq. 26")
-        elif p.name == "eps":
-            p = replace(p, description="Jacobian residual over the last interval, "
-                                       "(Pa_k - Pa_k-1)/h - J (q_k - q_k-1)/h, Eq. 24",
-                        depends_on=("Pa", "q"))
-        ports.append(p)
-    return tuple(ports) + (
+    return sampled_znn_ports(
+        _DROPPED,
+        q={"description": "Measured bellow lengths: their backward difference is the applied "
+                          "bellow rate of Eq. 26"},
+        eps={"description": "Jacobian residual over the last interval, "
+                            "(Pa_k - Pa_k-1)/h - J (q_k - q_k-1)/h, Eq. 24",
+             "depends_on": ("Pa", "q")},
+    ) + (
         param("filter_cutoff", "Hz", 0.0,
               "Butterworth low-pass on the sampled Pa and q before differencing "
               "(-3 dB frequency, < 1/(2h); 0: off)",

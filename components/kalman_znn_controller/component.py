@@ -18,12 +18,10 @@ the regression pairs excursions of a few mm with the noise of one sample. See RE
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from components.contract import Range, param
-from components.znn.law import ZNN_PORTS, ZnnLaw
+from components.znn.law import ZnnLaw, sampled_znn_ports
 
 NPA, NQ = 5, 6
 N = NPA + NQ  # one sample y = [Pa (5), q (6)]
@@ -31,21 +29,14 @@ _DROPPED = ("Pa_dot", "Pa_ddot", "qdot_eps")  # ideal-sensor inputs; no qdot^+ h
 
 
 def _ports() -> tuple:
-    ports = []
-    for p in ZNN_PORTS:
-        if p.name in _DROPPED:
-            continue
-        if p.name == "q":
-            p = replace(p, description="Measured bellow lengths: the regressor of the "
-                                       "Jacobian estimate")
-        elif p.name == "eps":
-            p = replace(p, description="Jacobian residual of the high-passed samples over "
-                                       "T, ((Pa - Pabar) - J (q - qbar)) / highpass_time",
-                        depends_on=("Pa", "q"))
-        elif p.name == "update_jacobian":
-            p = replace(p, description="Apply the Kalman update (False: J stays J0)")
-        ports.append(p)
-    return tuple(ports) + (
+    return sampled_znn_ports(
+        _DROPPED,
+        q={"description": "Measured bellow lengths: the regressor of the Jacobian estimate"},
+        eps={"description": "Jacobian residual of the high-passed samples over T, "
+                            "((Pa - Pabar) - J (q - qbar)) / highpass_time",
+             "depends_on": ("Pa", "q")},
+        update_jacobian={"description": "Apply the Kalman update (False: J stays J0)"},
+    ) + (
         param("highpass_time", "s", 0.2,
               "Time constant T of the first-order low-pass whose residual y - ybar forms "
               "the regression pair (> 0)", valid=Range(gt=0, finite=True)),

@@ -11,6 +11,7 @@ Guards:
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,14 @@ ZNN_PORTS = controller_ports((
           type=Type.BOOLEAN),
     param("qdot_eps", "m/s", 1e-6, "Damping of qdot^+ near qdot = 0 (> 0)", valid=Range(gt=0)),
 ))
+
+
+def sampled_znn_ports(drop: tuple[str, ...], **changes: Mapping[str, Any]) -> tuple:
+    """ZNN_PORTS for a formulation that estimates J from sampled data: without the ports
+    ``drop`` (the ideal-sensor inputs it does not take), and each port named in
+    ``changes`` with those fields replaced (its own description, dependencies)."""
+    return tuple(replace(p, **changes.get(p.name, {})) for p in ZNN_PORTS
+                 if p.name not in drop)
 
 
 class ZnnLaw(Component):
