@@ -10,8 +10,9 @@ keep (the master reuses its buffers) and must leave a readable file after every 
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from fnmatch import fnmatchcase
 from typing import Any, Protocol
 
@@ -66,6 +67,21 @@ class RunInfo:
     def tick_ns(self, tick: int) -> int:
         """Simulation time of a tick in integer ns (exact for steps that are whole ns)."""
         return int(round(self.start * 1e9)) + tick * int(round(self.step * 1e9))
+
+    def to_json(self) -> str:
+        """The run's facts as JSON text, for a writer process started anew (no pickle: the
+        text can only be data). A parameter value JSON has no type for goes as its str, as
+        the sinks write it; floats go exactly, NaN and infinities included."""
+        return json.dumps(asdict(self), default=str)
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> RunInfo:
+        """The RunInfo of :meth:`to_json`: its tuples are tuples again."""
+        d = json.loads(text)
+        return cls(**{**d, "signals": [tuple(s) for s in d["signals"]],
+                      "groups": [SignalGroup(**g) for g in d["groups"]],
+                      "log_signals": tuple(d["log_signals"]),
+                      "strings": tuple(tuple(s) for s in d["strings"])})
 
 
 class Sink(Protocol):
