@@ -167,6 +167,9 @@ def _run_lines(folder: Path, s: dict) -> str:
     if s.get("executor"):
         lines.append(f"  executor: {s['executor']}"
                      + (f" ({s['executor_reason']})" if s.get("executor_reason") else ""))
+    if s.get("writer"):  # where the sinks ran: a writer child started by fork or exec
+        lines.append("  sinks: " + ("in process" if s["writer"] == "in-process"
+                                    else f"in a writer process ({s['writer']})"))
     if s.get("setup_s"):
         lines.append("  setup: " + ", ".join(f"{k.removesuffix('_s')} {v:.3f} s"
                                              for k, v in s["setup_s"].items()))

@@ -11,13 +11,12 @@ import hashlib
 import json
 import os
 import signal
-import sys
 import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from functools import cache, partial
+from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,8 @@ from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
 from orchestrator.run.signals import NOTED
-from orchestrator.run.sink_process import NamedErrors, SinkProcess
+from orchestrator.run.sink_process import NamedErrors, SinkProcess, writer_launch
+from orchestrator.run.sinks import SinkSpec
 
 # run folders: the project's logs/, or logs/ in the working folder for an installed package
 LOG_DIR = PROJECT_ROOT / "logs" if is_source_checkout() else Path.cwd() / "logs"
@@ -237,38 +237,30 @@ class FmuLog:
         self._file.close()
 
 
-def make_sinks(folder: Path, rerun: bool, mcap: bool, every: int) -> list:
-    sinks = []
-    if rerun:
-        from orchestrator.run.sinks.rerun_sink import RerunSink
-
-        sinks.append(RerunSink(folder / "run.rrd", every=every))
-    if mcap:
-        from orchestrator.run.sinks.mcap_sink import McapSink
-
-        sinks.append(McapSink(folder / "run.mcap", every=every))
-    return sinks
-
-
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
             every: int = 1, progress: bool = False,
-            writer_process: bool | None = None, made_in_child: bool = False) -> RunResult:
+            writer: str | None = None, made_in_child: bool = False) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
     (the result carries the error), re-raises KeyboardInterrupt after closing everything.
-    ``writer_process``: the sinks run in a forked child (``orchestrator.run.sink_process``);
-    by default where :func:`fork_is_safe`. ``made_in_child``: the child makes them, so
-    this process never imports their libraries (for a process of one run: each child
-    imports them anew, where a child forked from a process that has them starts with
-    them)."""
+    ``writer``: how the sinks run (``orchestrator.run.sink_process``): ``"fork"`` or
+    ``"exec"`` (a writer child started so) or ``"in-process"``; by default as
+    :func:`writer_launch` says. ``made_in_child``: a forked child makes them, so this
+    process never imports their libraries (for a process of one run: each child imports
+    them anew, where a child forked from a process that has them starts with them); an
+    exec'd child always does."""
     sc = sim.scenario
     master = sim.master
     sinks: list = []
     if folder is not None and (rerun or mcap):
-        if writer_process if writer_process is not None else fork_is_safe():
-            make = partial(make_sinks, folder, rerun, mcap, every)
-            sinks = [SinkProcess(make if made_in_child else make(), folder=folder)]
+        writer = writer or writer_launch() or "in-process"
+        spec = SinkSpec(folder, rerun, mcap, every)
+        if writer == "in-process":
+            sinks = [NamedErrors(s) for s in spec.make()]
         else:
-            sinks = [NamedErrors(s) for s in make_sinks(folder, rerun, mcap, every)]
+            made_in_child = made_in_child or writer == "exec"
+            sinks = [SinkProcess(spec if made_in_child else spec.make(), folder, writer)]
+    else:
+        writer = None
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
                          fmu_sha256=fmu_hashes, package_version=package_version(),
@@ -338,7 +330,7 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
                                       if sim.calibrated_J0 is not None else None),
                        unit_timing=unit_timing(sim.units, before, wall),
                        setup_s=dict(sim.setup_times), executor=master.executor.name,
-                       executor_reason=master.executor_reason)
+                       executor_reason=master.executor_reason, writer=writer)
         if folder is not None:
             try:
                 (folder / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
@@ -350,14 +342,6 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     if late is not None:
         raise late
     return RunResult(summary, folder, error)
-
-
-def fork_is_safe() -> bool:
-    """Whether the sinks may run in a forked writer process: only from a process with one
-    thread (a fork copies no other thread, nor the locks it held), on Linux (macOS system
-    libraries do not survive a fork without exec). On one core too: a sink blocked for good
-    in its library (Rerun on a full disk) can be killed in a child, never in-process."""
-    return sys.platform.startswith("linux") and threading.active_count() == 1
 
 
 def _describe(exc: BaseException) -> str:

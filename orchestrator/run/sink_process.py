@@ -1,99 +1,81 @@
 """Sinks in a writer process: the master copies each block into shared memory and goes on,
-while a forked child encodes, compresses and writes it (on another core where there is
-one). A child that blocks for good inside a sink's library can be killed; an in-process
-sink could hang the run.
+while a child encodes, compresses and writes it (on another core where there is one). A
+child that blocks for good inside a sink's library can be killed; an in-process sink could
+hang the run.
 
 In one process the sinks' Python work takes turns with the master loop on the GIL (a
-writer thread was never faster); a child has its own interpreter. It is forked, so it
-starts in milliseconds with every module already imported. It only ever touches the sinks
-(never an FMU) and leaves with ``os._exit``, so none of the parent's finalizers run twice.
+writer thread was never faster); a child has its own interpreter. What the two exchange is
+in ``sink_wire``, the child's side in ``sink_child``.
 
-- Data: a ring of rows in an anonymous shared mapping, with the count of rows the child
-  is done with at its head. The parent waits only when the ring is full.
-- Control, parent -> child, over a socket pair: ``(kind, first_tick, rows)`` headers; a
-  String change and the close carry JSON.
-- Replies, child -> parent, JSON: ``[what, null]`` or ``[what, exception]`` for ``open``,
-  ``write`` and ``close``. The parent raises a sink's exception at its next call, as an
-  in-process sink would: an OSError with its errno and file, a built-in exception as its
-  own type, any other as a :class:`SinkError` with its type's name. Nothing on the pipe is
-  unpickled: no message can make either process run code.
-- The child joins the blocks into batches of :data:`BATCH_ROWS` ticks: Rerun costs 0.58x
-  per tick at 2000 ticks per ``send_columns`` against 500.
-- If the parent dies (SIGKILL), the child reads end-of-file, writes what it has, and closes
-  the sinks with the error :data:`KILLED`: the files are complete anyway. Ctrl-C and
-  SIGTERM are the parent's to act on; the child ignores them.
+- How the child starts (:func:`writer_launch`). Forked where that is safe (Linux, one
+  thread): it starts in milliseconds with every module already imported. From a process
+  with other threads (a fork copies none of them, nor the locks they hold) it is exec'd:
+  a fresh interpreter that imports the sinks itself (about 1 s, on its own core), maps the
+  ring from a Linux memory file (no name on any file system, freed with the last process
+  that maps it) and gets the run and the sinks' spec as JSON. Both ignore Ctrl-C and
+  SIGTERM, which are blocked from before the child starts until it ignores them.
+- The parent raises a sink's exception at its next call, as an in-process sink would: an
+  OSError with its errno and file, a built-in exception as its own type, any other as a
+  :class:`SinkError` with its type's name.
+- A child that takes no rows (the ring full) or does not answer the close for
+  :data:`STUCK_S` is killed, and a SinkError says so.
 """
 
 from __future__ import annotations
 
-import builtins
 import errno
 import json
-import mmap
 import os
 import signal
-import struct
+import subprocess
+import sys
+import threading
 import time
 from multiprocessing import Pipe
 from pathlib import Path
 
 import numpy as np
 
-from orchestrator.run.memory import keep_freed_memory
 from orchestrator.run.recording import RunInfo
+from orchestrator.run.sink_child import SIGNALS, ignore_signals, serve
+from orchestrator.run.sink_wire import (
+    BLOCK,
+    CLOSE,
+    HEAD,
+    KILLED,
+    STRINGS,
+    Ring,
+    SinkError,
+    batch_rows,
+    exception_from_json,
+    named,
+)
+from orchestrator.run.sinks import SinkSpec
 
-_HEAD = struct.Struct("<Bqq")  # kind, first tick, rows
-_BLOCK, _STRINGS, _CLOSE = 1, 2, 3
-KILLED = "killed"   # the close error when the master vanished
-BATCH_ROWS = 2000   # ticks per write in the child (fewer for wide rows, see _batch_rows)
-BATCH_BYTES = 4 << 20
 # s the child may go without taking a row (ring full) or answering the close before the
 # parent kills it: a batch takes milliseconds, the sinks' last flush is bounded at 30 s
 STUCK_S = 60.0
-_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]  # the folder holding orchestrator/
 
 
-class SinkError(RuntimeError):
-    """A sink failed in the writer process, or the process itself ended."""
+def fork_is_safe() -> bool:
+    """Whether the writer child may be forked: only from a process with one thread (a fork
+    copies no other thread, nor the locks it held), on Linux (macOS system libraries do
+    not survive a fork without exec)."""
+    return sys.platform.startswith("linux") and threading.active_count() == 1
 
 
-def _exception_to_json(exc: BaseException | None):
-    """What the parent needs to raise ``exc`` again: its type's name and text, and for an
-    OSError its errno, message and file."""
-    if exc is None:
-        return None
-    if isinstance(exc, OSError):
-        return {"type": "OSError", "errno": exc.errno, "strerror": exc.strerror,
-                "filename": None if exc.filename is None else str(exc.filename),
-                "text": str(exc)}
-    return {"type": type(exc).__name__, "builtin": type(exc).__module__ == "builtins",
-            "text": str(exc)}
-
-
-def _exception_from_json(d) -> BaseException | None:
-    """The exception of :func:`_exception_to_json`: OSError (its subclass by errno), a
-    built-in exception type by name, else a SinkError naming the type."""
-    if d is None:
-        return None
-    if d["type"] == "OSError":
-        if d["errno"] is None:
-            return OSError(d["text"])
-        return OSError(d["errno"], d["strerror"], d["filename"])
-    cls = getattr(builtins, d["type"], None) if d.get("builtin") else None
-    if isinstance(cls, type) and issubclass(cls, Exception) and cls is not SinkError:
-        try:
-            return cls(d["text"])
-        except Exception:  # noqa: BLE001 - a type that takes other arguments
-            pass
-    return SinkError(f"{d['type']}: {d['text']}" if d["type"] != "SinkError" else d["text"])
-
-
-def _named(exc: BaseException, sink) -> BaseException:
-    """An OSError without a file name (a full disk, an I/O error) named after the sink's
-    file, so the message says which file failed."""
-    if isinstance(exc, OSError) and exc.filename is None and getattr(sink, "path", None):
-        exc.filename = str(sink.path)
-    return exc
+def writer_launch() -> str | None:
+    """How the writer child starts in this process: ``"fork"`` where :func:`fork_is_safe`,
+    else ``"exec"`` on Linux with memory files (``os.memfd_create``) and a known
+    interpreter (``sys.executable``), else None (the sinks run in process). On one core
+    too: a sink blocked for good in its library (Rerun on a full disk) can be killed in a
+    child, never in process."""
+    if fork_is_safe():
+        return "fork"
+    if sys.platform.startswith("linux") and hasattr(os, "memfd_create") and sys.executable:
+        return "exec"
+    return None
 
 
 class NamedErrors:
@@ -122,114 +104,7 @@ class NamedErrors:
         try:
             fn(*args)
         except OSError as exc:
-            raise _named(exc, self.sink) from None
-
-
-def _batch_rows(width: int) -> int:
-    return max(1, min(BATCH_ROWS, BATCH_BYTES // (8 * max(width, 1))))
-
-
-class _Ring:
-    """``rows`` x ``width`` float64 in memory shared with the child, after the int64 count
-    of rows the child has written (it only grows)."""
-
-    def __init__(self, rows: int, width: int):
-        self.rows, self.width = rows, width
-        self._map = mmap.mmap(-1, 8 * (1 + rows * width))  # MAP_SHARED: kept across fork
-        self.done = np.frombuffer(self._map, dtype=np.int64, count=1)
-        self.data = np.frombuffer(self._map, dtype=np.float64, count=rows * width,
-                                  offset=8).reshape(rows, width)
-
-    def put(self, at: int, block: np.ndarray) -> None:
-        """Copy ``block`` in from row ``at`` (counted from the start of the run), wrapping."""
-        i = at % self.rows
-        head = min(len(block), self.rows - i)
-        self.data[i:i + head] = block[:head]
-        self.data[:len(block) - head] = block[head:]
-
-    def get(self, at: int, n: int) -> np.ndarray:
-        """Rows ``at`` .. ``at + n``: a view, or a copy where they wrap."""
-        i = at % self.rows
-        if i + n <= self.rows:
-            return self.data[i:i + n]
-        return np.concatenate([self.data[i:], self.data[:i + n - self.rows]])
-
-    def close(self) -> None:
-        del self.done, self.data
-        self._map.close()
-
-
-def _serve(conn, ring: _Ring, sinks: list, info: RunInfo) -> None:
-    """The child: open the sinks, then write what arrives until close or end-of-file."""
-    keep_freed_memory()
-
-    def tell(what: str, exc: BaseException | None) -> None:
-        try:
-            conn.send_bytes(json.dumps([what, _exception_to_json(exc)]).encode())
-        except OSError:  # the parent is gone: go on, and finish the files
-            pass
-
-    opened: list = []
-    failed: BaseException | None = None
-    try:
-        if callable(sinks):  # made here: their libraries load on this core, not the master's
-            sinks = sinks()
-        for s in sinks:
-            s.open(info)
-            opened.append(s)
-    except BaseException as exc:  # noqa: BLE001 - reported to the parent
-        failed = exc
-    tell("open", failed)
-    batch = _batch_rows(ring.width)
-    first_pending, n_pending, read = 0, 0, 0  # ticks; rows taken from the ring so far
-
-    def write_pending() -> None:
-        nonlocal failed, n_pending, read
-        if n_pending and failed is None:
-            try:
-                block = ring.get(read, n_pending)
-                for s in opened:
-                    s.write(first_pending, block)
-            except BaseException as exc:  # noqa: BLE001 - reported to the parent
-                failed = _named(exc, s)
-                tell("write", failed)
-        read += n_pending
-        n_pending = 0
-        ring.done[0] = read
-
-    error: str | None = KILLED
-    try:
-        while True:
-            kind, first, rows = _HEAD.unpack(conn.recv_bytes())
-            if kind == _BLOCK:
-                if not n_pending:
-                    first_pending = first
-                n_pending += rows
-                # in the last batch of the run, each block as it comes: less left at close
-                if n_pending >= batch or first_pending + n_pending > info.n_ticks - batch:
-                    write_pending()
-            elif kind == _STRINGS:
-                write_pending()  # the strings belong after the rows before them
-                changes = json.loads(conn.recv_bytes())
-                if failed is None:
-                    for s in opened:
-                        if hasattr(s, "write_strings"):
-                            s.write_strings(changes)
-            else:
-                write_pending()
-                error = json.loads(conn.recv_bytes())
-                break
-    except Exception:  # noqa: BLE001 - the parent is gone (or its messages broke off):
-        write_pending()  # finish the files with what arrived
-    if error is None and failed is not None:  # the parent did not know yet
-        error = f"{type(failed).__name__}: {failed}"
-    closing = None
-    for s in opened:
-        try:
-            s.close(error)
-        except BaseException as exc:  # noqa: BLE001 - reported to the parent
-            closing = closing or _named(exc, s)
-    tell("close", closing)
+            raise named(exc, self.sink) from None
 
 
 def _full_disk(folder: Path | None) -> str:
@@ -246,42 +121,114 @@ def _full_disk(folder: Path | None) -> str:
     return f" ({folder}: {os.strerror(errno.ENOSPC)})"
 
 
-class SinkProcess:
-    """The Sink protocol (``orchestrator.run.recording``) for ``sinks`` run in a forked
-    child: a list, or a function that makes it in the child (so the master's process never
-    imports the sinks' libraries). ``open`` returns at once; an error opening (or making)
-    a sink is raised at the next call."""
+class _Forked:
+    """A forked child, waited for and killed as a ``subprocess.Popen`` is."""
 
-    def __init__(self, sinks, folder: Path | None = None):
-        self.sinks = sinks
+    def __init__(self, pid: int):
+        self.pid, self.returncode = pid, None
+
+    def poll(self) -> int | None:
+        """Its exit code (negative: the signal that ended it), or None while it runs."""
+        return self._wait(os.WNOHANG)
+
+    def wait(self) -> int | None:
+        return self._wait(0)
+
+    def _wait(self, flags: int) -> int | None:
+        if self.returncode is None:
+            try:
+                pid, status = os.waitpid(self.pid, flags)
+            except ChildProcessError:  # reaped already (SIGCHLD ignored): no code to tell
+                return None
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def kill(self) -> None:
+        if self.returncode is None:
+            os.kill(self.pid, signal.SIGKILL)
+
+
+def _fork(conn, other, ring: Ring, sinks, info: RunInfo, held) -> _Forked:
+    """Fork the child, which serves ``conn`` (``other``: the parent's end) and leaves with
+    ``os._exit``. ``held``: the signal mask to restore in it."""
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            ignore_signals(held)
+            other.close()
+            serve(conn, ring, sinks, info)
+            code = 0
+        finally:
+            os._exit(code)
+    return _Forked(pid)
+
+
+def _exec(conn_fd: int, ring_fd: int) -> subprocess.Popen:
+    """Start the child anew, given only its socket and the ring's memory file; its stderr
+    (where Rerun logs) is this process's. In the same process group: Ctrl-C reaches it,
+    and it ignores it, as a forked child does."""
+    env = dict(os.environ)
+    if (PACKAGE_ROOT / "pyproject.toml").is_file():  # a source tree: found as here
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(PACKAGE_ROOT),
+                                                          env.get("PYTHONPATH")]))
+    # -P: no module of the working folder shadows one the child imports
+    return subprocess.Popen(
+        [sys.executable, "-P", "-m", "orchestrator.run.sink_child", str(conn_fd),
+         str(ring_fd)], pass_fds=(conn_fd, ring_fd), close_fds=True,
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, env=env)
+
+
+class SinkProcess:
+    """The Sink protocol (``orchestrator.run.recording``) for ``sinks`` run in a writer
+    child: a list (forked only), or a :class:`SinkSpec` the child makes them from (so the
+    master's process never imports the sinks' libraries). ``launch``: ``"fork"`` or
+    ``"exec"`` (see :func:`writer_launch`). ``open`` returns at once; an error opening (or
+    making) a sink is raised at the next call."""
+
+    def __init__(self, sinks: list | SinkSpec, folder: Path | None = None,
+                 launch: str = "fork"):
+        if launch not in ("fork", "exec"):
+            raise ValueError(f"launch: 'fork' or 'exec', not {launch!r}")
+        if launch == "exec" and not isinstance(sinks, SinkSpec):
+            raise TypeError("an exec'd writer child makes its sinks from a SinkSpec")
+        self.sinks, self.launch = sinks, launch
         self.folder = folder  # the sinks' folder: named when a stuck child is killed
-        self._pid: int | None = None
+        self._child: _Forked | subprocess.Popen | None = None
+
+    @property
+    def pid(self) -> int | None:
+        """The child's process id, from ``open`` to ``close``."""
+        return None if self._child is None else self._child.pid
 
     def open(self, info: RunInfo) -> None:
         width = len(info.signals)
-        self._ring = _Ring(4 * _batch_rows(width), width)
         self._put = 0          # rows handed over
         self._failed: BaseException | None = None
-        self._conn, child = Pipe()
-        # no signal lands between fork and the child's SIG_IGN; the parent gets any after
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        self._conn, child = Pipe()  # a socket pair
+        # no signal lands before the child ignores them; the parent gets any after
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         try:
-            pid = os.fork()
-            if pid == 0:  # the child
-                code = 1
+            if self.launch == "exec":
+                fd = os.memfd_create("znn-cosim-writer-ring", os.MFD_CLOEXEC)
                 try:
-                    for s in _SIGNALS:
-                        signal.signal(s, signal.SIG_IGN)
-                    signal.pthread_sigmask(signal.SIG_SETMASK, old)
-                    self._conn.close()
-                    _serve(child, self._ring, self.sinks, info)
-                    code = 0
+                    self._ring = Ring.new(4 * batch_rows(width), width, fd)
+                    self._child = _exec(child.fileno(), fd)
                 finally:
-                    os._exit(code)
+                    os.close(fd)  # the child has its own; the mappings keep the memory
+            else:
+                self._ring = Ring.new(4 * batch_rows(width), width)
+                self._child = _fork(child, self._conn, self._ring, self.sinks, info, held)
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
-        self._pid = pid
-        child.close()
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            child.close()
+        if self.launch == "exec":
+            try:
+                self._send(self.sinks.to_json().encode(), info.to_json().encode(),
+                           what="open")
+            except SinkError as exc:  # it died at once: said at the next call
+                self._failed = exc
 
     def write(self, first_tick: int, block) -> None:
         block = np.asarray(block, dtype=np.float64)
@@ -297,43 +244,40 @@ class SinkProcess:
                     raise self._stuck("taking rows")
             self._check()
             self._ring.put(self._put, part)
-            self._send(_HEAD.pack(_BLOCK, first_tick + k, len(part)), rows=len(part))
+            self._send(HEAD.pack(BLOCK, first_tick + k, len(part)), rows=len(part))
 
     def write_strings(self, changes) -> None:
         self._check()
-        self._send(_HEAD.pack(_STRINGS, 0, 0), json.dumps(changes, default=int).encode())
+        self._send(HEAD.pack(STRINGS, 0, 0), json.dumps(changes, default=int).encode())
 
     def close(self, error: str | None) -> None:
-        if self._pid is None:
+        if self._child is None:
             return
         closing: BaseException | None = None
         try:
             try:
-                self._send(_HEAD.pack(_CLOSE, 0, 0), json.dumps(error).encode())
+                self._send(HEAD.pack(CLOSE, 0, 0), json.dumps(error).encode())
             except SinkError:
                 pass  # the child is gone; _reply says so
             closing = self._reply("close")
         finally:
             self._conn.close()
-            try:
-                os.waitpid(self._pid, 0)
-            except ChildProcessError:  # already reaped by _gone
-                pass
-            self._pid = None
+            self._child.wait()
+            self._child = None
             self._ring.close()
         if error is None:  # a failed run's error is already on its way up
             self._raise(self._failed or closing)
 
-    def _send(self, *messages: bytes, rows: int = 0) -> None:
+    def _send(self, *messages: bytes, rows: int = 0, what: str = "the run ended") -> None:
         """Send ``messages`` (and count ``rows`` handed over) with Ctrl-C and SIGTERM held
         back, so they are never cut in two: a signal is acted on right after."""
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         try:
             for m in messages:
                 self._conn.send_bytes(m)
             self._put += rows
         except OSError:
-            raise self._gone("the run ended") from None
+            raise self._gone(what) from None
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
@@ -354,29 +298,21 @@ class SinkProcess:
 
     def _receive(self) -> tuple[str, BaseException | None]:
         what, exc = json.loads(self._conn.recv_bytes())
-        return what, _exception_from_json(exc)
+        return what, exception_from_json(exc)
 
     def _stuck(self, doing: str) -> SinkError:
         """Kill a child that has stopped making progress (a sink blocked in its library,
         e.g. on a dead file writer) and say so; the files are completed by recover."""
-        try:
-            os.kill(self._pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        self._child.kill()
         return SinkError(f"the writer process stopped {doing} for {STUCK_S:g} s and was "
                          f"killed{_full_disk(self.folder)}; its files may be unfinished: "
                          "znn-cosim recover RUN_DIR completes them")
 
     def _gone(self, what: str) -> SinkError:
-        code = None
         # its socket closes a moment before it can be reaped; wait for that (up to 2 s)
         for _ in range(200):
-            try:
-                pid, status = os.waitpid(self._pid, os.WNOHANG)
-            except ChildProcessError:
-                break
-            if pid:
-                code = os.waitstatus_to_exitcode(status)
+            code = self._child.poll()
+            if code is not None:
                 break
             time.sleep(0.01)
         return SinkError(f"the writer process ended (exit code {code}) before {what}; "
@@ -402,4 +338,5 @@ class SinkProcess:
             raise exc
 
 
-__all__ = ["KILLED", "NamedErrors", "SinkError", "SinkProcess"]
+__all__ = ["KILLED", "NamedErrors", "SinkError", "SinkProcess", "fork_is_safe",
+           "writer_launch"]

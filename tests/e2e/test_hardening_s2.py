@@ -366,7 +366,10 @@ def test_a_crafted_state_blob_runs_nothing(python_fmu_dir, tmp_path):
 
 
 def test_no_pickle_or_eval_in_the_sources():
-    bad = re.compile(r"\b(pickle\.loads?|marshal\.loads?|shelve\.|yaml\.load\(|eval\(|exec\()")
+    """Nothing imports a pickle module or calls ``Connection.recv()`` (which unpickles): the
+    writer child's socket carries bytes, and its start (exec'd) JSON only."""
+    bad = re.compile(r"\b(pickle\.\w|marshal\.loads?|shelve\.|yaml\.load\(|eval\(|exec\()"
+                     r"|\b(import|from) +(c?pickle|dill|cloudpickle)\b|\.recv\(\)")
     hits = [f"{p.relative_to(ROOT)}:{i}" for folder in ("components", "orchestrator")
             for p in (ROOT / folder).rglob("*.py")
             for i, line in enumerate(p.read_text().splitlines(), 1) if bad.search(line)]

@@ -117,9 +117,9 @@ def test_overrides_reach_the_components():
         assert sim.get("controller.gamma") == 3.0
 
 
-@pytest.mark.parametrize("writer_process", [True, False])
+@pytest.mark.parametrize("writer", ["fork", "in-process"])
 @pytest.mark.parametrize("fails_at", ["open", "write", "close"])
-def test_a_failing_sink_marks_the_run_failed(tmp_path, monkeypatch, fails_at, writer_process):
+def test_a_failing_sink_marks_the_run_failed(tmp_path, monkeypatch, fails_at, writer):
     """Not only FMU errors: any exception of a sink (opening, writing, closing; in the
     writer process or not) is raised as itself, and summary.json says status "error"."""
     import json
@@ -140,12 +140,13 @@ def test_a_failing_sink_marks_the_run_failed(tmp_path, monkeypatch, fails_at, wr
             if fails_at == "close":
                 raise OSError("disk full")
 
-    monkeypatch.setattr(runner, "make_sinks", lambda *a, **k: [FullDisk()])
+    monkeypatch.setattr(runner.SinkSpec, "make", lambda spec: [FullDisk()])
     with Simulation.load("paper_circle", stop_time=0.5, inprocess=True) as sim:
         with pytest.raises(OSError, match="disk full"):
-            runner.execute(sim, tmp_path, writer_process=writer_process)
+            runner.execute(sim, tmp_path, writer=writer)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "error" and "OSError: disk full" in summary["error"]
+    assert summary["writer"] == writer
     closed_with = tmp_path / "closed_with"
     if fails_at == "open":  # a sink that failed to open is not closed
         assert not closed_with.exists()

@@ -319,6 +319,13 @@ CHILD = textwrap.dedent("""
     if sys.argv[2] == "writer":  # in the writer process, as `znn-cosim run` has them
         from orchestrator.run.sink_process import SinkProcess
         sinks = [SinkProcess(sinks)]
+    elif sys.argv[2] == "exec":  # a host with another thread: the writer child is exec'd
+        import threading
+        from orchestrator.run.sink_process import SinkProcess, writer_launch
+        from orchestrator.run.sinks import SinkSpec
+        threading.Thread(target=threading.Event().wait, daemon=True).start()
+        assert writer_launch() == "exec"
+        sinks = [SinkProcess(SinkSpec(out), launch="exec")]
 
     class Progress:
         def write(self, first, block):
@@ -332,11 +339,11 @@ CHILD = textwrap.dedent("""
 """)
 
 
-def _start_child(tmp_path: Path, mode: str):
+def _start_child(tmp_path: Path, mode: str, env: dict | None = None):
     script = tmp_path / "child.py"
     script.write_text(CHILD.format(tests=str(Path(__file__).parent)))
     return subprocess.Popen([sys.executable, str(script), str(tmp_path), mode],
-                            stdout=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
+                            stdout=subprocess.PIPE, text=True, env=env or ENV, cwd=ROOT)
 
 
 def _wait_ticks(proc, n: int, timeout: float = 40.0) -> int:
@@ -471,6 +478,36 @@ def test_sigkill_of_the_master_the_writer_process_completes_the_files(tmp_path):
     recover(tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "killed" and summary["samples"] == got["mcap"]
+
+
+def test_sigkill_of_a_threaded_master_its_exec_child_completes_the_files(tmp_path):
+    """A master with another thread execs its writer child; killed, the child finishes both
+    files with status "killed", every tick handed over bit for bit, and leaves nothing in
+    the temp folder or /dev/shm (its ring is a memory file with no name)."""
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    shm = set(os.listdir("/dev/shm"))
+    proc = _start_child(tmp_path, "exec", env={**ENV, "TMPDIR": str(temp)})
+    written = _wait_ticks(proc, 2500)
+    (writer,) = _children(proc.pid)
+    assert Path(f"/proc/{writer}/cmdline").read_bytes().split(b"\0")[1:4] == [
+        b"-P", b"-m", b"orchestrator.run.sink_child"]
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    proc.stdout.close()
+    _wait_gone(writer)
+    r = run_cli("rrd", "verify", str(tmp_path / "run.rrd"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert read_metadata(tmp_path / "run.mcap")["status"] == {"status": "error",
+                                                               "error": KILLED}
+    sigs = {"rrd": rrd_signals(tmp_path / "run.rrd"), "mcap": mcap_signals(tmp_path / "run.mcap")}
+    got = {k: len(v["/plant/Pa"][0]) for k, v in sigs.items()}
+    assert got["rrd"] == got["mcap"] >= written, (got, written)
+    m = _reference(got["mcap"])
+    for s in sigs.values():
+        assert_matches_master(s, m, make_run_info(m))
+    assert list(temp.iterdir()) == []
+    assert {n for n in set(os.listdir("/dev/shm")) - shm if not n.startswith("sem.")} == set()
 
 
 # --- headless render ----------------------------------------------------------------------

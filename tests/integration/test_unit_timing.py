@@ -51,6 +51,7 @@ def test_run_reports_timing_per_fmu_and_info_shows_it(project_fmus, tmp_path, ca
                  "--no-rerun", "--no-mcap", "-q"]) == 0
     printed = capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["writer"] is None  # no sinks
     t = summary["unit_timing"]
     assert set(t) == {"path", "plant", "noise", "controller", "master"}
     for unit in ("path", "plant", "noise", "controller"):

@@ -20,7 +20,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestrator.run.recording import RunInfo
-from orchestrator.run.sink_process import KILLED, SinkError, SinkProcess, _batch_rows
+from orchestrator.run.sink_process import KILLED, SinkError, SinkProcess
+from orchestrator.run.sink_wire import batch_rows
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -91,7 +92,7 @@ def test_every_row_arrives_once_in_order_bit_for_bit(tmp_path_factory, width, si
     assert ev[0] == f"open {width}" and ev[-1] == "close None"
     firsts = [tuple(map(int, e.split()[1:])) for e in ev if e.startswith("write")]
     expect = 0
-    batch = _batch_rows(width)
+    batch = batch_rows(width)
     for first, n in firsts[:-1]:  # consecutive blocks, a batch or more (not much more)
         assert first == expect and batch <= n < 3 * batch
         expect += n
@@ -115,8 +116,8 @@ def test_ctrl_c_at_the_child_is_ignored(tmp_path):
     sp = SinkProcess([Recorder(tmp_path)])
     sp.open(info_of(1))
     sp.write(0, np.zeros((3, 1)))
-    os.kill(sp._pid, signal.SIGINT)
-    os.kill(sp._pid, signal.SIGTERM)
+    os.kill(sp.pid, signal.SIGINT)
+    os.kill(sp.pid, signal.SIGTERM)
     time.sleep(0.2)
     sp.write(3, np.zeros((3, 1)))
     sp.close("interrupted")
@@ -127,7 +128,7 @@ def test_the_childs_death_is_a_clear_error_in_the_parent(tmp_path):
     sp = SinkProcess([Recorder(tmp_path)])
     sp.open(info_of(1))
     sp.write(0, np.zeros((3, 1)))
-    os.kill(sp._pid, signal.SIGKILL)
+    os.kill(sp.pid, signal.SIGKILL)
     deadline = time.monotonic() + 20
     with pytest.raises(SinkError, match=r"writer process ended \(exit code -9\)"):
         for k in range(10**6):  # until the parent notices (at once, unless the machine is busy)
@@ -138,7 +139,7 @@ def test_the_childs_death_is_a_clear_error_in_the_parent(tmp_path):
     with pytest.raises(SinkError, match="recover"):
         sp2 = SinkProcess([Recorder(tmp_path)])
         sp2.open(info_of(1))
-        os.kill(sp2._pid, signal.SIGKILL)
+        os.kill(sp2.pid, signal.SIGKILL)
         sp2.close(None)
 
 
@@ -174,26 +175,28 @@ def test_a_killed_parent_leaves_complete_files(tmp_path):
 PROBE = """
 import sys, threading
 sys.path.insert(0, {root!r})
-from orchestrator.run.runner import fork_is_safe
-alone = fork_is_safe()
+from orchestrator.run.sink_process import fork_is_safe, writer_launch
+alone = fork_is_safe(), writer_launch()
 stop = threading.Event()
 t = threading.Thread(target=stop.wait)
 t.start()
-print(alone, fork_is_safe())
+print(*alone, fork_is_safe(), writer_launch())
 stop.set()
 """
 
 
 def test_no_fork_from_a_process_with_threads():
-    """A fork copies only the calling thread (and whatever locks the others held), so the
-    runner keeps the sinks in process where another thread runs (Dask workers, a user's).
-    In a fresh process (as `znn-cosim run` is) on Linux it forks, on any number of cores:
-    a child stuck in a sink's library can be killed, an in-process sink cannot."""
+    """A fork copies only the calling thread (and whatever locks the others held), so where
+    another thread runs (Dask workers, a user's) the writer child is exec'd instead. In a
+    fresh process (as `znn-cosim run` is) on Linux it forks, on any number of cores: a
+    child stuck in a sink's library can be killed, an in-process sink cannot."""
     out = subprocess.run([sys.executable, "-c", PROBE.format(root=str(ROOT))],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    can = sys.platform.startswith("linux")
-    assert out.stdout.split() == [str(can), "False"]
+    if sys.platform.startswith("linux"):
+        assert out.stdout.split() == ["True", "fork", "False", "exec"]
+    else:
+        assert out.stdout.split() == ["False", "None", "False", "None"]
 
 
 class FailingSink(Recorder):
@@ -277,7 +280,7 @@ def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeyp
         sp.close(None)
     assert time.monotonic() - t0 < 30
     sp.close("SinkError")  # the run's error; the child is reaped
-    assert sp._pid is None
+    assert sp.pid is None
 
 
 def test_an_in_process_sinks_oserror_names_its_file(tmp_path):
