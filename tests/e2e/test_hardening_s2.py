@@ -153,8 +153,9 @@ def test_a_planted_shared_ssp_folder_is_not_used(exported_ssp, tmp_path, cache):
 def test_the_ssp_cache_is_private_and_verified_by_content(exported_ssp, tmp_path, cache):
     assert cli("validate", str(exported_ssp), env=cache).returncode == 0
     root = tmp_path / "cache" / "znn-cosim" / "ssp"
-    [folder] = root.iterdir()
+    [folder] = [p for p in root.iterdir() if p.is_dir()]
     assert folder.name == hashlib.sha256(exported_ssp.read_bytes()).hexdigest()
+    assert {p.name for p in root.iterdir()} == {folder.name, f"{folder.name}.verified"}
     assert root.stat().st_mode & 0o077 == 0 and folder.stat().st_uid == os.getuid()
     ssd = folder / "SystemStructure.ssd"  # tampered with: replaced, not used
     os.chmod(folder, 0o700)
@@ -366,7 +367,10 @@ def test_a_crafted_state_blob_runs_nothing(python_fmu_dir, tmp_path):
 
 
 def test_no_pickle_or_eval_in_the_sources():
-    bad = re.compile(r"\b(pickle\.loads?|marshal\.loads?|shelve\.|yaml\.load\(|eval\(|exec\()")
+    """Nothing imports a pickle module or calls ``Connection.recv()`` (which unpickles): the
+    writer child's socket carries bytes, and its start (exec'd) JSON only."""
+    bad = re.compile(r"\b(pickle\.\w|marshal\.loads?|shelve\.|yaml\.load\(|eval\(|exec\()"
+                     r"|\b(import|from) +(c?pickle|dill|cloudpickle)\b|\.recv\(\)")
     hits = [f"{p.relative_to(ROOT)}:{i}" for folder in ("components", "orchestrator")
             for p in (ROOT / folder).rglob("*.py")
             for i, line in enumerate(p.read_text().splitlines(), 1) if bad.search(line)]
