@@ -23,6 +23,19 @@ EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
 
 def cmd_run(args) -> int:
+    writer = None
+    if not (args.no_rerun and args.no_mcap):  # its imports overlap the set-up below
+        from orchestrator.run.sink_process import prestart
+
+        writer = prestart(rerun=not args.no_rerun, mcap=not args.no_mcap)
+    try:
+        return _run(args, writer)
+    finally:
+        if writer is not None:
+            writer.cancel()  # it got no run (an input error, or a scenario that logs nothing)
+
+
+def _run(args, writer) -> int:
     from orchestrator.cosim.scenario import ScenarioError, load_scenario, parse_overrides
     from orchestrator.cosim.units import UnitError
     from orchestrator.run.runner import (
@@ -77,7 +90,7 @@ def cmd_run(args) -> int:
                     raise Interrupted(pending[0])
                 started = True
                 result = execute(sim, folder, rerun, mcap, every, progress=not args.quiet,
-                                 made_in_child=True)
+                                 made_in_child=True, prestarted=writer)
             except Interrupted as exc:
                 terminated = exc.signum == signal.SIGTERM
                 word = "terminated" if terminated else "interrupted"

@@ -234,9 +234,22 @@ class FmuLog:
         self._file.close()
 
 
+def _writer(spec: SinkSpec, writer: str | None, made_in_child: bool) -> tuple[list, str]:
+    """([the sink, or the sinks in process], how they run) for ``execute``."""
+    # the writer's machinery (multiprocessing, mmap) only for a run with sinks
+    from orchestrator.run.sink_process import NamedErrors, SinkProcess, writer_launch
+
+    writer = writer or writer_launch() or "in-process"
+    if writer == "in-process":
+        return [NamedErrors(s) for s in spec.make()], writer
+    made_in_child = made_in_child or writer == "exec"
+    return [SinkProcess(spec if made_in_child else spec.make(), spec.folder, writer)], writer
+
+
 def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool = True,
             every: int = 1, progress: bool = False,
-            writer: str | None = None, made_in_child: bool = False) -> RunResult:
+            writer: str | None = None, made_in_child: bool = False,
+            prestarted=None) -> RunResult:
     """Run ``sim`` to its stop time with the sinks attached; never raises for a unit failure
     (the result carries the error), re-raises KeyboardInterrupt after closing everything.
     ``writer``: how the sinks run (``orchestrator.run.sink_process``): ``"fork"`` or
@@ -244,23 +257,22 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     :func:`writer_launch` says. ``made_in_child``: a forked child makes them, so this
     process never imports their libraries (for a process of one run: each child imports
     them anew, where a child forked from a process that has them starts with them); an
-    exec'd child always does."""
+    exec'd child always does. ``prestarted``: a writer child ``sink_process.prestart``
+    started before the run was set up (the CLI does), given this run's sinks, or stopped
+    when the run has none."""
     sc = sim.scenario
     master = sim.master
     sinks: list = []
     if folder is not None and (rerun or mcap):
-        # the writer's machinery (multiprocessing, mmap) only for a run with sinks
-        from orchestrator.run.sink_process import NamedErrors, SinkProcess, writer_launch
-
-        writer = writer or writer_launch() or "in-process"
         spec = SinkSpec(folder, rerun, mcap, every)
-        if writer == "in-process":
-            sinks = [NamedErrors(s) for s in spec.make()]
+        if prestarted is not None:
+            sinks, writer = [prestarted.use(spec, folder)], prestarted.launch
         else:
-            made_in_child = made_in_child or writer == "exec"
-            sinks = [SinkProcess(spec if made_in_child else spec.make(), folder, writer)]
+            sinks, writer = _writer(spec, writer, made_in_child)
     else:
         writer = None
+        if prestarted is not None:
+            prestarted.cancel()
     fmu_hashes = {s.name: sha256(s.fmu) for s in sc.components.values() if s.fmu}
     info = make_run_info(master, scenario_text=sc.text, parameters=sim.parameters,
                          fmu_sha256=fmu_hashes, package_version=package_version(),

@@ -1,7 +1,9 @@
 """The writer child's side (``sink_process`` starts it): open the sinks, write the rows
-the master hands over, close them. Forked, it starts at :func:`serve`; started anew from
-a process with threads, it is ``python -m orchestrator.run.sink_child CONN_FD RING_FD`` and
-starts at :func:`main`.
+the master hands over, close them. Forked at the run's start, it starts at :func:`serve`;
+forked before the run (the CLI: its imports overlap the master's set-up), at
+:func:`warm_then_serve`; started anew from a process with threads, it is
+``python -m orchestrator.run.sink_child CONN_FD`` and starts at :func:`main`. The last two
+get the run over the socket (:func:`send_run`, :func:`accept_run`).
 
 It only ever touches the sinks (it imports no FMU machinery and runs no FMU), and leaves
 with ``os._exit``, so none of a forked parent's finalizers run twice. If the parent dies
@@ -15,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import sys
 from multiprocessing.connection import Connection
 
@@ -115,24 +118,57 @@ def serve(conn, ring: Ring, sinks: list | SinkSpec, info: RunInfo) -> None:
     tell("close", closing)
 
 
+def send_run(conn, ring_fd: int, spec: SinkSpec, info: RunInfo) -> None:
+    """The parent's side of :func:`accept_run`: the ring's memory file (passed over the
+    socket) and the sinks' spec and the run as JSON."""
+    with socket.socket(fileno=os.dup(conn.fileno())) as sock:
+        socket.send_fds(sock, [b"R"], [ring_fd])
+    conn.send_bytes(spec.to_json().encode())
+    conn.send_bytes(info.to_json().encode())
+
+
+def accept_run(conn) -> tuple[Ring, SinkSpec, RunInfo] | None:
+    """What a child that did not inherit the run waits for (:func:`send_run`); None when
+    the parent closed the socket first (it had no run to write)."""
+    with socket.socket(fileno=os.dup(conn.fileno())) as sock:
+        msg, fds, _, _ = socket.recv_fds(sock, 1, 1)
+    if not msg or len(fds) != 1:
+        for fd in fds:
+            os.close(fd)
+        return None
+    ring = Ring.attach(fds[0])
+    os.close(fds[0])  # the mapping keeps the memory
+    try:
+        return ring, SinkSpec.from_json(conn.recv_bytes()), RunInfo.from_json(conn.recv_bytes())
+    except EOFError:
+        ring.close()
+        return None
+
+
+def warm_then_serve(conn, modules: tuple[str, ...]) -> None:
+    """A child started before its run (``sink_process.prestart``): import the sinks'
+    modules while the master sets up, then wait for the run and write it."""
+    import importlib
+
+    for name in modules:
+        importlib.import_module(name)
+    accepted = accept_run(conn)
+    if accepted is not None:
+        serve(conn, *accepted)
+
+
 def main(argv: list[str]) -> None:
-    """The child started anew: ``argv`` is the socket's fd and the ring's memory file fd.
-    The parent sends the sinks' spec and the RunInfo first, as JSON; then as :func:`serve`."""
+    """The child started anew: ``argv`` is the socket's fd; the parent sends the ring, the
+    sinks' spec and the run (:func:`send_run`), then as :func:`serve`."""
     code = 1
     try:
         # the mask it started with, less the two the parent blocked for its start
         ignore_signals(signal.pthread_sigmask(signal.SIG_BLOCK, ()) - SIGNALS)
-        conn_fd, ring_fd = map(int, argv)
+        [conn_fd] = map(int, argv)
         conn = Connection(conn_fd)
-        ring = Ring.attach(ring_fd)
-        os.close(ring_fd)  # the mapping keeps the memory
-        try:
-            spec = SinkSpec.from_json(conn.recv_bytes())
-            info = RunInfo.from_json(conn.recv_bytes())
-        except EOFError:  # the parent died before it said what to write: nothing to do
-            code = 0
-            return
-        serve(conn, ring, spec, info)
+        accepted = accept_run(conn)
+        if accepted is not None:  # else the parent died before it said what to write
+            serve(conn, *accepted)
         code = 0
     except Exception:  # noqa: BLE001 - said on stderr; the parent reports the exit code
         import traceback

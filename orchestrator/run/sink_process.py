@@ -28,16 +28,27 @@ import json
 import os
 import signal
 import subprocess
-import sys
-import threading
 import time
+from functools import partial
 from multiprocessing import Pipe
 from pathlib import Path
 
 import numpy as np
 
 from orchestrator.run.recording import RunInfo
-from orchestrator.run.sink_child import SIGNALS, ignore_signals, serve
+from orchestrator.run.sink_child import (
+    SIGNALS,
+    send_run,
+    serve,
+    warm_then_serve,
+)
+from orchestrator.run.sink_launch import (
+    Forked,
+    exec_child,
+    fork_child,
+    fork_is_safe,
+    writer_launch,
+)
 from orchestrator.run.sink_wire import (
     BLOCK,
     CLOSE,
@@ -55,27 +66,6 @@ from orchestrator.run.sinks import SinkSpec
 # s the child may go without taking a row (ring full) or answering the close before the
 # parent kills it: a batch takes milliseconds, the sinks' last flush is bounded at 30 s
 STUCK_S = 60.0
-PACKAGE_ROOT = Path(__file__).resolve().parents[2]  # the folder holding orchestrator/
-
-
-def fork_is_safe() -> bool:
-    """Whether the writer child may be forked: only from a process with one thread (a fork
-    copies no other thread, nor the locks it held), on Linux (macOS system libraries do
-    not survive a fork without exec)."""
-    return sys.platform.startswith("linux") and threading.active_count() == 1
-
-
-def writer_launch() -> str | None:
-    """How the writer child starts in this process: ``"fork"`` where :func:`fork_is_safe`,
-    else ``"exec"`` on Linux with memory files (``os.memfd_create``) and a known
-    interpreter (``sys.executable``), else None (the sinks run in process). On one core
-    too: a sink blocked for good in its library (Rerun on a full disk) can be killed in a
-    child, never in process."""
-    if fork_is_safe():
-        return "fork"
-    if sys.platform.startswith("linux") and hasattr(os, "memfd_create") and sys.executable:
-        return "exec"
-    return None
 
 
 class NamedErrors:
@@ -86,7 +76,52 @@ class NamedErrors:
         self.sink = sink
 
     def open(self, info: RunInfo) -> None:
-        self._call(self.sink.open, info)
+        width = len(info.signals)
+        self._put = 0          # rows handed over
+        self._failed: BaseException | None = None
+        if self._child is None and self.launch == "exec":
+            self._start(None)
+        elif self._child is None:  # forked now: it inherits the ring and the run
+            self._ring = Ring.new(4 * batch_rows(width), width)
+            self._start(lambda conn: partial(serve, conn, self._ring, self.sinks, info))
+        if self._waiting:  # it waits for the ring (a memory file), the spec and the run
+            self._waiting = False
+            fd = os.memfd_create("znn-cosim-writer-ring", os.MFD_CLOEXEC)
+            try:
+                self._ring = Ring.new(4 * batch_rows(width), width, fd)
+                send_run(self._conn, fd, self.sinks, info)
+            except OSError:  # it died: said at the next call
+                self._failed = self._gone("open")
+            finally:
+                os.close(fd)  # the child has its own; the mappings keep the memory
+
+    def use(self, spec: SinkSpec, folder: Path) -> SinkProcess:
+        """This child (prestarted, not yet open) writes the sinks ``spec`` in ``folder``."""
+        self.sinks, self.folder = spec, folder
+        return self
+
+    def cancel(self) -> None:
+        """Stop a prestarted child that got no run (it wrote nothing); else nothing."""
+        if self._waiting and self._child is not None:
+            self._conn.close()
+            self._child.kill()
+            self._child.wait()
+            self._child, self._waiting = None, False
+
+    def _start(self, work) -> None:
+        """Start the child: forked, running ``work(conn)()``, or (``work`` None) exec'd,
+        waiting for its run. Ctrl-C and SIGTERM are held back until it ignores them."""
+        self._conn, child = Pipe()  # a socket pair
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+        try:
+            if work is None:
+                self._child = exec_child(child.fileno())
+                self._waiting = True
+            else:
+                self._child = fork_child(self._conn, held, work(child))
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            child.close()
 
     def write(self, first_tick: int, block) -> None:
         self._call(self.sink.write, first_tick, block)
@@ -121,63 +156,22 @@ def _full_disk(folder: Path | None) -> str:
     return f" ({folder}: {os.strerror(errno.ENOSPC)})"
 
 
-class _Forked:
-    """A forked child, waited for and killed as a ``subprocess.Popen`` is."""
-
-    def __init__(self, pid: int):
-        self.pid, self.returncode = pid, None
-
-    def poll(self) -> int | None:
-        """Its exit code (negative: the signal that ended it), or None while it runs."""
-        return self._wait(os.WNOHANG)
-
-    def wait(self) -> int | None:
-        return self._wait(0)
-
-    def _wait(self, flags: int) -> int | None:
-        if self.returncode is None:
-            try:
-                pid, status = os.waitpid(self.pid, flags)
-            except ChildProcessError:  # reaped already (SIGCHLD ignored): no code to tell
-                return None
-            if pid:
-                self.returncode = os.waitstatus_to_exitcode(status)
-        return self.returncode
-
-    def kill(self) -> None:
-        if self.returncode is None:
-            os.kill(self.pid, signal.SIGKILL)
+SINK_MODULES = {"rerun": "orchestrator.run.sinks.rerun_sink",
+                "mcap": "orchestrator.run.sinks.mcap_sink"}
 
 
-def _fork(conn, other, ring: Ring, sinks, info: RunInfo, held) -> _Forked:
-    """Fork the child, which serves ``conn`` (``other``: the parent's end) and leaves with
-    ``os._exit``. ``held``: the signal mask to restore in it."""
-    pid = os.fork()
-    if pid == 0:
-        code = 1
-        try:
-            ignore_signals(held)
-            other.close()
-            serve(conn, ring, sinks, info)
-            code = 0
-        finally:
-            os._exit(code)
-    return _Forked(pid)
-
-
-def _exec(conn_fd: int, ring_fd: int) -> subprocess.Popen:
-    """Start the child anew, given only its socket and the ring's memory file; its stderr
-    (where Rerun logs) is this process's. In the same process group: Ctrl-C reaches it,
-    and it ignores it, as a forked child does."""
-    env = dict(os.environ)
-    if (PACKAGE_ROOT / "pyproject.toml").is_file():  # a source tree: found as here
-        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(PACKAGE_ROOT),
-                                                          env.get("PYTHONPATH")]))
-    # -P: no module of the working folder shadows one the child imports
-    return subprocess.Popen(
-        [sys.executable, "-P", "-m", "orchestrator.run.sink_child", str(conn_fd),
-         str(ring_fd)], pass_fds=(conn_fd, ring_fd), close_fds=True,
-        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, env=env)
+def prestart(rerun: bool = True, mcap: bool = True) -> SinkProcess | None:
+    """A writer child forked now, before the run is loaded and set up, that imports the
+    sinks' modules (Rerun's takes about half a second) on another core meanwhile; then
+    ``open`` hands it the run. None where a fork is not safe. ``cancel`` stops one that
+    gets no run."""
+    if not fork_is_safe():
+        return None
+    sp = SinkProcess(SinkSpec(Path(), rerun, mcap), launch="fork")
+    modules = tuple(m for k, m in SINK_MODULES.items() if {"rerun": rerun, "mcap": mcap}[k])
+    sp._start(lambda conn: partial(warm_then_serve, conn, modules))
+    sp._waiting = True
+    return sp
 
 
 class SinkProcess:
@@ -195,7 +189,8 @@ class SinkProcess:
             raise TypeError("an exec'd writer child makes its sinks from a SinkSpec")
         self.sinks, self.launch = sinks, launch
         self.folder = folder  # the sinks' folder: named when a stuck child is killed
-        self._child: _Forked | subprocess.Popen | None = None
+        self._child: Forked | subprocess.Popen | None = None
+        self._waiting = False  # a child started without its run (exec, prestart)
 
     @property
     def pid(self) -> int | None:
@@ -206,29 +201,44 @@ class SinkProcess:
         width = len(info.signals)
         self._put = 0          # rows handed over
         self._failed: BaseException | None = None
+        if self._child is None and self.launch == "exec":
+            self._start(None)
+        elif self._child is None:  # forked now: it inherits the ring and the run
+            self._ring = Ring.new(4 * batch_rows(width), width)
+            self._start(lambda conn: partial(serve, conn, self._ring, self.sinks, info))
+        if self._waiting:  # it waits for the ring (a memory file), the spec and the run
+            self._waiting = False
+            fd = os.memfd_create("znn-cosim-writer-ring", os.MFD_CLOEXEC)
+            try:
+                self._ring = Ring.new(4 * batch_rows(width), width, fd)
+                send_run(self._conn, fd, self.sinks, info)
+            except OSError:  # it died: said at the next call
+                self._failed = self._gone("open")
+            finally:
+                os.close(fd)  # the child has its own; the mappings keep the memory
+
+    def cancel(self) -> None:
+        """Stop a prestarted child that got no run (it wrote nothing); else nothing."""
+        if self._waiting and self._child is not None:
+            self._conn.close()
+            self._child.kill()
+            self._child.wait()
+            self._child, self._waiting = None, False
+
+    def _start(self, work) -> None:
+        """Start the child: forked, running ``work(conn)()``, or (``work`` None) exec'd,
+        waiting for its run. Ctrl-C and SIGTERM are held back until it ignores them."""
         self._conn, child = Pipe()  # a socket pair
-        # no signal lands before the child ignores them; the parent gets any after
         held = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         try:
-            if self.launch == "exec":
-                fd = os.memfd_create("znn-cosim-writer-ring", os.MFD_CLOEXEC)
-                try:
-                    self._ring = Ring.new(4 * batch_rows(width), width, fd)
-                    self._child = _exec(child.fileno(), fd)
-                finally:
-                    os.close(fd)  # the child has its own; the mappings keep the memory
+            if work is None:
+                self._child = exec_child(child.fileno())
+                self._waiting = True
             else:
-                self._ring = Ring.new(4 * batch_rows(width), width)
-                self._child = _fork(child, self._conn, self._ring, self.sinks, info, held)
+                self._child = fork_child(self._conn, held, work(child))
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, held)
             child.close()
-        if self.launch == "exec":
-            try:
-                self._send(self.sinks.to_json().encode(), info.to_json().encode(),
-                           what="open")
-            except SinkError as exc:  # it died at once: said at the next call
-                self._failed = exc
 
     def write(self, first_tick: int, block) -> None:
         block = np.asarray(block, dtype=np.float64)
@@ -338,5 +348,5 @@ class SinkProcess:
             raise exc
 
 
-__all__ = ["KILLED", "NamedErrors", "SinkError", "SinkProcess", "fork_is_safe",
+__all__ = ["KILLED", "NamedErrors", "SinkError", "SinkProcess", "fork_is_safe", "prestart",
            "writer_launch"]
