@@ -118,41 +118,51 @@ def serve(conn, ring: Ring, sinks: list | SinkSpec, info: RunInfo) -> None:
     tell("close", closing)
 
 
-def send_run(conn, ring_fd: int, spec: SinkSpec, info: RunInfo) -> None:
+def send_run(conn, spec: SinkSpec, info: RunInfo, ring_fd: int | None = None) -> None:
     """The parent's side of :func:`accept_run`: the ring's memory file (passed over the
-    socket) and the sinks' spec and the run as JSON."""
-    with socket.socket(fileno=os.dup(conn.fileno())) as sock:
-        socket.send_fds(sock, [b"R"], [ring_fd])
+    socket) unless the child has the ring already, then the sinks' spec and the run as
+    JSON."""
+    if ring_fd is not None:
+        with socket.socket(fileno=os.dup(conn.fileno())) as sock:
+            socket.send_fds(sock, [b"R"], [ring_fd])
     conn.send_bytes(spec.to_json().encode())
     conn.send_bytes(info.to_json().encode())
 
 
-def accept_run(conn) -> tuple[Ring, SinkSpec, RunInfo] | None:
-    """What a child that did not inherit the run waits for (:func:`send_run`); None when
-    the parent closed the socket first (it had no run to write)."""
-    with socket.socket(fileno=os.dup(conn.fileno())) as sock:
-        msg, fds, _, _ = socket.recv_fds(sock, 1, 1)
-    if not msg or len(fds) != 1:
-        for fd in fds:
-            os.close(fd)
-        return None
-    ring = Ring.attach(fds[0])
-    os.close(fds[0])  # the mapping keeps the memory
+def accept_run(conn, memory=None) -> tuple[Ring, SinkSpec, RunInfo] | None:
+    """What a child that did not inherit the run waits for (:func:`send_run`): the ring
+    (in ``memory``, which it inherited and the parent lays out, else a memory file sent
+    over the socket), the spec and the run; None when the parent closed the socket first
+    (it had no run to write)."""
+    ring = None
+    if memory is None:
+        with socket.socket(fileno=os.dup(conn.fileno())) as sock:
+            msg, fds, _, _ = socket.recv_fds(sock, 1, 1)
+        if not msg or len(fds) != 1:
+            for fd in fds:
+                os.close(fd)
+            return None
+        ring = Ring.attach(fds[0])
+        os.close(fds[0])  # the mapping keeps the memory
     try:
-        return ring, SinkSpec.from_json(conn.recv_bytes()), RunInfo.from_json(conn.recv_bytes())
+        spec = SinkSpec.from_json(conn.recv_bytes())
+        info = RunInfo.from_json(conn.recv_bytes())
     except EOFError:
-        ring.close()
+        if ring is not None:
+            ring.close()
         return None
+    return ring or Ring(memory), spec, info
 
 
-def warm_then_serve(conn, modules: tuple[str, ...]) -> None:
-    """A child started before its run (``sink_process.prestart``): import the sinks'
-    modules while the master sets up, then wait for the run and write it."""
+def warm_then_serve(conn, memory, modules: tuple[str, ...]) -> None:
+    """A child forked before its run (``sink_process.prestart``) with ``memory`` reserved
+    for its ring: import the sinks' modules while the master sets up, then wait for the
+    run and write it."""
     import importlib
 
     for name in modules:
         importlib.import_module(name)
-    accepted = accept_run(conn)
+    accepted = accept_run(conn, memory)
     if accepted is not None:
         serve(conn, *accepted)
 

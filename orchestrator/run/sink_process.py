@@ -12,8 +12,11 @@ in ``sink_wire``, the child's side in ``sink_child``.
   with other threads (a fork copies none of them, nor the locks they hold) it is exec'd:
   a fresh interpreter that imports the sinks itself (about 1 s, on its own core), maps the
   ring from a Linux memory file (no name on any file system, freed with the last process
-  that maps it) and gets the run and the sinks' spec as JSON. Both ignore Ctrl-C and
-  SIGTERM, which are blocked from before the child starts until it ignores them.
+  that maps it) and gets the run and the sinks' spec as JSON. The CLI forks its child
+  before it loads the scenario (:func:`prestart`): the child imports the sinks while the
+  master sets up, with memory reserved for the ring, and gets the run as JSON too. All
+  ignore Ctrl-C and SIGTERM, which are blocked from before the child starts until it
+  ignores them.
 - The parent raises a sink's exception at its next call, as an in-process sink would: an
   OSError with its errno and file, a built-in exception as its own type, any other as a
   :class:`SinkError` with its type's name.
@@ -25,6 +28,7 @@ from __future__ import annotations
 
 import errno
 import json
+import mmap
 import os
 import signal
 import subprocess
@@ -54,12 +58,13 @@ from orchestrator.run.sink_wire import (
     CLOSE,
     HEAD,
     KILLED,
+    RING_RESERVE,
     STRINGS,
     Ring,
     SinkError,
-    batch_rows,
     exception_from_json,
     named,
+    ring_rows,
 )
 from orchestrator.run.sinks import SinkSpec
 
@@ -76,52 +81,7 @@ class NamedErrors:
         self.sink = sink
 
     def open(self, info: RunInfo) -> None:
-        width = len(info.signals)
-        self._put = 0          # rows handed over
-        self._failed: BaseException | None = None
-        if self._child is None and self.launch == "exec":
-            self._start(None)
-        elif self._child is None:  # forked now: it inherits the ring and the run
-            self._ring = Ring.new(4 * batch_rows(width), width)
-            self._start(lambda conn: partial(serve, conn, self._ring, self.sinks, info))
-        if self._waiting:  # it waits for the ring (a memory file), the spec and the run
-            self._waiting = False
-            fd = os.memfd_create("znn-cosim-writer-ring", os.MFD_CLOEXEC)
-            try:
-                self._ring = Ring.new(4 * batch_rows(width), width, fd)
-                send_run(self._conn, fd, self.sinks, info)
-            except OSError:  # it died: said at the next call
-                self._failed = self._gone("open")
-            finally:
-                os.close(fd)  # the child has its own; the mappings keep the memory
-
-    def use(self, spec: SinkSpec, folder: Path) -> SinkProcess:
-        """This child (prestarted, not yet open) writes the sinks ``spec`` in ``folder``."""
-        self.sinks, self.folder = spec, folder
-        return self
-
-    def cancel(self) -> None:
-        """Stop a prestarted child that got no run (it wrote nothing); else nothing."""
-        if self._waiting and self._child is not None:
-            self._conn.close()
-            self._child.kill()
-            self._child.wait()
-            self._child, self._waiting = None, False
-
-    def _start(self, work) -> None:
-        """Start the child: forked, running ``work(conn)()``, or (``work`` None) exec'd,
-        waiting for its run. Ctrl-C and SIGTERM are held back until it ignores them."""
-        self._conn, child = Pipe()  # a socket pair
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
-        try:
-            if work is None:
-                self._child = exec_child(child.fileno())
-                self._waiting = True
-            else:
-                self._child = fork_child(self._conn, held, work(child))
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
-            child.close()
+        self._call(self.sink.open, info)
 
     def write(self, first_tick: int, block) -> None:
         self._call(self.sink.write, first_tick, block)
@@ -165,13 +125,7 @@ def prestart(rerun: bool = True, mcap: bool = True) -> SinkProcess | None:
     sinks' modules (Rerun's takes about half a second) on another core meanwhile; then
     ``open`` hands it the run. None where a fork is not safe. ``cancel`` stops one that
     gets no run."""
-    if not fork_is_safe():
-        return None
-    sp = SinkProcess(SinkSpec(Path(), rerun, mcap), launch="fork")
-    modules = tuple(m for k, m in SINK_MODULES.items() if {"rerun": rerun, "mcap": mcap}[k])
-    sp._start(lambda conn: partial(warm_then_serve, conn, modules))
-    sp._waiting = True
-    return sp
+    return SinkProcess.forked_early(rerun, mcap) if fork_is_safe() else None
 
 
 class SinkProcess:
@@ -191,6 +145,17 @@ class SinkProcess:
         self.folder = folder  # the sinks' folder: named when a stuck child is killed
         self._child: Forked | subprocess.Popen | None = None
         self._waiting = False  # a child started without its run (exec, prestart)
+        self._memory: mmap.mmap | None = None  # reserved for the ring of one forked early
+
+    @classmethod
+    def forked_early(cls, rerun: bool, mcap: bool) -> SinkProcess:
+        """A child forked now that imports the sinks' modules, then waits for its run."""
+        sp = cls(SinkSpec(Path(), rerun, mcap), launch="fork")
+        modules = tuple(SINK_MODULES[k] for k, on in (("rerun", rerun), ("mcap", mcap)) if on)
+        sp._memory = mmap.mmap(-1, RING_RESERVE)  # shared, inherited: laid out at open
+        sp._start(lambda conn: partial(warm_then_serve, conn, sp._memory, modules))
+        sp._waiting = True
+        return sp
 
     @property
     def pid(self) -> int | None:
@@ -201,21 +166,40 @@ class SinkProcess:
         width = len(info.signals)
         self._put = 0          # rows handed over
         self._failed: BaseException | None = None
+        rows = ring_rows(width)
         if self._child is None and self.launch == "exec":
             self._start(None)
         elif self._child is None:  # forked now: it inherits the ring and the run
-            self._ring = Ring.new(4 * batch_rows(width), width)
+            self._ring = Ring.new(rows, width)
             self._start(lambda conn: partial(serve, conn, self._ring, self.sinks, info))
-        if self._waiting:  # it waits for the ring (a memory file), the spec and the run
-            self._waiting = False
-            fd = os.memfd_create("znn-cosim-writer-ring", os.MFD_CLOEXEC)
-            try:
-                self._ring = Ring.new(4 * batch_rows(width), width, fd)
-                send_run(self._conn, fd, self.sinks, info)
-            except OSError:  # it died: said at the next call
-                self._failed = self._gone("open")
-            finally:
+            return
+        fd = None  # it waits for its run: the ring, the spec and the run
+        try:
+            if self._memory is not None:  # forked early, with memory for the ring
+                if Ring.size(rows, width) > len(self._memory):
+                    raise OSError(errno.ENOMEM, f"rows of {width} values are too wide")
+                ring = Ring.lay_out(self._memory, rows, width)
+            else:  # exec'd: a memory file, sent over the socket
+                fd = os.memfd_create("znn-cosim-writer-ring", os.MFD_CLOEXEC)
+                ring = Ring.new(rows, width, fd)
+        except OSError as exc:
+            if fd is not None:
+                os.close(fd)
+            self.cancel()
+            raise OSError(exc.errno, f"the writer process's ring: {exc.strerror}") from None
+        self._ring, self._waiting = ring, False
+        try:
+            send_run(self._conn, self.sinks, info, fd)
+        except OSError:  # it died: said at the next call
+            self._failed = self._gone("open")
+        finally:
+            if fd is not None:
                 os.close(fd)  # the child has its own; the mappings keep the memory
+
+    def use(self, spec: SinkSpec, folder: Path) -> SinkProcess:
+        """This child (prestarted, not yet open) writes the sinks ``spec`` in ``folder``."""
+        self.sinks, self.folder = spec, folder
+        return self
 
     def cancel(self) -> None:
         """Stop a prestarted child that got no run (it wrote nothing); else nothing."""
@@ -224,6 +208,9 @@ class SinkProcess:
             self._child.kill()
             self._child.wait()
             self._child, self._waiting = None, False
+            if self._memory is not None:
+                self._memory.close()
+                self._memory = None
 
     def _start(self, work) -> None:
         """Start the child: forked, running ``work(conn)()``, or (``work`` None) exec'd,

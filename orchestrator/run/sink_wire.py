@@ -31,6 +31,16 @@ class SinkError(RuntimeError):
     """A sink failed in the writer process, or the process itself ended."""
 
 
+def ring_rows(width: int) -> int:
+    """Rows of the ring for rows of ``width`` values: four batches."""
+    return 4 * batch_rows(width)
+
+
+# bytes that hold the ring of any width (a batch is at most BATCH_BYTES, or one row): what
+# a child forked before its width is known reserves; untouched pages cost nothing
+RING_RESERVE = 4 * BATCH_BYTES + (1 << 16)
+
+
 def batch_rows(width: int) -> int:
     """Ticks the child writes at a time: :data:`BATCH_ROWS`, fewer where that passes
     :data:`BATCH_BYTES` (Rerun costs 0.58x per tick at 2000 ticks per ``send_columns``
@@ -57,10 +67,19 @@ class Ring:
     def new(cls, rows: int, width: int, fd: int = -1) -> Ring:
         """A ring in fresh memory: anonymous for ``fd`` -1 (MAP_SHARED: kept across a fork),
         else the memory file ``fd`` (sized here), which a child can map too."""
-        size = 8 * (cls._HEAD + rows * width)
+        size = cls.size(rows, width)
         if fd != -1:
             os.ftruncate(fd, size)
-        memory = mmap.mmap(fd, size)
+        return cls.lay_out(mmap.mmap(fd, size), rows, width)
+
+    @classmethod
+    def size(cls, rows: int, width: int) -> int:
+        """Bytes of a ring of ``rows`` x ``width``."""
+        return 8 * (cls._HEAD + rows * width)
+
+    @classmethod
+    def lay_out(cls, memory: mmap.mmap, rows: int, width: int) -> Ring:
+        """A ring of ``rows`` x ``width`` at the start of ``memory`` (at least its size)."""
         np.frombuffer(memory, dtype=np.int64, count=cls._HEAD)[:] = (0, rows, width)
         return cls(memory)
 

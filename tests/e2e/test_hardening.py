@@ -281,10 +281,12 @@ def test_sigterm_during_setup_exits_143_and_leaves_nothing_behind(tmp_path):
     tmp.mkdir()
     out = tmp_path / "run"
     env = {**os.environ, "TMPDIR": str(tmp)}
+    # a run long enough that the signal lands in it even where the default run (its
+    # writer child started before the set-up) takes under a second
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(out),
-                             "-q"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    time.sleep(1.0)
+                             "-q", "--stop-time", "2000", "--every", "1000"], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
