@@ -25,7 +25,7 @@ EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 def cmd_run(args) -> int:
     writer = None
     if not (args.no_rerun and args.no_mcap):  # its imports overlap the set-up below
-        from orchestrator.run.sink_process import prestart
+        from orchestrator.run.sink_launch import prestart  # imports no numpy: forks at once
 
         writer = prestart(rerun=not args.no_rerun, mcap=not args.no_mcap)
     try:

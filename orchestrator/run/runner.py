@@ -257,8 +257,8 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     :func:`writer_launch` says. ``made_in_child``: a forked child makes them, so this
     process never imports their libraries (for a process of one run: each child imports
     them anew, where a child forked from a process that has them starts with them); an
-    exec'd child always does. ``prestarted``: a writer child ``sink_process.prestart``
-    started before the run was set up (the CLI does), given this run's sinks, or stopped
+    exec'd child always does. ``prestarted``: a writer child ``sink_launch.prestart``
+    forked before the run was set up (the CLI does), given this run's sinks, or stopped
     when the run has none."""
     sc = sim.scenario
     master = sim.master
@@ -266,7 +266,9 @@ def execute(sim: Simulation, folder: Path | None, rerun: bool = True, mcap: bool
     if folder is not None and (rerun or mcap):
         spec = SinkSpec(folder, rerun, mcap, every)
         if prestarted is not None:
-            sinks, writer = [prestarted.use(spec, folder)], prestarted.launch
+            from orchestrator.run.sink_process import SinkProcess
+
+            sinks, writer = [SinkProcess.adopt(prestarted, spec, folder)], "fork"
         else:
             sinks, writer = _writer(spec, writer, made_in_child)
     else:

@@ -23,6 +23,7 @@ from multiprocessing.connection import Connection
 
 from orchestrator.run.memory import keep_freed_memory
 from orchestrator.run.recording import RunInfo
+from orchestrator.run.sink_launch import SIGNALS, ignore_signals
 from orchestrator.run.sink_wire import (
     BLOCK,
     HEAD,
@@ -34,16 +35,6 @@ from orchestrator.run.sink_wire import (
     named,
 )
 from orchestrator.run.sinks import SinkSpec
-
-SIGNALS = {signal.SIGINT, signal.SIGTERM}  # the parent's to act on
-
-
-def ignore_signals(held) -> None:
-    """Ignore Ctrl-C and SIGTERM from here on, then restore the signal mask ``held`` (the
-    parent blocked them before starting this process, so none was lost or acted on)."""
-    for s in SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def serve(conn, ring: Ring, sinks: list | SinkSpec, info: RunInfo) -> None:

@@ -1,18 +1,37 @@
 """How a writer child starts (``sink_process`` drives it): forked where that is safe, or
-exec'd as a fresh interpreter from a process with threads."""
+exec'd as a fresh interpreter from a process with threads; and forked before its run
+(:func:`prestart`, the CLI), which this module does without importing numpy or the sinks,
+so the child starts as early as the process does. Nothing here imports numpy."""
 
 from __future__ import annotations
 
+import mmap
 import os
 import signal
 import subprocess
 import sys
 import threading
+from dataclasses import dataclass
+from multiprocessing import Pipe
+from multiprocessing.connection import Connection
 from pathlib import Path
 
-from orchestrator.run.sink_child import ignore_signals
-
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]  # the folder holding orchestrator/
+SIGNALS = {signal.SIGINT, signal.SIGTERM}  # the parent's to act on
+# bytes that hold the writer's ring at any row width (four batches of at most
+# sink_wire.BATCH_BYTES each, and its head): what a child forked before the width is known
+# is given; untouched pages cost nothing
+RING_RESERVE = 4 * (4 << 20) + (1 << 16)
+SINK_MODULES = {"rerun": "orchestrator.run.sinks.rerun_sink",
+                "mcap": "orchestrator.run.sinks.mcap_sink"}
+
+
+def ignore_signals(held) -> None:
+    """Ignore Ctrl-C and SIGTERM from here on, then restore the signal mask ``held`` (the
+    parent blocked them before starting this process, so none was lost or acted on)."""
+    for s in SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def fork_is_safe() -> bool:
@@ -92,3 +111,60 @@ def exec_child(conn_fd: int) -> subprocess.Popen:
         [sys.executable, "-P", "-m", "orchestrator.run.sink_child", str(conn_fd)],
         pass_fds=(conn_fd,), close_fds=True, stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL, env=env)
+
+
+def start_child(work) -> tuple[Forked | subprocess.Popen, Connection]:
+    """(the child, the parent's end of its socket pair): forked, running ``work(conn)()``
+    on its end ``conn``, or (``work`` None) exec'd. Ctrl-C and SIGTERM are held back until
+    it ignores them."""
+    conn, child = Pipe()  # a socket pair
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        started = exec_child(child.fileno()) if work is None else \
+            fork_child(conn, held, work(child))
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        child.close()
+    return started, conn
+
+
+@dataclass
+class Prestarted:
+    """A writer child forked before its run (:func:`prestart`): importing the sinks'
+    modules, then waiting on ``conn`` for its run, with ``memory`` for its ring.
+    ``sink_process.SinkProcess.adopt`` takes it for a run; ``cancel`` stops one that got
+    none."""
+
+    child: Forked
+    conn: Connection
+    memory: mmap.mmap
+    taken: bool = False
+
+    def cancel(self) -> None:
+        """Stop it if no run took it (it wrote nothing); else nothing."""
+        if not self.taken:
+            self.taken = True
+            self.conn.close()
+            self.child.kill()
+            self.child.wait()
+            self.memory.close()
+
+
+def _warm_then_serve(conn, memory, modules):
+    def work():  # in the child: the sinks' side, imported there
+        from orchestrator.run.sink_child import warm_then_serve
+
+        warm_then_serve(conn, memory, modules)
+    return work
+
+
+def prestart(rerun: bool = True, mcap: bool = True) -> Prestarted | None:
+    """A writer child forked now, before the run is loaded and set up, that imports the
+    sinks' modules (Rerun's takes about half a second) on another core meanwhile; None
+    where a fork is not safe."""
+    if not fork_is_safe():
+        return None
+    modules = tuple(SINK_MODULES[k] for k, on in (("rerun", rerun), ("mcap", mcap)) if on)
+    memory = mmap.mmap(-1, RING_RESERVE)  # shared, inherited: laid out at open
+    child, conn = start_child(lambda end: _warm_then_serve(end, memory, modules))
+    return Prestarted(child, conn, memory)

@@ -34,23 +34,19 @@ import signal
 import subprocess
 import time
 from functools import partial
-from multiprocessing import Pipe
 from pathlib import Path
 
 import numpy as np
 
 from orchestrator.run.recording import RunInfo
-from orchestrator.run.sink_child import (
-    SIGNALS,
-    send_run,
-    serve,
-    warm_then_serve,
-)
+from orchestrator.run.sink_child import send_run, serve
 from orchestrator.run.sink_launch import (
+    SIGNALS,
     Forked,
-    exec_child,
-    fork_child,
+    Prestarted,
     fork_is_safe,
+    prestart,
+    start_child,
     writer_launch,
 )
 from orchestrator.run.sink_wire import (
@@ -58,7 +54,6 @@ from orchestrator.run.sink_wire import (
     CLOSE,
     HEAD,
     KILLED,
-    RING_RESERVE,
     STRINGS,
     Ring,
     SinkError,
@@ -116,18 +111,6 @@ def _full_disk(folder: Path | None) -> str:
     return f" ({folder}: {os.strerror(errno.ENOSPC)})"
 
 
-SINK_MODULES = {"rerun": "orchestrator.run.sinks.rerun_sink",
-                "mcap": "orchestrator.run.sinks.mcap_sink"}
-
-
-def prestart(rerun: bool = True, mcap: bool = True) -> SinkProcess | None:
-    """A writer child forked now, before the run is loaded and set up, that imports the
-    sinks' modules (Rerun's takes about half a second) on another core meanwhile; then
-    ``open`` hands it the run. None where a fork is not safe. ``cancel`` stops one that
-    gets no run."""
-    return SinkProcess.forked_early(rerun, mcap) if fork_is_safe() else None
-
-
 class SinkProcess:
     """The Sink protocol (``orchestrator.run.recording``) for ``sinks`` run in a writer
     child: a list (forked only), or a :class:`SinkSpec` the child makes them from (so the
@@ -148,13 +131,12 @@ class SinkProcess:
         self._memory: mmap.mmap | None = None  # reserved for the ring of one forked early
 
     @classmethod
-    def forked_early(cls, rerun: bool, mcap: bool) -> SinkProcess:
-        """A child forked now that imports the sinks' modules, then waits for its run."""
-        sp = cls(SinkSpec(Path(), rerun, mcap), launch="fork")
-        modules = tuple(SINK_MODULES[k] for k, on in (("rerun", rerun), ("mcap", mcap)) if on)
-        sp._memory = mmap.mmap(-1, RING_RESERVE)  # shared, inherited: laid out at open
-        sp._start(lambda conn: partial(warm_then_serve, conn, sp._memory, modules))
-        sp._waiting = True
+    def adopt(cls, early: Prestarted, spec: SinkSpec, folder: Path) -> SinkProcess:
+        """The child ``early`` (forked before the run: ``sink_launch.prestart``), to write
+        the sinks ``spec`` in ``folder``; ``open`` hands it the run."""
+        sp = cls(spec, folder, launch="fork")
+        sp._child, sp._conn, sp._memory = early.child, early.conn, early.memory
+        sp._waiting = early.taken = True
         return sp
 
     @property
@@ -185,7 +167,7 @@ class SinkProcess:
         except OSError as exc:
             if fd is not None:
                 os.close(fd)
-            self.cancel()
+            self._cancel()
             raise OSError(exc.errno, f"the writer process's ring: {exc.strerror}") from None
         self._ring, self._waiting = ring, False
         try:
@@ -196,36 +178,18 @@ class SinkProcess:
             if fd is not None:
                 os.close(fd)  # the child has its own; the mappings keep the memory
 
-    def use(self, spec: SinkSpec, folder: Path) -> SinkProcess:
-        """This child (prestarted, not yet open) writes the sinks ``spec`` in ``folder``."""
-        self.sinks, self.folder = spec, folder
-        return self
-
-    def cancel(self) -> None:
-        """Stop a prestarted child that got no run (it wrote nothing); else nothing."""
-        if self._waiting and self._child is not None:
-            self._conn.close()
-            self._child.kill()
-            self._child.wait()
-            self._child, self._waiting = None, False
-            if self._memory is not None:
-                self._memory.close()
-                self._memory = None
+    def _cancel(self) -> None:
+        """Stop a child that waits for a run it will not get (it wrote nothing)."""
+        self._conn.close()
+        self._child.kill()
+        self._child.wait()
+        self._child, self._waiting = None, False
 
     def _start(self, work) -> None:
         """Start the child: forked, running ``work(conn)()``, or (``work`` None) exec'd,
-        waiting for its run. Ctrl-C and SIGTERM are held back until it ignores them."""
-        self._conn, child = Pipe()  # a socket pair
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
-        try:
-            if work is None:
-                self._child = exec_child(child.fileno())
-                self._waiting = True
-            else:
-                self._child = fork_child(self._conn, held, work(child))
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
-            child.close()
+        waiting for its run."""
+        self._child, self._conn = start_child(work)
+        self._waiting = work is None
 
     def write(self, first_tick: int, block) -> None:
         block = np.asarray(block, dtype=np.float64)

@@ -36,11 +36,6 @@ def ring_rows(width: int) -> int:
     return 4 * batch_rows(width)
 
 
-# bytes that hold the ring of any width (a batch is at most BATCH_BYTES, or one row): what
-# a child forked before its width is known reserves; untouched pages cost nothing
-RING_RESERVE = 4 * BATCH_BYTES + (1 << 16)
-
-
 def batch_rows(width: int) -> int:
     """Ticks the child writes at a time: :data:`BATCH_ROWS`, fewer where that passes
     :data:`BATCH_BYTES` (Rerun costs 0.58x per tick at 2000 ticks per ``send_columns``

@@ -30,7 +30,7 @@ def test_a_prestarted_child_writes_the_run_bit_for_bit(tmp_path):
     out = run_script("""
         import sys
         from pathlib import Path
-        from orchestrator.run.sink_process import prestart
+        from orchestrator.run.sink_launch import prestart
         writer = prestart()  # before anything of the run is loaded
         from orchestrator.run.recording import make_run_info
         from orchestrator.run.runner import execute
@@ -56,25 +56,25 @@ def test_a_prestarted_child_that_gets_no_run_is_stopped_and_writes_nothing(tmp_p
     out = run_script("""
         import os, sys, time
         from pathlib import Path
-        from orchestrator.run.sink_process import prestart
+        from orchestrator.run.sink_launch import prestart
         from orchestrator.run.runner import execute
         from orchestrator.run.session import Simulation
         folder = Path(sys.argv[1])
         pids = []
         for wait in (0.0, 2.0):  # importing Rerun still, and waiting for its run
             writer = prestart()
-            pids.append(writer.pid)
+            pids.append(writer.child.pid)
             time.sleep(wait)
             t0 = time.monotonic()
             writer.cancel()
             assert time.monotonic() - t0 < 1.0
-            assert writer.pid is None
+            assert writer.child.returncode == -9
             writer.cancel()  # again: nothing
         with Simulation.load("paper_circle", stop_time=0.01) as sim:  # no sinks wanted
             writer = prestart()
-            pids.append(writer.pid)
+            pids.append(writer.child.pid)
             result = execute(sim, folder, rerun=False, mcap=False, prestarted=writer)
-        assert result.summary["writer"] is None and writer.pid is None
+        assert result.summary["writer"] is None and writer.child.returncode == -9
         for pid in pids:
             try:
                 os.kill(pid, 0)
@@ -92,14 +92,42 @@ def test_the_cli_leaves_no_writer_child_after_an_input_error(tmp_path):
     bad.write_text("[simulation]\nstop = -1\n")
     out = run_script("""
         import os, sys
-        import orchestrator.run.sink_process as sp
+        import orchestrator.run.sink_launch as launch
         started = []
-        real = sp.prestart
-        sp.prestart = lambda **kw: started.append(real(**kw)) or started[-1]
+        real = launch.prestart
+        launch.prestart = lambda **kw: started.append(real(**kw)) or started[-1]
         from orchestrator.cli import main
         code = main(["run", sys.argv[1], "--out", sys.argv[2]])
         [writer] = started
-        assert writer is not None and writer.pid is None
+        assert writer is not None and writer.child.returncode == -9
         print(code)
     """, str(bad), str(tmp_path / "run"))
     assert out.split()[-1] == "2"
+
+
+def test_the_reserved_memory_holds_the_ring_of_any_row_width_a_run_has():
+    """Up to 500 000 signals a tick (far beyond any scenario) the ring fits what a child
+    forked before the width is known was given."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from orchestrator.run.sink_launch import RING_RESERVE
+    from orchestrator.run.sink_wire import Ring, ring_rows
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.integers(1, 500_000))
+    def fits(width):
+        assert Ring.size(ring_rows(width), width) <= RING_RESERVE
+
+    fits()
+
+
+def test_starting_the_child_early_imports_no_numpy():
+    """The CLI forks it first thing: the module that does so loads only the standard
+    library, so the child starts as soon as the process does."""
+    out = run_script("""
+        import sys
+        import orchestrator.run.sink_launch
+        print(sorted(m for m in sys.modules if m.split(".")[0] in ("numpy", "fmpy", "rerun")))
+    """)
+    assert out.strip() == "[]"
