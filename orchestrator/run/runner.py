@@ -25,7 +25,7 @@ from orchestrator.cosim.scenario.model import is_source_checkout
 from orchestrator.cosim.units import UnitError
 from orchestrator.run.recording import json_safe, make_run_info
 from orchestrator.run.session import Simulation
-from orchestrator.run.signals import NOTED
+from orchestrator.run.signals import DEFERRED, NOTED
 from orchestrator.run.sinks import SinkSpec
 
 # run folders: the project's logs/, or logs/ in the working folder for an installed package
@@ -42,15 +42,14 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(signal.Signals(signum).name)
 
 
-_DEFERRED: list[list[int]] = []  # the pending list of the outermost deferred_signals
 
 
 @contextmanager
 def deferred_signals():
     """Turn SIGINT/SIGTERM into a flag that the run loop checks after each block. Nested
     uses share the outer flag, so a signal between setup and the run loop is not lost."""
-    if _DEFERRED:
-        yield _DEFERRED[0]
+    if DEFERRED:
+        yield DEFERRED[0]
         return
     pending: list[int] = []
     if threading.current_thread() is not threading.main_thread():
@@ -61,11 +60,11 @@ def deferred_signals():
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for s in previous:
         signal.signal(s, lambda signum, frame: pending.append(signum))
-    _DEFERRED.append(pending)
+    DEFERRED.append(pending)
     try:
         yield pending
     finally:
-        _DEFERRED.clear()
+        DEFERRED.clear()
         for s, handler in previous.items():
             signal.signal(s, handler)
 

@@ -9,6 +9,13 @@ from __future__ import annotations
 import signal
 
 NOTED: list[int] = []  # signals that arrived inside a finalizer, not yet acted on
+DEFERRED: list[list[int]] = []  # the pending list of runner.deferred_signals, while it runs
+
+
+def waiting() -> bool:
+    """Whether a Ctrl-C or SIGTERM has arrived and waits to be acted on (a wait that can
+    be long, as on a writer child, should then end soon)."""
+    return bool(NOTED) or bool(DEFERRED and DEFERRED[0])
 
 
 class Terminated(KeyboardInterrupt):

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.run import signals
 from orchestrator.run.recording import RunInfo
 from orchestrator.run.sink_child import send_run, serve
 from orchestrator.run.sink_launch import (
@@ -66,6 +67,9 @@ from orchestrator.run.sinks import SinkSpec
 # s the child may go without taking a row (ring full) or answering the close before the
 # parent kills it: a batch takes milliseconds, the sinks' last flush is bounded at 30 s
 STUCK_S = 60.0
+# s it is given instead once a Ctrl-C or SIGTERM waits (signals.waiting): a healthy close
+# takes milliseconds
+SIGNALLED_S = 2.0
 
 
 class NamedErrors:
@@ -109,6 +113,11 @@ def _full_disk(folder: Path | None) -> str:
     if st.f_bavail * st.f_frsize >= 64 << 10:
         return ""
     return f" ({folder}: {os.strerror(errno.ENOSPC)})"
+
+
+def _patience() -> float:
+    """s a writer child may take no rows or not answer before it is killed."""
+    return SIGNALLED_S if signals.waiting() else STUCK_S
 
 
 class SinkProcess:
@@ -201,8 +210,8 @@ class SinkProcess:
                 self._check(wait=0.001)  # the child is behind: wait (or learn it failed)
                 if int(self._ring.done[0]) != done:
                     done, since = int(self._ring.done[0]), time.monotonic()
-                elif time.monotonic() - since > STUCK_S:
-                    raise self._stuck("taking rows")
+                elif time.monotonic() - since > _patience():
+                    raise self._stuck("taking rows", time.monotonic() - since)
             self._check()
             self._ring.put(self._put, part)
             self._send(HEAD.pack(BLOCK, first_tick + k, len(part)), rows=len(part))
@@ -243,12 +252,14 @@ class SinkProcess:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def _reply(self, what: str) -> BaseException | None:
-        """Wait for the child's answer to ``what`` (at most STUCK_S s, then it is killed);
-        an error reported on the way is kept."""
-        deadline = time.monotonic() + STUCK_S
+        """Wait for the child's answer to ``what`` (at most STUCK_S s, SIGNALLED_S once a
+        signal waits; then it is killed); an error reported on the way is kept."""
+        since = time.monotonic()
         while True:
-            if not self._conn.poll(max(0.0, deadline - time.monotonic())):
-                return self._stuck(f"answering {what}")
+            if not self._conn.poll(0.1):
+                if time.monotonic() - since > _patience():
+                    return self._stuck(f"answering {what}", time.monotonic() - since)
+                continue
             try:
                 kind, exc = self._receive()
             except (EOFError, OSError):
@@ -261,11 +272,11 @@ class SinkProcess:
         what, exc = json.loads(self._conn.recv_bytes())
         return what, exception_from_json(exc)
 
-    def _stuck(self, doing: str) -> SinkError:
+    def _stuck(self, doing: str, waited: float) -> SinkError:
         """Kill a child that has stopped making progress (a sink blocked in its library,
         e.g. on a dead file writer) and say so; the files are completed by recover."""
         self._child.kill()
-        return SinkError(f"the writer process stopped {doing} for {STUCK_S:g} s and was "
+        return SinkError(f"the writer process stopped {doing} for {waited:.0f} s and was "
                          f"killed{_full_disk(self.folder)}; its files may be unfinished: "
                          "znn-cosim recover RUN_DIR completes them")
 

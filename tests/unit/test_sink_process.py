@@ -283,6 +283,29 @@ def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeyp
     assert sp.pid is None
 
 
+@pytest.mark.parametrize("where", ["write", "close"])
+def test_a_waiting_signal_cuts_the_wait_on_a_stuck_writer_child_short(tmp_path, monkeypatch,
+                                                                      where):
+    """Ctrl-C or SIGTERM while the master waits on a stuck child (the ring full, or the
+    close unanswered): it is killed after SIGNALLED_S, not STUCK_S, so the signal is acted
+    on within seconds."""
+    import orchestrator.run.signals as signals
+    import orchestrator.run.sink_process as sink_process
+
+    monkeypatch.setattr(sink_process, "STUCK_S", 300.0)
+    sp = SinkProcess([BlockedSink(tmp_path, where)], folder=tmp_path)
+    sp.open(info_of(3))
+    monkeypatch.setattr(signals, "DEFERRED", [[signal.SIGTERM]])  # as the run loop notes it
+    t0 = time.monotonic()
+    with pytest.raises(SinkError, match=r"stopped .* for [23] s and was killed"):
+        for k in range(0, 10**5, 2000):  # far more than the ring holds
+            sp.write(k, np.zeros((2000, 3)))
+        sp.close(None)
+    assert time.monotonic() - t0 < 30
+    sp.close("SinkError")
+    assert sp.pid is None
+
+
 def test_an_in_process_sinks_oserror_names_its_file(tmp_path):
     """Without a writer child (one core), a sink's OSError that names no file (a full disk)
     is given the sink's file, as the child does; one that names a file keeps it."""
