@@ -42,8 +42,6 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(signal.Signals(signum).name)
 
 
-
-
 @contextmanager
 def deferred_signals():
     """Turn SIGINT/SIGTERM into a flag that the run loop checks after each block. Nested

@@ -254,6 +254,14 @@ class BlockedSink(Recorder):
         super().close(error)
 
 
+def write_until_stuck(sp) -> None:
+    """Hand ``sp`` far more rows than its ring holds, then close it: with a stuck child
+    one of the two raises."""
+    for k in range(0, 10**5, 2000):
+        sp.write(k, np.zeros((2000, 3)))
+    sp.close(None)
+
+
 @pytest.mark.parametrize("full", [False, True], ids=["disk-free", "disk-full"])
 @pytest.mark.parametrize("where", ["write", "close"])
 def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeypatch, where,
@@ -275,9 +283,7 @@ def test_a_stuck_writer_child_is_killed_and_the_parent_goes_on(tmp_path, monkeyp
     cause = re.escape(f" ({tmp_path}: No space left on device);") if full else r";"
     with pytest.raises(SinkError, match=r"stopped .* for 1 s and was killed" + cause
                        + ".*recover"):
-        for k in range(0, 10**5, 2000):  # far more than the ring holds
-            sp.write(k, np.zeros((2000, 3)))
-        sp.close(None)
+        write_until_stuck(sp)
     assert time.monotonic() - t0 < 30
     sp.close("SinkError")  # the run's error; the child is reaped
     assert sp.pid is None
@@ -298,9 +304,7 @@ def test_a_waiting_signal_cuts_the_wait_on_a_stuck_writer_child_short(tmp_path, 
     monkeypatch.setattr(signals, "DEFERRED", [[signal.SIGTERM]])  # as the run loop notes it
     t0 = time.monotonic()
     with pytest.raises(SinkError, match=r"stopped .* for [23] s and was killed"):
-        for k in range(0, 10**5, 2000):  # far more than the ring holds
-            sp.write(k, np.zeros((2000, 3)))
-        sp.close(None)
+        write_until_stuck(sp)
     assert time.monotonic() - t0 < 30
     sp.close("SinkError")
     assert sp.pid is None
