@@ -91,3 +91,35 @@ def test_the_package_is_listed_once_per_batch_and_anew_for_the_next(monkeypatch,
     with build.one_batch():
         assert added in build._package_files()
     assert build._package_files() == [package / "a.py", added]
+
+
+def test_a_c_files_includes_are_read_once_while_it_is_unchanged(tmp_path, monkeypatch):
+    """The FMI slave and the shared headers serve every model: read once a process, and
+    again once the file changes (size or mtime)."""
+    import os
+
+    c = tmp_path / "m.c"
+    c.write_text('#include "a.h"\n')
+    reads = []
+    real = type(c).read_text
+    monkeypatch.setattr(type(c), "read_text", lambda self, *a: reads.append(self) or real(self))
+    assert build._includes(c) == ["a.h"] and build._includes(c) == ["a.h"]
+    assert reads == [c]
+    c.write_text('#include "a.h"\n#include "bb.h"\n')
+    os.utime(c, ns=(1, 1))
+    assert build._includes(c) == ["a.h", "bb.h"] and len(reads) == 2
+
+
+def test_the_package_stamp_is_taken_once_per_batch_and_changes_with_a_file(monkeypatch,
+                                                                          tmp_path):
+    package = tmp_path / "components"
+    native = package / "fmu" / "native"
+    native.mkdir(parents=True)
+    a = package / "a.py"
+    a.write_text("x = 1\n")
+    monkeypatch.setattr(build, "NATIVE_DIR", native)
+    with build.one_batch():
+        first = build._package_stamp()
+        a.write_text("x = 22\n")  # within the batch: the stamp taken stands
+        assert build._package_stamp() == first
+    assert build._package_stamp() != first  # the next check sees the change

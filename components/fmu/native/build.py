@@ -250,6 +250,19 @@ def _description_xml(component_cls: type[Component], guid: str, version: int = 2
 _INCLUDE = re.compile(r'^(\s*#\s*include\s*)"([^"]+)"', re.MULTILINE)
 
 
+_INCLUDES: dict[tuple, list[str]] = {}  # (path, size, mtime) -> its "..." includes
+
+
+def _includes(f: Path) -> list[str]:
+    """The ``#include "..."`` names of C file ``f``, read once a process while it is
+    unchanged (the FMI slave and the shared headers serve every model)."""
+    st = f.stat()
+    key = (str(f), st.st_size, st.st_mtime_ns)
+    if key not in _INCLUDES:
+        _INCLUDES[key] = [inc for _, inc in _INCLUDE.findall(f.read_text())]
+    return _INCLUDES[key]
+
+
 def _local_headers(files: Sequence[Path], generated: set[str]) -> dict[str, Path]:
     """Every ``#include "..."`` header the C files need, recursively, by flat name.
 
@@ -260,7 +273,7 @@ def _local_headers(files: Sequence[Path], generated: set[str]) -> dict[str, Path
     todo = list(files)
     while todo:
         f = todo.pop()
-        for _, inc in _INCLUDE.findall(f.read_text()):
+        for inc in _includes(f):
             flat = Path(inc).name
             if flat in generated or flat in FMI_HEADERS or flat in FMI3_HEADERS:
                 continue
@@ -361,29 +374,42 @@ def _inputs_key(component_cls: type[Component], platforms: Sequence[str],
             _extras_key(extra))
 
 
-_BATCH_PACKAGE_FILES: list[list[Path]] = []  # the package listing, for one batch at a time
+_BATCH: list[dict] = []  # per batch: the package listing ("files") and its "stamp"
 
 
 @contextmanager
 def one_batch():
-    """Within: the components package is listed once for every model checked, not once per
-    model (the listing is a moment's: a later batch lists it again)."""
-    _BATCH_PACKAGE_FILES.append([])
+    """Within: the components package is listed and stamped once for every model checked,
+    not once per model (the listing is a moment's: a later batch lists it again)."""
+    _BATCH.append({})
     try:
         yield
     finally:
-        _BATCH_PACKAGE_FILES.pop()
+        _BATCH.pop()
 
 
 def _package_files() -> list[Path]:
     """Every .py, .c and .h file of the components package, sorted."""
-    if _BATCH_PACKAGE_FILES and _BATCH_PACKAGE_FILES[-1]:
-        return _BATCH_PACKAGE_FILES[-1]
+    if _BATCH and "files" in _BATCH[-1]:
+        return _BATCH[-1]["files"]
     root = NATIVE_DIR.parents[1]  # components/
     files = sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c", ".h"))
-    if _BATCH_PACKAGE_FILES:
-        _BATCH_PACKAGE_FILES[-1].extend(files)
+    if _BATCH:
+        _BATCH[-1]["files"] = files
     return files
+
+
+def _package_stamp() -> str:
+    """The path, size and mtime of every file of the components package, hashed."""
+    if _BATCH and "stamp" in _BATCH[-1]:
+        return _BATCH[-1]["stamp"]
+    h = hashlib.sha256()
+    for f in _package_files():
+        st = f.stat()
+        h.update(f"{f}\0{st.st_size}\0{st.st_mtime_ns}\0".encode())
+    if _BATCH:
+        _BATCH[-1]["stamp"] = h.hexdigest()
+    return h.hexdigest()
 
 
 def _tree_key(component_cls: type[Component], platforms: Sequence[str],
@@ -399,16 +425,15 @@ def _tree_key(component_cls: type[Component], platforms: Sequence[str],
     if src is None:
         return None
     try:
-        files = list(_package_files())
         units = _units(src, version)  # the model's C file may lie elsewhere
-        files += [*units, *_local_headers(units, {f"{component_cls.fmu_name}_ports.h",
-                                                  "ports.h"}).values()]
+        files = [*units, *_local_headers(units, {f"{component_cls.fmu_name}_ports.h",
+                                                 "ports.h"}).values()]
         files += [fmi_headers_dir() / h for h in HEADERS[version]]
         h = hashlib.sha256(f"{component_cls.__module__}.{component_cls.__qualname__}\0"
                            f"fmi{version}\0"
                            f"{sys.version}\0{numpy.__version__}\0{fmpy_version}\0"
                            f"{' '.join(CFLAGS)}\0{','.join(platforms)}\0"
-                           f"{_extras_key(extra)}\0".encode())
+                           f"{_extras_key(extra)}\0{_package_stamp()}\0".encode())
         for f in files:
             st = f.stat()
             h.update(f"{f}\0{st.st_size}\0{st.st_mtime_ns}\0".encode())
