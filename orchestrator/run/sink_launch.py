@@ -122,6 +122,9 @@ def start_child(work) -> tuple[Forked | subprocess.Popen, Connection]:
     try:
         started = exec_child(child.fileno()) if work is None else \
             fork_child(conn, held, work(child))
+    except BaseException:  # no child (no interpreter to exec, no memory to fork): no socket
+        conn.close()
+        raise
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, held)
         child.close()

@@ -131,3 +131,20 @@ def test_starting_the_child_early_imports_no_numpy():
         print(sorted(m for m in sys.modules if m.split(".")[0] in ("numpy", "fmpy", "rerun")))
     """)
     assert out.strip() == "[]"
+
+
+def test_a_child_that_cannot_be_started_leaves_no_socket_open(monkeypatch):
+    """Popen failing (no interpreter at that path): the error goes up, and both ends of
+    the socket pair are closed at once, not at the next garbage collection."""
+    import os
+
+    import orchestrator.run.sink_launch as launch
+
+    def no_interpreter(conn_fd):
+        raise FileNotFoundError(2, "No such file or directory", "/gone/python")
+
+    monkeypatch.setattr(launch, "exec_child", no_interpreter)
+    before = set(os.listdir("/proc/self/fd"))
+    with pytest.raises(FileNotFoundError) as raised:  # its traceback keeps the frame alive
+        launch.start_child(None)
+    assert set(os.listdir("/proc/self/fd")) <= before, raised
