@@ -82,16 +82,17 @@ class Forked:
             os.kill(self.pid, signal.SIGKILL)
 
 
-def fork_child(other, held, work) -> Forked:
-    """Fork a child that runs ``work()`` and leaves with ``os._exit`` (``other``: the
-    parent's end of the socket, closed in it; ``held``: the signal mask to restore in it)."""
+def fork_child(end, other, held, work) -> Forked:
+    """Fork a child that runs ``work(end)`` on its end of the socket and leaves with
+    ``os._exit`` (``other``: the parent's end, closed in it; ``held``: the signal mask to
+    restore in it)."""
     pid = os.fork()
     if pid == 0:
         code = 1
         try:
             ignore_signals(held)
             other.close()
-            work()
+            work(end)
             code = 0
         finally:
             os._exit(code)
@@ -114,14 +115,14 @@ def exec_child(conn_fd: int) -> subprocess.Popen:
 
 
 def start_child(work) -> tuple[Forked | subprocess.Popen, Connection]:
-    """(the child, the parent's end of its socket pair): forked, running ``work(conn)()``
+    """(the child, the parent's end of its socket pair): forked, running ``work(conn)``
     on its end ``conn``, or (``work`` None) exec'd. Ctrl-C and SIGTERM are held back until
     it ignores them."""
     conn, child = Pipe()  # a socket pair
     held = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
     try:
         started = exec_child(child.fileno()) if work is None else \
-            fork_child(conn, held, work(child))
+            fork_child(child, conn, held, work)
     except BaseException:  # no child (no interpreter to exec, no memory to fork): no socket
         conn.close()
         raise
@@ -153,12 +154,10 @@ class Prestarted:
             self.memory.close()
 
 
-def _warm_then_serve(conn, memory, modules):
-    def work():  # in the child: the sinks' side, imported there
-        from orchestrator.run.sink_child import warm_then_serve
+def _warm_then_serve(conn, memory, modules) -> None:
+    from orchestrator.run.sink_child import warm_then_serve  # in the child, imported there
 
-        warm_then_serve(conn, memory, modules)
-    return work
+    warm_then_serve(conn, memory, modules)
 
 
 def prestart(rerun: bool = True, mcap: bool = True) -> Prestarted | None:

@@ -33,7 +33,6 @@ import os
 import signal
 import subprocess
 import time
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -162,7 +161,7 @@ class SinkProcess:
             self._start(None)
         elif self._child is None:  # forked now: it inherits the ring and the run
             self._ring = Ring.new(rows, width)
-            self._start(lambda conn: partial(serve, conn, self._ring, self.sinks, info))
+            self._start(lambda conn: serve(conn, self._ring, self.sinks, info))
             return
         fd = None  # it waits for its run: the ring, the spec and the run
         try:
@@ -195,7 +194,7 @@ class SinkProcess:
         self._child, self._waiting = None, False
 
     def _start(self, work) -> None:
-        """Start the child: forked, running ``work(conn)()``, or (``work`` None) exec'd,
+        """Start the child: forked, running ``work(conn)``, or (``work`` None) exec'd,
         waiting for its run."""
         self._child, self._conn = start_child(work)
         self._waiting = work is None
