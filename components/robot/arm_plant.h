@@ -4,6 +4,9 @@
 #ifndef ZNN_ARM_PLANT_H
 #define ZNN_ARM_PLANT_H
 
+#include <stdlib.h>
+#include <string.h>
+
 #include "model.h"
 #include "py_check.h"
 #include "arm_kinematics.h"
@@ -26,13 +29,49 @@ static void cabin_mat_vec(const double J[30], const double *v, double out[5]) {
     }
 }
 
+/* The last arm_forward (with J) and everything it was computed from: q (6), the attitude
+ * (3) and the geometry (7). A step needs J at the q whose outputs the get before it
+ * computed; keyed by every input, so it is never stale and the FMU state needs none. */
+enum { CABIN_KEY_N = 16 };
+typedef struct {
+    double key[CABIN_KEY_N];
+    ArmKinematics k;
+    int valid;
+} CabinMemo;
+
+static void cabin_release(ModelInstance *m) {
+    free(m->data);
+    m->data = NULL;
+}
+
+/* arm_forward(g, q, attitude, with J) into k, through the memo in m->data (made at the
+ * first call; without memory for it, every call computes). */
+static void cabin_kinematics(ModelInstance *m, const double q[6], ArmGeometry *g,
+                             ArmKinematics *k) {
+    const double *att = m->r + VR_attitude;
+    cabin_geometry(m, g);
+    double key[CABIN_KEY_N] = {q[0], q[1], q[2], q[3], q[4], q[5], att[0], att[1], att[2],
+                               g->d, g->m1, g->m2, g->mass, g->b0[0], g->b0[1], g->b0[2]};
+    if (!m->data && (m->data = calloc(1, sizeof(CabinMemo)))) m->release = cabin_release;
+    CabinMemo *memo = m->data;
+    if (memo && memo->valid && memcmp(memo->key, key, sizeof key) == 0) {
+        *k = memo->k;
+        return;
+    }
+    arm_forward(g, q, att, 1, k);
+    if (memo) {
+        memcpy(memo->key, key, sizeof key);
+        memo->k = *k;
+        memo->valid = 1;
+    }
+}
+
 /* Pa_dot = J(q) rate (m/s in, Eq. 17) at the model's attitude input. */
-static void cabin_pa_dot(const ModelInstance *m, const double q[6], const double rate[6],
+static void cabin_pa_dot(ModelInstance *m, const double q[6], const double rate[6],
                          double pa_dot[5]) {
     ArmGeometry g;
     ArmKinematics k;
-    cabin_geometry(m, &g);
-    arm_forward(&g, q, m->r + VR_attitude, 1, &k);
+    cabin_kinematics(m, q, &g, &k);
     cabin_mat_vec(k.J, rate, pa_dot);
 }
 
@@ -43,8 +82,7 @@ static void cabin_outputs(ModelInstance *m, const double q[6], const double rate
     double *r = m->r;
     ArmGeometry g;
     ArmKinematics k;
-    cabin_geometry(m, &g);
-    arm_forward(&g, q, r + VR_attitude, 1, &k);
+    cabin_kinematics(m, q, &g, &k);
     for (int i = 0; i < N_Pa; i++) r[VR_Pa + i] = k.Pa[i];
     double pa_dot[5];
     cabin_mat_vec(k.J, rate, pa_dot);

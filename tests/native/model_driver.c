@@ -49,6 +49,7 @@ Driver *drv_new(void) {
 }
 
 void drv_free(Driver *d) {
+    if (d->m.release) d->m.release(&d->m);  /* what the model owns beyond its state */
     for (int k = 0; k < N_VARS; k++) free(d->owned[k]);
     free(d->x);
     free(d);

@@ -56,9 +56,11 @@ def output_ports(cls):
     return [p.name for p in cls.ports_of(Kind.OUTPUT)]
 
 
-def run_both(cls, lib, params, inputs_seq, steps):
+def run_both(cls, lib, params, inputs_seq, steps, step_inputs=None):
     """Step the Python component and the C model through the same inputs and step sizes;
-    returns per output port the (steps + 1, width) trajectories (python, native)."""
+    returns per output port the (steps + 1, width) trajectories (python, native).
+    ``step_inputs``: inputs set after each read of the outputs, for the step after it
+    (default: none, the step takes the inputs read)."""
     py = cls()
     params = cls.make_params(params)
     assert py.check(params) == []
@@ -76,6 +78,9 @@ def run_both(cls, lib, params, inputs_seq, steps):
             rows_py.append({n: np.atleast_1d(np.asarray(v, dtype=float))
                             for n, v in py.outputs(0.0, state, inputs, params).items()})
             if h is not None:
+                if step_inputs is not None:
+                    inputs = {**cls.default_inputs(), **step_inputs[k]}
+                    native.set_all(inputs)
                 assert native.advance(h) == 0
                 state = py.advance(0.0, h, state, inputs, params)
         return {n: (np.array([r[n] for r in rows_py]), np.array([r[n] for r in rows_c]))
@@ -140,6 +145,18 @@ def test_plant_matches_python(libs, case):
     params, inputs, steps = case
     worst, where = worst_relative_error(run_both(CabinRobot, libs[CabinRobot], params, inputs,
                                                  steps))
+    assert worst < TOL, where
+
+
+@SETTINGS
+@given(case=plant_case())
+def test_a_plant_step_after_new_inputs_uses_them_not_those_of_the_last_get(libs, case):
+    # the C plant keeps the kinematics of its last get for the step after it: a step whose
+    # inputs changed since (the next case's attitude and rates) must not reuse them
+    params, inputs, steps = case
+    trajectories = run_both(CabinRobot, libs[CabinRobot], params, inputs, steps,
+                            step_inputs=inputs[1:])
+    worst, where = worst_relative_error(trajectories)
     assert worst < TOL, where
 
 
