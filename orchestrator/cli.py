@@ -295,6 +295,13 @@ def _interrupted(exc: KeyboardInterrupt) -> int:
     return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
 
 
+def single_threaded_blas() -> None:
+    """One OpenBLAS thread unless the user chose otherwise, set before numpy loads. Its
+    worker threads spin for a while after numpy loads, on the core the writer child and
+    sweep workers need, and the largest matrix of a run is 5 x 6."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Input problems: one message, exit 2; a failed run: exit 1; Ctrl-C:
     exit 130. No traceback reaches the user unless ``--debug`` is given. SIGTERM unwinds
@@ -304,6 +311,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from orchestrator.run import signals
 
+    single_threaded_blas()
     if threading.current_thread() is not threading.main_thread() \
             or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         return _main(argv)
