@@ -5,7 +5,8 @@
   processes, interleaved; target <= 0.75, and <= 1.2 with both sinks on;
 - the loop: our run of the same native FMUs (the C kernel) against ecospy's; target <= 0.5;
 - the master alone: four do-nothing C FMUs (``null_fmu.py``), 24 values a tick; target
-  <= 1 us per tick (and the Python executor's figure beside it);
+  <= 1 us per tick (and the Python executor's figure beside it), and ecospy on the same
+  ring: the two masters without the models' own time;
 - with ``--paper``: ``znn-cosim paper`` wall time; target <= 10 s on 2 cores.
 
 Medians of ``--repeats`` rounds; "paired" is the median of the per-round ratios, which
@@ -27,7 +28,7 @@ import time
 from pathlib import Path
 
 from null_fmu import build_null_fmu, machine, master_alone_us
-from peers import ecospy_loop
+from peers import ecospy_loop, ecospy_null_us
 
 from orchestrator.cosim.scenario import load_scenario
 from orchestrator.run.session import Simulation
@@ -115,6 +116,8 @@ def main() -> None:
         null = build_null_fmu(tmp / "null")
         alone = {e: statistics.median(master_alone_us(null, e) for _ in range(args.repeats))
                  for e in ("kernel", "python")}
+        eco_alone = None if ecospy is None else statistics.median(
+            ecospy_null_us(ecospy, null) for _ in range(args.repeats))
         paper = None
         if args.paper:
             paper = whole([*CLI, "paper", "--out", str(tmp / "paper"), "-q"])
@@ -137,6 +140,9 @@ def main() -> None:
               "(ecospy not installed: pip install ecospy tbb)")
     print(f"  master alone, 4 do-nothing C FMUs: {alone['kernel']:.2f} us/tick with the C "
           f"kernel (target <= 1), {alone['python']:.2f} us/tick with the Python executor")
+    if eco_alone is not None:  # the masters without the models' own time
+        print(f"  the same ring under ecospy: {eco_alone:.2f} us/tick (ours: "
+              f"{alone['kernel'] / eco_alone:.3f} of it)")
     if paper is not None:
         print(f"  znn-cosim paper: {paper[0]:.1f} s wall, {paper[1]:.1f} s cpu "
               "(target <= 10 s on 2 cores)")

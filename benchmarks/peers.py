@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -32,3 +33,21 @@ def ecospy_loop(ecospy, sc: Scenario, j0: np.ndarray | None) -> float:
             wall = time.perf_counter() - t0
             sim.terminate()
     return wall
+
+
+def ecospy_null_us(ecospy, fmu: Path, ticks: int = 20000) -> float:
+    """Per-tick cost (us) of ecospy stepping 4 do-nothing FMUs ``fmu`` (``null_fmu``) in a
+    ring, 6 values a link: the ring ``null_fmu.master_alone_us`` times for ours."""
+    with ecospy.EcosSimulationStructure() as ss:
+        for i in range(4):
+            ss.add_model(f"u{i}", str(fmu))
+        for i in range(4):
+            for k in range(1, 7):
+                ss.make_real_connection(f"u{i}::y[{k}]", f"u{(i + 1) % 4}::u[{k}]")
+        with ecospy.EcosSimulation(structure=ss, step_size=1e-3) as sim:
+            sim.init(0.0)
+            t0 = time.perf_counter()
+            sim.step(ticks)
+            wall = time.perf_counter() - t0
+            sim.terminate()
+    return wall / ticks * 1e6
