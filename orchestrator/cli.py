@@ -46,7 +46,9 @@ def _run(args, writer) -> int:
         run_folder,
     )
     from orchestrator.run.session import Simulation
+    from orchestrator.run.signals import raise_noted
 
+    raise_noted()  # one that came during those imports
     t0 = time.perf_counter()
     scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time,
                              inprocess=args.inprocess)
@@ -321,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGINT, signals.raise_or_note)
     try:
         code = _main(argv)
-        if signals.NOTED:  # arrived inside a finalizer and no check took it: act now
+        if signals.NOTED:  # arrived inside a finalizer or import, no check took it: act now
             return _interrupted(signals.as_exception(signals.NOTED[0]))
         return code
     finally:
@@ -335,9 +337,11 @@ def _main(argv: list[str] | None) -> int:
         from components.fmu.native.build import MissingDependency
         from orchestrator.cosim.model_info import ModelInfoError
         from orchestrator.cosim.scenario import ScenarioError
+        from orchestrator.run import signals
 
         parser = build_parser(_command(argv))
         args = parser.parse_args(argv)
+        signals.raise_noted()  # a signal that came while numpy and the rest were imported
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
     if not args.debug:  # numpy's overflow chatter: a failed run says what went wrong

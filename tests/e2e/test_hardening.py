@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -232,7 +233,7 @@ def test_a_diverging_controller_names_unit_time_and_cause(inprocess, tmp_path):
 
 
 # --- Ctrl-C and SIGTERM at any moment of the setup ----------------------------------------
-@pytest.mark.parametrize("delay", [0.3, 1.0, 2.0, 3.0])
+@pytest.mark.parametrize("delay", [0.1, 0.2, 0.3, 1.0, 2.0, 3.0])
 def test_ctrl_c_during_setup_leaves_nothing_behind(delay, tmp_path):
     import signal
     import time
@@ -248,17 +249,45 @@ def test_ctrl_c_during_setup_leaves_nothing_behind(delay, tmp_path):
                              "-q", "--stop-time", "2000", "--every", "1000"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
+    if proc.poll() is not None:
+        pytest.skip(f"the run ended within {delay} s, before the signal")
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    if proc.returncode == 0:
-        pytest.skip(f"the run finished within {delay} s")
-    assert proc.returncode == 130, err
+    if proc.returncode not in (0, 130) and not re.search(
+            r'orchestrator/cli\.py", line \d+, in _?main\b', err):
+        # Python's own handling: the CLI takes Ctrl-C over once its main() runs
+        pytest.skip("the signal came before the CLI's main() started")
+    assert proc.returncode == 130, err  # 0: the signal was lost (the run went on to its end)
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert err.startswith("interrupted"), err
     assert list(tmp.iterdir()) == [], "temporary FMU folders left behind"
     if out.exists():  # the run had started: its files are kept, and closed
         assert json.loads((out / "summary.json").read_text())["error"] == "interrupted"
         assert not (out / LOCK_NAME).exists()
+
+
+# a Ctrl-C that lands while numpy's C core imports datetime: raised there, numpy turned it
+# into "ImportError: PyCapsule_Import could not import module ..." (exit 1)
+SIGINT_INSIDE_AN_IMPORT = """
+import importlib.abc, os, signal, sys
+class SignalOnImport(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name == "datetime":
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+sys.meta_path.insert(0, SignalOnImport())
+from orchestrator.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_ctrl_c_inside_an_import_is_acted_on_after_it(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", SIGINT_INSIDE_AN_IMPORT, "run", "--out",
+                           str(tmp_path / "run"), "-q", "--no-rerun", "--no-mcap"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.strip() == "interrupted", proc.stderr
+    assert not (tmp_path / "run").exists()
 
 
 def test_temporary_fmu_folders_are_removed_after_success_and_failure(tmp_path):

@@ -1,5 +1,6 @@
-"""A signal that lands inside a finalizer is not lost (Python drops exceptions raised in
-``__del__``): it is noted, and the run loop's deferred check or the CLI acts on it."""
+"""A signal that lands inside a finalizer (Python drops exceptions raised in ``__del__``)
+or an import (the importing code may turn it into another error, or go on without the
+module) is not lost: it is noted, and the CLI's next check or the run loop's acts on it."""
 
 from __future__ import annotations
 
@@ -41,6 +42,23 @@ def test_inside_a_finalizer_it_is_noted_and_the_run_loop_takes_it():
     with deferred_signals() as pending:
         assert pending == [signal.SIGTERM]
     assert signals.NOTED == []
+
+
+def test_inside_an_import_it_is_noted_and_raised_at_the_next_check(tmp_path, monkeypatch):
+    (tmp_path / "signalled_module.py").write_text(
+        "import signal, sys\n"
+        "from orchestrator.run import signals\n"
+        "signals.raise_or_note(signal.SIGINT, sys._getframe())\n"
+        "IMPORTED = True\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import signalled_module  # noqa: F401 - the import finishes: nothing raised inside it
+
+    assert signalled_module.IMPORTED
+    assert signals.NOTED == [signal.SIGINT]
+    with pytest.raises(KeyboardInterrupt):
+        signals.raise_noted()
+    assert signals.NOTED == []
+    signals.raise_noted()  # nothing noted: nothing raised
 
 
 def test_the_cli_acts_on_a_noted_signal_at_the_end_of_a_command(capsys):
