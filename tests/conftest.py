@@ -9,10 +9,17 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import tempfile
 from pathlib import Path
 
 import pytest
+
+# A session started with Ctrl-C ignored (a background job of a non-interactive shell:
+# `cmd &` in a script) passes that on to every process it starts, and the CLI rightly keeps
+# ignoring it; the Ctrl-C tests need it as a terminal gives it.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # the prefixes of every temp file or folder the project and its tests make
 OURS = re.compile(r"^(znn[-_]|\.?znn)")

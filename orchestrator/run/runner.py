@@ -45,7 +45,8 @@ class Interrupted(KeyboardInterrupt):
 @contextmanager
 def deferred_signals():
     """Turn SIGINT/SIGTERM into a flag that the run loop checks after each block. Nested
-    uses share the outer flag, so a signal between setup and the run loop is not lost."""
+    uses share the outer flag, so a signal between setup and the run loop is not lost. A
+    signal the process ignores (started so: a background job of a script) stays ignored."""
     if DEFERRED:
         yield DEFERRED[0]
         return
@@ -55,7 +56,8 @@ def deferred_signals():
         return
     pending += NOTED  # a signal the CLI noted inside a finalizer: this loop acts on it
     NOTED.clear()
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)
+                if signal.getsignal(s) is not signal.SIG_IGN}
     for s in previous:
         signal.signal(s, lambda signum, frame: pending.append(signum))
     DEFERRED.append(pending)

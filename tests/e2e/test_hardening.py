@@ -290,6 +290,31 @@ def test_ctrl_c_inside_an_import_is_acted_on_after_it(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_a_run_started_with_ctrl_c_ignored_ignores_it_throughout(tmp_path):
+    # as a background job of a script starts it: the run loop used to take Ctrl-C up anyway
+    import signal
+    import time
+
+    launcher = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                "sys.argv[0] = 'znn-cosim'; runpy.run_module('orchestrator.cli', "
+                "run_name='__main__')")
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-c", launcher, "run", "--out", str(out), "-q",
+                             "--stop-time", "300", "--every", "1000", "--no-rerun"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for _ in range(300):  # wait until the run has claimed its folder (its lock file)
+        if (out / LOCK_NAME).exists() or proc.poll() is not None:
+            break
+        time.sleep(0.01)
+    time.sleep(0.3)
+    if proc.poll() is not None:
+        pytest.skip("the run ended before the signal")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert json.loads((out / "summary.json").read_text())["status"] == "ok"
+
+
 def test_temporary_fmu_folders_are_removed_after_success_and_failure(tmp_path):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
