@@ -54,7 +54,7 @@ def deferred_signals():
     if threading.current_thread() is not threading.main_thread():
         yield pending
         return
-    pending += NOTED  # a signal the CLI noted inside a finalizer: this loop acts on it
+    pending += NOTED  # one the CLI noted inside a finalizer or an import: this loop acts on it
     NOTED.clear()
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)
                 if signal.getsignal(s) is not signal.SIG_IGN}
