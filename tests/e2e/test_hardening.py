@@ -253,9 +253,9 @@ def test_ctrl_c_during_setup_leaves_nothing_behind(delay, tmp_path):
         pytest.skip(f"the run ended within {delay} s, before the signal")
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    if proc.returncode not in (0, 130) and not re.search(
+    if ("Traceback" in err or "Fatal Python error" in err) and not re.search(
             r'orchestrator/cli\.py", line \d+, in _?main\b', err):
-        # Python's own handling: the CLI takes Ctrl-C over once its main() runs
+        # Python's own handling, no frame of the CLI's main(), which takes Ctrl-C over
         pytest.skip("the signal came before the CLI's main() started")
     assert proc.returncode == 130, err  # 0: the signal was lost (the run went on to its end)
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
