@@ -47,7 +47,9 @@ def test_a_slow_unit_shows_where_the_time_goes(monkeypatch):
 
 def test_run_reports_timing_per_fmu_and_info_shows_it(project_fmus, tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "paper_circle_causal", "--stop-time", "0.1", "--out", str(out),
+    # 1000 ticks, 125 of them timed: with 100 (13 timed, a loop of under 1 ms) one preempted
+    # call, counted 8-fold, made a unit's estimate 1.23 times the wall time on a loaded CI
+    assert main(["run", "paper_circle_causal", "--stop-time", "1.0", "--out", str(out),
                  "--no-rerun", "--no-mcap", "-q"]) == 0
     printed = capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
