@@ -15,7 +15,8 @@ import warnings
 from pathlib import Path
 
 # nothing heavy at import time: a Ctrl-C while numpy and the FMU libraries load must reach
-# main()'s handler (see main); console and sizes import only the standard library
+# main()'s handler (see main); console, signals and sizes import only the standard library
+from orchestrator.run import signals  # noqa: E402
 from orchestrator.run.console import print_summary, print_timing  # noqa: E402
 from orchestrator.run.sizes import check_sizes  # noqa: E402
 
@@ -46,9 +47,8 @@ def _run(args, writer) -> int:
         run_folder,
     )
     from orchestrator.run.session import Simulation
-    from orchestrator.run.signals import raise_noted
 
-    raise_noted()  # one that came during those imports
+    signals.raise_noted()  # one that came during those imports
     t0 = time.perf_counter()
     scenario = load_scenario(args.scenario, parse_overrides(args.set), args.stop_time,
                              inprocess=args.inprocess)
@@ -311,8 +311,6 @@ def main(argv: list[str] | None = None) -> int:
     where it stands."""
     import threading
 
-    from orchestrator.run import signals
-
     single_threaded_blas()
     if threading.current_thread() is not threading.main_thread() \
             or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
@@ -337,7 +335,6 @@ def _main(argv: list[str] | None) -> int:
         from components.fmu.native.build import MissingDependency
         from orchestrator.cosim.model_info import ModelInfoError
         from orchestrator.cosim.scenario import ScenarioError
-        from orchestrator.run import signals
 
         parser = build_parser(_command(argv))
         args = parser.parse_args(argv)
